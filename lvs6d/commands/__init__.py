@@ -1,0 +1,1 @@
+"""Subcommands of the ``lvs6d`` CLI: each module has ``register(subparsers)``."""

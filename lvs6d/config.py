@@ -1,0 +1,296 @@
+"""Run configuration: one frozen dataclass per concern, loaded from a YAML preset.
+
+A preset in ``scenes/`` is a mapping with one section per concern (``camera``, ``scene``,
+``objects``, ``render``, ``output``). Every key of every section is a field below; a key
+that is not a field, or a value outside its documented range, raises :class:`ConfigError`
+naming the dotted key (``camera.baseline_m``). The CLI only overrides fields
+(``--set camera.baseline_m=0.12``); it never adds new ones.
+
+Each field carries its documentation and range in ``metadata`` so that validation, the
+CLI help and the docs read one source.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A configuration key is unknown, has the wrong type, or is out of range."""
+
+
+def _f(default: Any, doc: str, lo: float | None = None, hi: float | None = None,
+       choices: tuple | None = None) -> Any:
+    """A dataclass field with its doc string and allowed range (inclusive)."""
+    meta = {"doc": doc, "min": lo, "max": hi, "choices": choices}
+    if isinstance(default, (list, tuple)):
+        return field(default_factory=lambda d=tuple(default): d, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """The rectified stereo rig and where it is placed around the table."""
+
+    width_px: int = _f(1920, "image width", 16, 8192)
+    height_px: int = _f(1200, "image height", 16, 8192)
+    fx_px: float = _f(1437.195, "focal length along x", 1.0, 1e5)
+    fy_px: float = _f(1437.195, "focal length along y", 1.0, 1e5)
+    cx_px: float = _f(955.626, "principal point x (OpenCV: pixel i has its centre at u = i)", -1e4, 1e4)
+    cy_px: float = _f(592.371, "principal point y", -1e4, 1e4)
+    baseline_m: float = _f(0.13, "distance between the left and right camera centres", 0.001, 2.0)
+    distance_m: tuple[float, float] = _f((0.5, 1.2), "range of camera distance to the look-at point", 0.05, 10.0)
+    elevation_deg: tuple[float, float] = _f((35.0, 75.0), "range of camera elevation above the table plane", 1.0, 89.0)
+    look_at_jitter_m: float = _f(0.05, "std. dev. of the look-at point around the objects' centroid", 0.0, 1.0)
+    roll_deg: float = _f(5.0, "max. absolute roll of the rig about its optical axis", 0.0, 45.0)
+    min_in_view_fraction: float = _f(0.9, "fraction of objects whose centre must project inside both views", 0.0, 1.0)
+    near_m: float = _f(0.05, "near clipping distance for rasterisers", 0.001, 10.0)
+    far_m: float = _f(10.0, "far clipping distance for rasterisers", 0.1, 1000.0)
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """The tabletop and how objects are placed on it."""
+
+    objects_min: int = _f(3, "fewest objects per scene", 1, 64)
+    objects_max: int = _f(12, "most objects per scene", 1, 64)
+    frames_per_scene: int = _f(4, "stereo pairs rendered per scene (rig poses)", 1, 1000)
+    table_size_m: tuple[float, float] = _f((0.8, 1.6), "range of the table's longer side", 0.2, 10.0)
+    table_aspect: tuple[float, float] = _f((0.5, 1.0), "range of shorter side / longer side", 0.1, 1.0)
+    table_thickness_m: float = _f(0.03, "table top thickness", 0.001, 0.5)
+    placement_radius_m: float = _f(0.22, "objects' centres lie within this radius of the table centre", 0.01, 5.0)
+    min_gap_m: float = _f(0.005, "smallest horizontal gap between two objects' footprints", 0.0, 0.5)
+    max_placement_tries: int = _f(60, "placement attempts per object before it is dropped", 1, 10000)
+    max_camera_tries: int = _f(50, "rig pose attempts per frame before the best is kept", 1, 10000)
+
+
+@dataclass(frozen=True)
+class ObjectsConfig:
+    """Which object catalogue to draw from."""
+
+    catalogue: str = _f("procedural", "object source", choices=("procedural",))
+    catalogue_seed: int = _f(0, "seed of the procedural catalogue (an instance is a pure function of it)", 0, 2**32 - 1)
+    instances_per_category: int = _f(8, "procedural instances per category", 1, 1000)
+    categories: tuple[str, ...] = _f((), "categories to use; empty means all")
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    """How RGB is produced."""
+
+    renderer: str = _f("auto", "RGB backend", choices=("auto", "pyrender", "blender"))
+    gl: str = _f("auto", "OpenGL platform for pyrender", choices=("auto", "osmesa", "egl"))
+    environment: str = _f("procedural", "background and world light", choices=("procedural",))
+    samples: int = _f(64, "path-tracing samples per pixel (Blender)", 1, 100000)
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    """How the dataset folder is written."""
+
+    split: str = _f("train", "split folder the scenes are written to", choices=("train", "val", "test"))
+    depth_scale: float = _f(0.1, "BOP depth_scale: stored uint16 value * depth_scale = mm", 0.001, 10.0)
+    png_compression: int = _f(3, "zlib level of PNG files", 0, 9)
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole run configuration."""
+
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    objects: ObjectsConfig = field(default_factory=ObjectsConfig)
+    render: RenderConfig = field(default_factory=RenderConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+    def to_dict(self) -> dict:
+        """Plain nested dict (tuples as lists), as written to ``dataset_info.json``."""
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+    def sha256(self) -> str:
+        """Hash of the canonical JSON of the resolved configuration."""
+        canon = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canon.encode()).hexdigest()
+
+
+SECTIONS: dict[str, type] = {
+    "camera": CameraConfig,
+    "scene": SceneConfig,
+    "objects": ObjectsConfig,
+    "render": RenderConfig,
+    "output": OutputConfig,
+}
+
+
+def _coerce(key: str, f: dataclasses.Field, hint: Any, value: Any) -> Any:
+    """Convert ``value`` to the field's type and check its range; raise naming ``key``."""
+    meta = f.metadata
+    origin = typing.get_origin(hint)
+    if origin is tuple:
+        args = typing.get_args(hint)
+        if isinstance(value, str):
+            value = [v for v in value.split(",") if v.strip()]
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{key}: expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            item_t = args[0]
+            items = tuple(_scalar(key, item_t, v) for v in value)
+        else:
+            if len(value) != len(args):
+                raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}")
+            items = tuple(_scalar(key, t, v) for t, v in zip(args, value))
+            if len(items) == 2 and all(isinstance(v, (int, float)) for v in items) and items[0] > items[1]:
+                raise ConfigError(f"{key}: range [{items[0]}, {items[1]}] has min > max")
+        for v in items:
+            _check_range(key, meta, v)
+        return items
+    v = _scalar(key, hint, value)
+    _check_range(key, meta, v)
+    return v
+
+
+def _scalar(key: str, t: Any, value: Any) -> Any:
+    try:
+        if t is bool:
+            if isinstance(value, str):
+                if value.lower() in ("true", "1", "yes"):
+                    return True
+                if value.lower() in ("false", "0", "no"):
+                    return False
+                raise ValueError
+            return bool(value)
+        if t is int:
+            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+                raise ValueError
+            return int(value)
+        if t is float:
+            if isinstance(value, bool):
+                raise ValueError
+            return float(value)
+        if t is str:
+            if not isinstance(value, (str, int, float)):
+                raise ValueError
+            return str(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{key}: expected {t.__name__}, got {value!r}") from None
+    raise ConfigError(f"{key}: unsupported type {t}")
+
+
+def _check_range(key: str, meta: Mapping, v: Any) -> None:
+    if meta.get("choices") is not None and v not in meta["choices"]:
+        raise ConfigError(f"{key}: {v!r} is not one of {', '.join(map(str, meta['choices']))}")
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        if v != v:
+            raise ConfigError(f"{key}: NaN is not allowed")
+        if meta.get("min") is not None and v < meta["min"]:
+            raise ConfigError(f"{key}: {v} is below the minimum {meta['min']}")
+        if meta.get("max") is not None and v > meta["max"]:
+            raise ConfigError(f"{key}: {v} is above the maximum {meta['max']}")
+
+
+def _build_section(name: str, cls: type, values: Mapping[str, Any]) -> Any:
+    if not isinstance(values, Mapping):
+        raise ConfigError(f"{name}: expected a mapping, got {values!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for k, v in values.items():
+        if k not in fields:
+            raise ConfigError(f"{name}.{k}: unknown key (known: {', '.join(fields)})")
+        kwargs[k] = _coerce(f"{name}.{k}", fields[k], hints[k], v)
+    return cls(**kwargs)
+
+
+def config_from_dict(data: Mapping[str, Any]) -> Config:
+    """Build and validate a :class:`Config` from a nested mapping (missing keys: defaults)."""
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"top level: expected a mapping of sections, got {type(data).__name__}")
+    for k in data:
+        if k not in SECTIONS:
+            raise ConfigError(f"{k}: unknown section (known: {', '.join(SECTIONS)})")
+    sections = {name: _build_section(name, cls, data.get(name) or {}) for name, cls in SECTIONS.items()}
+    cfg = Config(**sections)
+    _check_cross_fields(cfg)
+    return cfg
+
+
+def _check_cross_fields(cfg: Config) -> None:
+    if cfg.scene.objects_min > cfg.scene.objects_max:
+        raise ConfigError(
+            f"scene.objects_min: {cfg.scene.objects_min} exceeds scene.objects_max {cfg.scene.objects_max}")
+    if cfg.camera.near_m >= cfg.camera.far_m:
+        raise ConfigError(f"camera.near_m: {cfg.camera.near_m} must be below camera.far_m {cfg.camera.far_m}")
+
+
+def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
+    """Turn ``["camera.baseline_m=0.12", ...]`` into a nested dict (values parsed as YAML)."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"{item}: an override must look like section.key=value")
+        dotted, raw = item.split("=", 1)
+        parts = dotted.strip().split(".")
+        if len(parts) != 2:
+            raise ConfigError(f"{dotted}: an override key must be section.key")
+        out.setdefault(parts[0], {})[parts[1]] = yaml.safe_load(raw) if raw.strip() else ""
+    return out
+
+
+def merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """Two-level merge of config mappings (``over`` wins); returns a new dict."""
+    merged = {k: dict(v or {}) for k, v in base.items()}
+    for k, v in over.items():
+        if not isinstance(v, Mapping):
+            raise ConfigError(f"{k}: expected a mapping, got {v!r}")
+        merged.setdefault(k, {}).update(v)
+    return merged
+
+
+def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> Config:
+    """Load a YAML preset (``None``: embedded defaults) and apply ``overrides``."""
+    data: dict[str, Any] = {}
+    if path is not None:
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as e:
+            raise ConfigError(f"{path}: cannot read config ({e.strerror})") from None
+        try:
+            data = yaml.safe_load(text) or {}
+        except yaml.YAMLError as e:
+            raise ConfigError(f"{path}: not valid YAML ({e})") from None
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{path}: expected a mapping of sections at the top level")
+    try:
+        return config_from_dict(merge(data, overrides or {}))
+    except ConfigError as e:
+        where = f"{path}: " if path is not None else ""
+        raise ConfigError(f"{where}{e}") from None
+
+
+def field_docs() -> list[tuple[str, str, str, str]]:
+    """(dotted key, default, range, doc) for every field, for the docs and ``--help``."""
+    rows = []
+    for name, cls in SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            m = f.metadata
+            rng = ("one of " + "|".join(m["choices"])) if m.get("choices") else (
+                f"[{m.get('min')}, {m.get('max')}]" if m.get("min") is not None else "")
+            rows.append((f"{name}.{f.name}", repr(default), rng, m.get("doc", "")))
+    return rows
+
+
+def build_config(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> Config:
+    """Factory: the resolved configuration of a run."""
+    return load_config(path, overrides)

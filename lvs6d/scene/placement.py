@@ -1,0 +1,140 @@
+"""Resting poses and collision-free placement of objects on the table.
+
+An object rests in one of the stable poses of its convex hull (trimesh's quasi-static
+analysis: the hull face the centre of mass falls onto, with the probability that a random drop
+ends there), turned by a random yaw. Objects are placed one by one at random positions; a
+position is accepted when the convex hull of the object's footprint (its vertices projected
+onto the table) keeps ``min_gap_m`` from every footprint already placed. Two objects standing
+on a plane whose footprint hulls are disjoint cannot interpenetrate, so this is exact for
+non-intersection (and conservative: it never stacks or nests objects).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+from shapely import affinity
+import trimesh
+from shapely.geometry import MultiPoint, Polygon, box
+
+from lvs6d.catalogue.base import ObjectAsset
+from lvs6d.scene.transforms import make_T, rot_z
+
+
+@dataclass(frozen=True, eq=False)
+class StablePoses:
+    """Resting poses of a model on the plane z = 0.
+
+    transforms : (P, 4, 4) float64, model frame -> a frame whose z = 0 plane is the support,
+        with the hull's lowest point exactly at z = 0.
+    probabilities : (P,) float64, summing to 1.
+    """
+
+    transforms: np.ndarray
+    probabilities: np.ndarray
+
+
+@functools.lru_cache(maxsize=512)
+def _stable_poses_cached(key: str, vertices_bytes: bytes, faces_bytes: bytes) -> StablePoses:
+    vertices = np.frombuffer(vertices_bytes, dtype=np.float64).reshape(-1, 3)
+    faces = np.frombuffer(faces_bytes, dtype=np.int64).reshape(-1, 3)
+    return _compute_stable_poses(trimesh.Trimesh(vertices, faces, process=False))
+
+
+def _compute_stable_poses(mesh: trimesh.Trimesh) -> StablePoses:
+    hull = mesh.convex_hull
+    com = mesh.center_mass if mesh.is_volume else hull.center_mass
+    try:
+        transforms, probs = trimesh.poses.compute_stable_poses(hull, center_mass=com, n_samples=1)
+    except Exception:  # degenerate hulls: fall back to the upright pose
+        transforms, probs = np.eye(4)[None], np.ones(1)
+    if len(transforms) == 0:
+        transforms, probs = np.eye(4)[None], np.ones(1)
+    out = []
+    for T in transforms:
+        T = np.array(T, dtype=np.float64)
+        # Sit exactly on z = 0: trimesh puts the support face there up to round-off.
+        z_min = (hull.vertices @ T[:3, :3].T + T[:3, 3])[:, 2].min()
+        T[2, 3] -= z_min
+        out.append(T)
+    probs = np.asarray(probs, dtype=np.float64)
+    # Drop poses a drop almost never ends in (< 2 %): knife-edge balances.
+    keep = probs >= 0.02 * probs.max()
+    probs = probs[keep] / probs[keep].sum()
+    return StablePoses(np.stack(out)[keep], probs)
+
+
+def stable_poses(asset: ObjectAsset) -> StablePoses:
+    """The resting poses of ``asset`` (cached per object within the process)."""
+    m = asset.mesh
+    return _stable_poses_cached(str(asset.key), np.ascontiguousarray(m.vertices, np.float64).tobytes(),
+                                np.ascontiguousarray(m.faces, np.int64).tobytes())
+
+
+def sample_resting_rotation(asset: ObjectAsset, rng: np.random.Generator) -> tuple[np.ndarray, int]:
+    """A stable pose and a uniform yaw.
+
+    Returns
+    -------
+    T_rest_from_obj : (4, 4) float64, model frame -> table frame at the origin (lowest point z = 0).
+    pose_index : int, which stable pose.
+    """
+    poses = stable_poses(asset)
+    i = int(rng.choice(len(poses.probabilities), p=poses.probabilities))
+    yaw = rng.uniform(0.0, 2.0 * np.pi)
+    T = make_T(rot_z(yaw), np.zeros(3)) @ poses.transforms[i]
+    return T, i
+
+
+def footprint(asset: ObjectAsset, T_world_from_obj: np.ndarray) -> Polygon:
+    """Convex hull of the object's vertices projected onto the table plane (metres)."""
+    hull_v = asset.mesh.convex_hull.vertices
+    xy = (hull_v @ T_world_from_obj[:3, :3].T + T_world_from_obj[:3, 3])[:, :2]
+    return MultiPoint([tuple(p) for p in xy]).convex_hull
+
+
+@dataclass(frozen=True)
+class Placement:
+    """One placed object."""
+
+    T_world_from_obj: np.ndarray  # (4, 4) float64
+    pose_index: int
+    footprint: Polygon
+
+
+def place_objects(assets: list[ObjectAsset], table_size_xy_m: tuple[float, float],
+                  rng: np.random.Generator, *, placement_radius_m: float, min_gap_m: float,
+                  max_tries: int, table_margin_m: float = 0.02) -> list[Placement | None]:
+    """Place ``assets`` in order on the table; ``None`` for an object with no free spot.
+
+    Positions are uniform in a disc of ``placement_radius_m`` about the table centre; the
+    whole footprint must lie on the table, ``table_margin_m`` from its edge.
+    """
+    half = np.asarray(table_size_xy_m) / 2.0 - table_margin_m
+    table_area = box(-half[0], -half[1], half[0], half[1])
+    placed: list[Polygon] = []
+    out: list[Placement | None] = []
+    for asset in assets:
+        T_rest, pose_index = sample_resting_rotation(asset, rng)
+        local_fp = footprint(asset, T_rest)
+        c = np.asarray(local_fp.centroid.coords[0])
+        result = None
+        for _ in range(max_tries):
+            r = placement_radius_m * np.sqrt(rng.uniform())
+            phi = rng.uniform(0.0, 2.0 * np.pi)
+            xy = np.array([r * np.cos(phi), r * np.sin(phi)]) - c
+            fp = affinity.translate(local_fp, xy[0], xy[1])
+            if not table_area.contains(fp):
+                continue
+            grown = fp.buffer(min_gap_m, join_style=2)
+            if any(grown.intersects(p) for p in placed):
+                continue
+            T = T_rest.copy()
+            T[:2, 3] += xy
+            result = Placement(T, pose_index, fp)
+            placed.append(fp)
+            break
+        out.append(result)
+    return out

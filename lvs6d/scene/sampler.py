@@ -1,0 +1,84 @@
+"""Sampling one tabletop scene: table, objects at rest, environment, lights and rig poses.
+
+The scene's random streams come from ``np.random.SeedSequence([run_seed, scene_index])``
+alone, split into one child stream per concern (table, objects, placement, environment,
+cameras). A scene is therefore the same whatever order or worker renders it, and changing,
+say, the number of frames leaves the objects where they were.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from lvs6d.catalogue.base import Catalogue
+from lvs6d.scene.appearance import sample_environment, sample_lights, sample_table
+from lvs6d.scene.data import PlacedObject, Scene, StereoRig
+from lvs6d.scene.placement import place_objects
+from lvs6d.scene.rig import build_rig, sample_rig_pose
+
+STREAMS = ("table", "objects", "placement", "environment", "cameras")
+
+
+def scene_streams(run_seed: int, scene_index: int) -> dict[str, np.random.Generator]:
+    """One independent generator per concern, from (run seed, scene index) only."""
+    children = np.random.SeedSequence([int(run_seed), int(scene_index)]).spawn(len(STREAMS))
+    return {name: np.random.default_rng(s) for name, s in zip(STREAMS, children)}
+
+
+def sample_scene(cfg, catalogue: Catalogue, run_seed: int, scene_index: int,
+                 rig: StereoRig | None = None) -> Scene:
+    """Sample scene ``scene_index`` of a run.
+
+    Parameters
+    ----------
+    cfg : lvs6d.config.Config
+    catalogue : the object source; object keys are drawn uniformly over categories, then over
+        a category's instances.
+    rig : the stereo rig (default: from ``cfg.camera``).
+    """
+    t0 = time.perf_counter()
+    rngs = scene_streams(run_seed, scene_index)
+    rig = rig or build_rig(cfg.camera)
+    sc = cfg.scene
+    table = sample_table(rngs["table"], size_m=sc.table_size_m, aspect=sc.table_aspect,
+                         thickness_m=sc.table_thickness_m)
+
+    r = rngs["objects"]
+    n = int(r.integers(sc.objects_min, sc.objects_max + 1))
+    categories = catalogue.categories()
+    keys = []
+    for _ in range(n):
+        cat = categories[int(r.integers(len(categories)))]
+        inst = catalogue.instances(cat)
+        keys.append(inst[int(r.integers(len(inst)))])
+    assets = [catalogue.load(k) for k in keys]
+    t1 = time.perf_counter()
+
+    placements = place_objects(assets, table.size_xy_m, rngs["placement"],
+                               placement_radius_m=sc.placement_radius_m, min_gap_m=sc.min_gap_m,
+                               max_tries=sc.max_placement_tries)
+    objects = tuple(PlacedObject(catalogue.obj_id(k), k, p.T_world_from_obj, p.pose_index)
+                    for k, p in zip(keys, placements) if p is not None)
+    dropped = sum(p is None for p in placements)
+    t2 = time.perf_counter()
+
+    environment = sample_environment(rngs["environment"])
+    lights = sample_lights(rngs["environment"], environment)
+
+    centres = np.array([o.T_world_from_obj[:3, 3] for o in objects]).reshape(-1, 3)
+    target = centres.mean(axis=0) if len(centres) else np.zeros(3)
+    cam = cfg.camera
+    frames = tuple(
+        sample_rig_pose(rig, target, centres, rngs["cameras"], distance_m=cam.distance_m,
+                        elevation_deg=cam.elevation_deg, look_at_jitter_m=cam.look_at_jitter_m,
+                        roll_deg=cam.roll_deg, min_in_view_fraction=cam.min_in_view_fraction,
+                        max_tries=sc.max_camera_tries)
+        for _ in range(sc.frames_per_scene))
+    t3 = time.perf_counter()
+    timings = {"load_assets_s": t1 - t0, "placement_s": t2 - t1, "cameras_s": t3 - t2,
+               "total_s": t3 - t0}
+    return Scene(scene_index=scene_index, seed=int(run_seed), rig=rig, table=table,
+                 environment=environment, lights=lights, objects=objects, frames=frames,
+                 dropped=dropped, info={"timings": timings})
