@@ -1,0 +1,102 @@
+"""``lvs6d render``: the main job. Sample, render and write a dataset folder."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+from lvs6d.commands.config_args import add_config_args, config_from_args
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("render", help="render a stereo dataset (the main job)",
+                       description="Render N scenes x K stereo pairs with full ground truth into "
+                                   "OUT, following the lvs6d dataset contract. Rerunning over the "
+                                   "same folder resumes it.")
+    add_config_args(p)
+    p.add_argument("--out", required=True, help="dataset folder")
+    p.add_argument("--scenes", type=int, default=10, help="number of scenes in the run (default 10)")
+    p.add_argument("--frames-per-scene", type=int, default=None, help="stereo pairs per scene")
+    p.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
+    p.add_argument("--renderer", choices=("auto", "pyrender", "blender"), default=None,
+                   help="RGB backend (default: config render.renderer, 'auto')")
+    p.add_argument("--gl", choices=("auto", "osmesa", "egl"), default=None,
+                   help="OpenGL platform of the pyrender backend")
+    p.add_argument("--shard", default="0/1", metavar="I/N",
+                   help="render only scenes with index = I mod N (N machines, no coordination)")
+    p.add_argument("--resolution", default=None, metavar="WxH",
+                   help="image size; the intrinsics are scaled to match")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*/\s*(\d+)\s*", text)
+    if not m:
+        raise ValueError(f"--shard: expected I/N (e.g. 0/4), got {text!r}")
+    i, n = int(m.group(1)), int(m.group(2))
+    if not (n >= 1 and 0 <= i < n):
+        raise ValueError(f"--shard: expected 0 <= I < N, got {i}/{n}")
+    return i, n
+
+
+def resolution_overrides(text: str, camera_cfg) -> dict:
+    """Camera overrides for ``--resolution WxH``: size and intrinsics scaled together."""
+    from lvs6d.scene.rig import build_rig
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not m:
+        raise ValueError(f"--resolution: expected WxH (e.g. 960x600), got {text!r}")
+    w, h = int(m.group(1)), int(m.group(2))
+    k = build_rig(camera_cfg).intrinsics.resized(w, h)
+    return {"width_px": w, "height_px": h, "fx_px": k.fx, "fy_px": k.fy, "cx_px": k.cx, "cy_px": k.cy}
+
+
+def run(args: argparse.Namespace) -> int:
+    from lvs6d.pipeline import render_dataset
+
+    extra: dict = {}
+    if args.frames_per_scene is not None:
+        extra.setdefault("scene", {})["frames_per_scene"] = args.frames_per_scene
+    if args.renderer:
+        extra.setdefault("render", {})["renderer"] = args.renderer
+    if args.gl:
+        extra.setdefault("render", {})["gl"] = args.gl
+    cfg = config_from_args(args, extra)
+    if args.resolution:
+        extra["camera"] = resolution_overrides(args.resolution, cfg.camera)
+        cfg = config_from_args(args, extra)
+    if args.scenes < 1:
+        raise ValueError(f"--scenes: must be at least 1, got {args.scenes}")
+    shard = parse_shard(args.shard)
+
+    from lvs6d.render import build_renderer
+    renderer = build_renderer(cfg.render, cfg.camera)
+    print(f"lvs6d render: renderer {renderer.name}"
+          + (f" ({cfg.render.renderer} picked it)" if cfg.render.renderer == "auto" else "")
+          + f", {cfg.camera.width_px}x{cfg.camera.height_px}, {args.scenes} scenes x "
+            f"{cfg.scene.frames_per_scene} pairs, shard {shard[0]}/{shard[1]}, out {args.out}")
+    try:
+        if args.quiet:
+            report = render_dataset(Path(args.out), cfg, args.seed, args.scenes, shard=shard, renderer=renderer)
+        else:
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                       TimeElapsedColumn, TimeRemainingColumn)
+            with Progress(TextColumn("[bold]render"), BarColumn(), MofNCompleteColumn(),
+                          TextColumn("pairs {task.fields[rate]}/s"), TimeElapsedColumn(),
+                          TextColumn("ETA"), TimeRemainingColumn()) as bar:
+                task = bar.add_task("render", total=None, rate="-")
+
+                def progress(done, total):
+                    el = bar.tasks[task].elapsed or 1e-9
+                    bar.update(task, completed=done, total=total, rate=f"{done / el:.2f}")
+
+                report = render_dataset(Path(args.out), cfg, args.seed, args.scenes, shard=shard,
+                                        renderer=renderer, progress=progress)
+    finally:
+        renderer.close()
+    rate = report.pairs / report.seconds if report.seconds else 0.0
+    stages = ", ".join(f"{k} {v:.1f} s" for k, v in report.stage_s.items() if k != "total")
+    print(f"done: {len(report.done)} scenes written, {len(report.skipped)} already complete; "
+          f"{report.pairs} pairs in {report.seconds:.1f} s ({rate:.2f} pairs/s)" + (f"; {stages}" if stages else ""))
+    return 0

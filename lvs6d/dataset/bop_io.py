@@ -1,0 +1,143 @@
+"""Paired ``save_*`` / ``load_*`` for the files of a dataset: JSON, PNG images, depth, PLY.
+
+Every save is atomic: the bytes go to a temporary file beside the target, which is renamed
+over it when complete, so an interrupted run never leaves a half-written file under its
+final name. A write that fails (a full disk) raises :class:`WriteError` naming the file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+
+class WriteError(OSError):
+    """A dataset file could not be written (the message names the file and the reason)."""
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.part{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise WriteError(e.errno, f"{path}: cannot write ({e.strerror})") from None
+
+
+def _json_default(o):
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def dumps_json(content, compact_lists: bool = True) -> str:
+    """JSON text: sorted keys, one entry per line, and BOP-style flat numeric lists kept on one line."""
+    text = json.dumps(content, indent=2, sort_keys=True, default=_json_default)
+    if compact_lists:
+        # Collapse lists of plain numbers onto one line (as bop_toolkit writes cam_R_m2c etc.).
+        import re
+        text = re.sub(r"\[\s*([-0-9eE.+,\s]+?)\s*\]",
+                      lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]", text)
+    return text + "\n"
+
+
+def save_json(path: str | Path, content) -> None:
+    _atomic_write_bytes(Path(path), dumps_json(content).encode())
+
+
+def load_json(path: str | Path, keys_to_int: bool = False):
+    """Read JSON; ``keys_to_int`` turns the top-level keys into ints (im_id / obj_id keys)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: missing") from None
+    except (OSError, json.JSONDecodeError) as e:
+        raise ValueError(f"{path}: not valid JSON ({e})") from None
+    if keys_to_int and isinstance(data, dict):
+        data = {int(k): v for k, v in data.items()}
+    return data
+
+
+def _encode_png(image: np.ndarray, compression: int) -> bytes:
+    import cv2
+    img = np.ascontiguousarray(image)
+    if img.ndim == 3:
+        img = img[:, :, ::-1]  # OpenCV writes BGR
+    ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, int(compression)])
+    if not ok:
+        raise ValueError(f"cannot encode image of shape {image.shape} dtype {image.dtype} as PNG")
+    return buf.tobytes()
+
+
+def save_png(path: str | Path, image: np.ndarray, compression: int = 3) -> None:
+    """Write (H, W, 3) uint8 RGB, (H, W) uint8 or (H, W) uint16 as PNG."""
+    if image.dtype not in (np.uint8, np.uint16):
+        raise ValueError(f"{path}: PNG needs uint8 or uint16, got {image.dtype}")
+    _atomic_write_bytes(Path(path), _encode_png(image, compression))
+
+
+def load_png(path: str | Path) -> np.ndarray:
+    """Read a PNG written by :func:`save_png` (RGB order, dtype as stored)."""
+    import cv2
+    path = Path(path)
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise ValueError(f"{path}: missing or not a readable PNG")
+    return img[:, :, ::-1].copy() if img.ndim == 3 else img
+
+
+def depth_to_png_values(depth_m: np.ndarray, depth_scale: float) -> np.ndarray:
+    """(H, W) float metres -> (H, W) uint16 with value * depth_scale = mm; 0 = no surface.
+
+    Depths beyond the uint16 range (65535 * depth_scale mm) are stored as 0 (invalid), not
+    clipped, so that no stored value is wrong.
+    """
+    v = np.rint(np.asarray(depth_m, np.float64) * 1000.0 / depth_scale)
+    v[(v > 65535) | ~np.isfinite(v) | (v < 0)] = 0
+    return v.astype(np.uint16)
+
+
+def save_depth(path: str | Path, depth_m: np.ndarray, depth_scale: float, compression: int = 3) -> None:
+    save_png(path, depth_to_png_values(depth_m, depth_scale), compression)
+
+
+def load_depth(path: str | Path, depth_scale: float) -> np.ndarray:
+    """(H, W) float64 metres (0 where no surface)."""
+    d = load_png(path)
+    if d.dtype != np.uint16:
+        raise ValueError(f"{path}: depth must be uint16 PNG, got {d.dtype}")
+    return d.astype(np.float64) * depth_scale / 1000.0
+
+
+def save_ply_mm(path: str | Path, vertices_mm: np.ndarray, faces: np.ndarray,
+                vertex_colors: np.ndarray | None, normals: np.ndarray | None = None) -> None:
+    """Binary PLY (BOP models): (V, 3) float vertices in mm, (F, 3) faces, (V, 3|4) uint8 colours."""
+    import trimesh
+    m = trimesh.Trimesh(vertices=np.asarray(vertices_mm, np.float64), faces=faces, process=False,
+                        vertex_normals=normals)
+    if vertex_colors is not None:
+        m.visual = trimesh.visual.ColorVisuals(m, vertex_colors=np.asarray(vertex_colors, np.uint8))
+    data = trimesh.exchange.ply.export_ply(m, encoding="binary", include_attributes=False)
+    _atomic_write_bytes(Path(path), data)
+
+
+def load_ply(path: str | Path):
+    """A PLY model as a trimesh.Trimesh (units as stored: mm for BOP models)."""
+    import trimesh
+    path = Path(path)
+    try:
+        return trimesh.load(path, force="mesh", process=False)
+    except Exception as e:  # trimesh raises many kinds
+        raise ValueError(f"{path}: cannot read mesh ({e})") from None

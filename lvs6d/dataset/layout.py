@@ -1,0 +1,66 @@
+"""Path templates of the dataset folder (``CONTRACT.md``), with named fields like bop_toolkit's.
+
+``view`` is "left" or "right"; the right view's files carry BOP's per-sensor suffix
+``_right`` (as in BOP's multi-camera datasets), the left view's carry none, so the left view
+alone is a plain BOP dataset.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+FORMAT = "lvs6d"
+FORMAT_VERSION = 1
+VIEWS = ("left", "right")
+
+DATASET_FILES = {
+    "dataset_info": "dataset_info.json",
+    "camera": "camera.json",
+    "camera_stereo": "camera_stereo.json",
+    "categories": "categories.json",
+    "objects": "objects.json",
+    "models_info": "models/models_info.json",
+}
+MODEL_TPL = "models/obj_{obj_id:06d}.ply"
+SHAPE_TPL = "shapes/obj_{obj_id:06d}.npz"
+SCENE_TPL = "{split}/{scene_id:06d}"
+DONE_FILE = "_DONE"
+
+# Per-scene files, by view; "{sfx}" is "" for the left view and "_right" for the right.
+SCENE_JSON = {
+    "scene_camera": "scene_camera{sfx}.json",
+    "scene_gt": "scene_gt{sfx}.json",
+    "scene_gt_info": "scene_gt_info{sfx}.json",
+}
+SCENE_LVS6D = "scene_gt_lvs6d.json"
+SCENE_INFO = "scene_info.json"
+RGB_TPL = "rgb{sfx}/{im_id:06d}.png"
+DEPTH_TPL = "depth{sfx}/{im_id:06d}.png"
+MASK_TPL = "mask{sfx}/{im_id:06d}_{gt_id:06d}.png"
+MASK_VISIB_TPL = "mask_visib{sfx}/{im_id:06d}_{gt_id:06d}.png"
+
+
+def suffix(view: str) -> str:
+    """File-name suffix of a view: "" (left) or "_right"."""
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {VIEWS}, got {view!r}")
+    return "" if view == "left" else "_right"
+
+
+def scene_dir(root: Path, split: str, scene_id: int) -> Path:
+    return Path(root) / SCENE_TPL.format(split=split, scene_id=scene_id)
+
+
+def temp_scene_dir(root: Path, split: str, scene_id: int, tag: str) -> Path:
+    """The folder a scene is written into before it is renamed into place."""
+    return Path(root) / split / f".{scene_id:06d}.tmp-{tag}"
+
+
+def temp_scene_dirs(root: Path, split: str, scene_id: int) -> list[Path]:
+    """Leftover temporary folders of one scene (from an interrupted run)."""
+    d = Path(root) / split
+    return sorted(d.glob(f".{scene_id:06d}.tmp-*")) if d.is_dir() else []
+
+
+def is_done(root: Path, split: str, scene_id: int) -> bool:
+    return (scene_dir(root, split, scene_id) / DONE_FILE).is_file()

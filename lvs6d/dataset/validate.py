@@ -1,0 +1,275 @@
+"""``lvs6d validate``: check a dataset folder against ``CONTRACT.md``.
+
+Checks layout and fields, units (mm in BOP files), the stereo extrinsics (the right camera
+is the left moved by the baseline along its x), mask areas against ``scene_gt_info``, visible
+masks inside amodal ones, the lvs6d records against the BOP poses, and re-projects model
+points with the annotated poses: a model point that lands in the image must fall in its
+amodal mask, and one whose depth matches the depth image must fall in its visible mask.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lvs6d.dataset import layout as L
+from lvs6d.dataset.bop_io import load_depth, load_json, load_ply, load_png
+
+# Tolerances. Poses are written as floats in mm: compare to 1e-6 mm-scale round-off.
+POSE_TOL_MM = 1e-6
+# A re-projected model point is "visible" where its depth is within 3 mm of the depth image
+# (depth is stored in 0.1 mm steps; silhouette pixels see the surface at grazing angles).
+VISIBLE_DEPTH_TOL_M = 0.003
+# Share of re-projected points that must agree with the masks (edge pixels may differ by the
+# rasteriser's coverage rule: points are tested against masks dilated by one pixel).
+MIN_REPROJECTION_AGREEMENT = 0.99
+POINTS_PER_OBJECT = 300
+
+
+@dataclass
+class ValidationReport:
+    errors: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    scenes_checked: int = 0
+    images_checked: int = 0
+    points_checked: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return not self.errors
+
+    def error(self, msg: str) -> None:
+        self.errors.append(msg)
+
+
+def _close(a, b, tol) -> bool:
+    return np.allclose(np.asarray(a, float), np.asarray(b, float), atol=tol, rtol=0)
+
+
+def _bbox(mask: np.ndarray) -> list[int]:
+    ys, xs = np.nonzero(mask)
+    if len(xs) == 0:
+        return [-1, -1, -1, -1]
+    return [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)]
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    import cv2
+    return cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+
+
+class _Models:
+    def __init__(self, root: Path):
+        self.root, self.cache = root, {}
+
+    def points_m(self, obj_id: int) -> np.ndarray:
+        if obj_id not in self.cache:
+            m = load_ply(self.root / L.MODEL_TPL.format(obj_id=obj_id))
+            rng = np.random.default_rng(obj_id)
+            pts, _ = __import__("trimesh").sample.sample_surface(m, POINTS_PER_OBJECT, seed=rng)
+            self.cache[obj_id] = np.asarray(pts) / 1000.0
+        return self.cache[obj_id]
+
+
+def check_dataset_files(root: Path, rep: ValidationReport) -> dict | None:
+    for name, rel in L.DATASET_FILES.items():
+        if not (root / rel).is_file():
+            rep.error(f"{root / rel}: missing")
+    try:
+        info = load_json(root / L.DATASET_FILES["dataset_info"])
+        cam = load_json(root / L.DATASET_FILES["camera"])
+        stereo = load_json(root / L.DATASET_FILES["camera_stereo"])
+        objects = load_json(root / L.DATASET_FILES["objects"])
+        models_info = load_json(root / L.DATASET_FILES["models_info"])
+        cats = load_json(root / L.DATASET_FILES["categories"])
+    except (FileNotFoundError, ValueError) as e:
+        rep.error(str(e))
+        return None
+    for k in ("format", "format_version", "lvs6d_version", "config", "config_sha256", "renderer",
+              "width", "height", "baseline_m", "depth_scale", "created"):
+        if k not in info:
+            rep.error(f"dataset_info.json: missing field {k}")
+    if info.get("format") != L.FORMAT or info.get("format_version") != L.FORMAT_VERSION:
+        rep.error(f"dataset_info.json: format {info.get('format')} v{info.get('format_version')}, "
+                  f"expected {L.FORMAT} v{L.FORMAT_VERSION}")
+    for k in ("fx", "fy", "cx", "cy", "width", "height", "depth_scale"):
+        if k not in cam:
+            rep.error(f"camera.json: missing field {k}")
+    if cam.get("width") != info.get("width") or cam.get("height") != info.get("height"):
+        rep.error("camera.json: width/height differ from dataset_info.json")
+    b_mm = float(info.get("baseline_m", 0)) * 1000.0
+    if not _close(stereo.get("baseline_mm", -1), b_mm, 1e-9):
+        rep.error(f"camera_stereo.json: baseline_mm {stereo.get('baseline_mm')} != {b_mm} (dataset_info.baseline_m, mm)")
+    if not _close(stereo.get("R_right_from_left", []) or [0], np.eye(3).reshape(9), 1e-12):
+        rep.error("camera_stereo.json: R_right_from_left is not the identity")
+    if not _close(stereo.get("t_right_from_left_mm", []) or [0], [-b_mm, 0, 0], 1e-9):
+        rep.error("camera_stereo.json: t_right_from_left_mm is not [-baseline_mm, 0, 0]")
+    if stereo.get("rectified") is not True:
+        rep.error("camera_stereo.json: rectified must be true")
+    names = {c.get("name") for c in cats}
+    for oid, o in objects.items():
+        for k in ("category", "instance", "source", "source_path", "split", "sphere_radius_mm", "size_mm", "watertight"):
+            if k not in o:
+                rep.error(f"objects.json[{oid}]: missing field {k}")
+        if o.get("category") not in names:
+            rep.error(f"objects.json[{oid}]: category {o.get('category')!r} not in categories.json")
+        path = root / L.MODEL_TPL.format(obj_id=int(oid))
+        if not path.is_file():
+            rep.error(f"{path}: missing model")
+            continue
+        mi = models_info.get(oid)
+        if mi is None:
+            rep.error(f"models_info.json: no entry for obj_id {oid}")
+            continue
+        try:
+            v = np.asarray(load_ply(path).vertices)
+        except ValueError as e:
+            rep.error(str(e))
+            continue
+        lo, hi = v.min(0), v.max(0)
+        if not _close((lo + hi) / 2, 0, 1e-3):
+            rep.error(f"{path}: origin is not at the AABB centre (centre at {(lo + hi) / 2} mm)")
+        if not _close([mi["size_x"], mi["size_y"], mi["size_z"]], hi - lo, 1e-3):
+            rep.error(f"models_info.json[{oid}]: size differs from the model's extents")
+        if not _close(o.get("sphere_radius_mm", -1), np.linalg.norm(v, axis=1).max(), 1e-3):
+            rep.error(f"objects.json[{oid}]: sphere_radius_mm differs from the model's largest vertex distance")
+        if np.ptp(v, axis=0).max() < 5.0:
+            rep.error(f"{path}: largest extent {np.ptp(v, axis=0).max():.3f} below 5: not in millimetres?")
+    return {"info": info, "camera": cam, "objects": objects}
+
+
+def check_scene(root: Path, sdir: Path, meta: dict, models: _Models, rep: ValidationReport) -> None:
+    info, objects = meta["info"], meta["objects"]
+    b_mm = float(info["baseline_m"]) * 1000.0
+    depth_scale = float(info["depth_scale"])
+    try:
+        js = {v: {n: load_json(sdir / t.format(sfx=L.suffix(v))) for n, t in L.SCENE_JSON.items()}
+              for v in L.VIEWS}
+        lv = load_json(sdir / L.SCENE_LVS6D)
+        load_json(sdir / L.SCENE_INFO)
+    except (FileNotFoundError, ValueError) as e:
+        rep.error(str(e))
+        return
+    rep.scenes_checked += 1
+    for im_key in js["left"]["scene_camera"]:
+        im_id = int(im_key)
+        cams = {v: js[v]["scene_camera"].get(im_key) for v in L.VIEWS}
+        gts = {v: js[v]["scene_gt"].get(im_key) for v in L.VIEWS}
+        infos = {v: js[v]["scene_gt_info"].get(im_key) for v in L.VIEWS}
+        where = f"{sdir.name}/{im_id:06d}"
+        if any(x is None for x in [*cams.values(), *gts.values(), *infos.values()]) or im_key not in lv:
+            rep.error(f"{where}: image missing from some scene_*.json of the scene")
+            continue
+        cl, cr = cams["left"], cams["right"]
+        if not _close(cl["cam_R_w2c"], cr["cam_R_w2c"], 1e-9) or not _close(
+                np.asarray(cr["cam_t_w2c"]) - np.asarray(cl["cam_t_w2c"]), [-b_mm, 0, 0], 1e-6):
+            rep.error(f"{where}: the right camera is not the left moved {b_mm} mm along its x")
+        if len(gts["left"]) != len(gts["right"]) or len(gts["left"]) != len(infos["left"]) or len(lv[im_key]) != len(gts["left"]):
+            rep.error(f"{where}: per-object lists differ in length between files")
+            continue
+        for gl, gr, rec in zip(gts["left"], gts["right"], lv[im_key]):
+            if gl["obj_id"] != gr["obj_id"] or rec["obj_id"] != gl["obj_id"]:
+                rep.error(f"{where}: obj_id order differs between left, right and lvs6d records")
+            if not _close(np.asarray(gr["cam_t_m2c"]) - np.asarray(gl["cam_t_m2c"]), [-b_mm, 0, 0], 1e-6) \
+                    or not _close(gl["cam_R_m2c"], gr["cam_R_m2c"], 1e-9):
+                rep.error(f"{where}: obj {gl['obj_id']}: right pose is not the left pose shifted by the baseline")
+            if not _close(np.asarray(rec["center_m"]) * 1000.0, gl["cam_t_m2c"], 1e-6) \
+                    or not _close(rec["R_cam_from_obj"], gl["cam_R_m2c"], 1e-12):
+                rep.error(f"{where}: obj {gl['obj_id']}: scene_gt_lvs6d pose differs from scene_gt")
+            o = objects.get(str(gl["obj_id"]))
+            if o is None:
+                rep.error(f"{where}: obj_id {gl['obj_id']} not in objects.json")
+            elif not _close(rec["scale_m"] * 1000.0, o["sphere_radius_mm"], 1e-6):
+                rep.error(f"{where}: obj {gl['obj_id']}: scale_m differs from objects.json sphere_radius_mm")
+        for view in L.VIEWS:
+            check_image(sdir, im_id, view, cams[view], gts[view], infos[view], depth_scale, models, rep)
+
+
+def check_image(sdir, im_id, view, cam, gts, infos, depth_scale, models, rep) -> None:
+    sfx = L.suffix(view)
+    where = f"{sdir.name}/{im_id:06d}{sfx}"
+    try:
+        rgb = load_png(sdir / L.RGB_TPL.format(sfx=sfx, im_id=im_id))
+        depth = load_depth(sdir / L.DEPTH_TPL.format(sfx=sfx, im_id=im_id), depth_scale)
+    except ValueError as e:
+        rep.error(str(e))
+        return
+    rep.images_checked += 1
+    h, w = depth.shape
+    if rgb.shape != (h, w, 3) or rgb.dtype != np.uint8:
+        rep.error(f"{where}: rgb is {rgb.shape} {rgb.dtype}, expected ({h}, {w}, 3) uint8")
+    K = np.asarray(cam["cam_K"], float).reshape(3, 3)
+    agree = total = 0
+    for gt_id, (g, gi) in enumerate(zip(gts, infos)):
+        try:
+            m = load_png(sdir / L.MASK_TPL.format(sfx=sfx, im_id=im_id, gt_id=gt_id)) > 0
+            mv = load_png(sdir / L.MASK_VISIB_TPL.format(sfx=sfx, im_id=im_id, gt_id=gt_id)) > 0
+        except ValueError as e:
+            rep.error(str(e))
+            continue
+        if m.shape != (h, w) or mv.shape != (h, w):
+            rep.error(f"{where}: mask {gt_id} has shape {m.shape}, expected {(h, w)}")
+            continue
+        if np.any(mv & ~m):
+            rep.error(f"{where}: visible mask {gt_id} leaves its amodal mask ({int((mv & ~m).sum())} px)")
+        if int(m.sum()) != gi["px_count_all"] or int(mv.sum()) != gi["px_count_visib"]:
+            rep.error(f"{where}: mask {gt_id} areas ({int(m.sum())}, {int(mv.sum())}) differ from "
+                      f"gt_info px_count_all/px_count_visib ({gi['px_count_all']}, {gi['px_count_visib']})")
+        if _bbox(mv) != list(gi["bbox_visib"]):
+            rep.error(f"{where}: bbox_visib {gi['bbox_visib']} differs from the visible mask's {_bbox(mv)}")
+        if np.any(mv & (depth <= 0)):
+            rep.error(f"{where}: visible mask {gt_id} covers pixels without depth")
+        # Re-project model points with the annotated pose.
+        R = np.asarray(g["cam_R_m2c"], float).reshape(3, 3)
+        t = np.asarray(g["cam_t_m2c"], float) / 1000.0
+        X = models.points_m(int(g["obj_id"])) @ R.T + t
+        X = X[X[:, 2] > 1e-6]
+        uv = X @ K.T
+        uv = np.rint(uv[:, :2] / uv[:, 2:3]).astype(int)
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
+        uv, Z = uv[inside], X[inside, 2]
+        if len(uv) == 0:
+            continue
+        md, mvd = _dilate(m), _dilate(mv)
+        in_amodal = md[uv[:, 1], uv[:, 0]]
+        seen = np.abs(depth[uv[:, 1], uv[:, 0]] - Z) < VISIBLE_DEPTH_TOL_M
+        in_visib = mvd[uv[:, 1], uv[:, 0]]
+        agree += int(in_amodal.sum()) + int((in_visib | ~seen).sum())
+        total += 2 * len(uv)
+    rep.points_checked += total // 2
+    if total and agree / total < MIN_REPROJECTION_AGREEMENT:
+        rep.error(f"{where}: only {100 * agree / total:.1f}% of re-projected model points agree with "
+                  f"the masks and depth (need {100 * MIN_REPROJECTION_AGREEMENT:.0f}%)")
+
+
+def validate_dataset(root: str | Path, max_scenes: int | None = None) -> ValidationReport:
+    """Check the dataset at ``root``; ``max_scenes`` limits the scenes checked per split."""
+    root = Path(root)
+    rep = ValidationReport()
+    if not root.is_dir():
+        rep.error(f"{root}: not a folder")
+        return rep
+    meta = check_dataset_files(root, rep)
+    if meta is None:
+        return rep
+    models = _Models(root)
+    splits = [d for d in sorted(root.iterdir()) if d.is_dir() and d.name not in ("models", "shapes", "splits")]
+    for split in splits:
+        dirs = sorted(p for p in split.iterdir() if p.is_dir())
+        n = 0
+        for sdir in dirs:
+            if sdir.name.startswith("."):
+                rep.warnings.append(f"{sdir}: temporary folder of an unfinished scene")
+                continue
+            if not (sdir / L.DONE_FILE).is_file():
+                rep.warnings.append(f"{sdir}: no {L.DONE_FILE}: incomplete scene, not checked")
+                continue
+            if max_scenes is not None and n >= max_scenes:
+                break
+            check_scene(root, sdir, meta, models, rep)
+            n += 1
+    if rep.scenes_checked == 0:
+        rep.warnings.append(f"{root}: no complete scene found")
+    return rep

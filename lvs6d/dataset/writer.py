@@ -1,0 +1,194 @@
+"""The dataset writer: takes arrays and annotations, writes the folder of ``CONTRACT.md``.
+
+It never imports a renderer. A scene is written into a temporary folder beside its final
+place (``SPLIT/.SCENE.tmp-TAG``), ``_DONE`` last, then renamed into place: a scene folder
+under its final name is always whole. Dataset-level files are written once, atomically, and a
+later run over the same folder must carry the same configuration, seed and renderer.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import shutil
+import socket
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from lvs6d import __version__
+from lvs6d.catalogue.base import Catalogue, ObjectAsset
+from lvs6d.dataset import layout as L
+from lvs6d.dataset.annotations import (camera_record, gt_info_records, gt_records, lvs6d_records,
+                                       model_info_record, scene_info_record)
+from lvs6d.dataset.bop_io import WriteError, load_json, save_depth, save_json, save_ply_mm, save_png
+
+
+class DatasetMismatchError(RuntimeError):
+    """The output folder holds a dataset of another run (config, seed or renderer)."""
+
+
+def dataset_info_record(cfg, seed: int, renderer: str) -> dict:
+    c = cfg.camera
+    return {"format": L.FORMAT, "format_version": L.FORMAT_VERSION, "lvs6d_version": __version__,
+            "config": cfg.to_dict(), "config_sha256": cfg.sha256(), "seed": int(seed),
+            "renderer": renderer, "width": c.width_px, "height": c.height_px,
+            "baseline_m": c.baseline_m, "depth_scale": cfg.output.depth_scale,
+            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
+
+
+def check_compatible(root: Path, cfg, seed: int, renderer: str) -> dict | None:
+    """The existing ``dataset_info.json`` of ``root`` (None if new); raise if from another run."""
+    path = Path(root) / L.DATASET_FILES["dataset_info"]
+    if not path.exists():
+        return None
+    info = load_json(path)
+    problems = []
+    if info.get("format") != L.FORMAT or info.get("format_version") != L.FORMAT_VERSION:
+        problems.append(f"format {info.get('format')} v{info.get('format_version')}")
+    if info.get("config_sha256") != cfg.sha256():
+        old = info.get("config", {})
+        diff = [f"{s}.{k}" for s, sec in cfg.to_dict().items() for k, v in sec.items()
+                if old.get(s, {}).get(k) != v]
+        problems.append("a different config" + (f" ({', '.join(diff)} differ)" if diff else ""))
+    if info.get("seed") != int(seed):
+        problems.append(f"seed {info.get('seed')} (this run: {seed})")
+    if info.get("renderer") != renderer:
+        problems.append(f"renderer {info.get('renderer')} (this run: {renderer})")
+    if problems:
+        raise DatasetMismatchError(
+            f"{root}: holds a dataset of another run: {'; '.join(problems)}. "
+            "Use a new --out folder, or the same config, seed and renderer to resume it.")
+    return info
+
+
+def write_dataset_files(root: Path, cfg, seed: int, renderer: str, catalogue: Catalogue,
+                        splits: Mapping[int, str] | None = None) -> None:
+    """Write the dataset-level files (idempotent: existing models are kept)."""
+    root = Path(root)
+    if check_compatible(root, cfg, seed, renderer) is None:
+        save_json(root / L.DATASET_FILES["dataset_info"], dataset_info_record(cfg, seed, renderer))
+    c, ds = cfg.camera, cfg.output.depth_scale
+    save_json(root / L.DATASET_FILES["camera"],
+              {"fx": c.fx_px, "fy": c.fy_px, "cx": c.cx_px, "cy": c.cy_px,
+               "width": c.width_px, "height": c.height_px, "depth_scale": ds})
+    b_mm = c.baseline_m * 1000.0
+    save_json(root / L.DATASET_FILES["camera_stereo"],
+              {"baseline_mm": b_mm, "R_right_from_left": [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0],
+               "t_right_from_left_mm": [-b_mm, 0.0, 0.0], "rectified": True})
+    cats = catalogue.categories()
+    save_json(root / L.DATASET_FILES["categories"],
+              [{"id": i + 1, "name": n, "subset": None} for i, n in enumerate(cats)])
+    objects, models_info = {}, {}
+    for key in catalogue.keys():
+        obj_id = catalogue.obj_id(key)
+        asset = catalogue.load(key)
+        write_model(root, obj_id, asset)
+        objects[str(obj_id)] = {
+            "category": key.category, "instance": key.instance, "source": key.source,
+            "source_path": asset.source_path, "split": (splits or {}).get(obj_id, "train"),
+            "sphere_radius_mm": asset.sphere_radius_m * 1000.0,
+            "size_mm": [float(x) * 1000.0 for x in asset.size_m], "watertight": bool(asset.watertight)}
+        models_info[str(obj_id)] = model_info_record(asset)
+    save_json(root / L.DATASET_FILES["objects"], objects)
+    save_json(root / L.DATASET_FILES["models_info"], models_info)
+
+
+def write_model(root: Path, obj_id: int, asset: ObjectAsset) -> Path:
+    """``models/obj_OBJID.ply`` in mm with the origin at the AABB centre (skipped if present)."""
+    path = Path(root) / L.MODEL_TPL.format(obj_id=obj_id)
+    if path.is_file() and path.stat().st_size > 0:
+        return path
+    m = asset.mesh
+    colors = None
+    if getattr(m.visual, "kind", None) == "vertex":
+        colors = np.asarray(m.visual.vertex_colors)[:, :3]
+    save_ply_mm(path, np.asarray(m.vertices) * 1000.0, m.faces, colors, m.vertex_normals)
+    return path
+
+
+class SceneWriter:
+    """Writes one scene folder atomically.
+
+    Use as a context manager: files go to a temporary folder; :meth:`finish` writes the JSON
+    files and ``_DONE``, then renames the folder into place. Leaving the block without
+    :meth:`finish` (an error, an interrupt) removes the temporary folder.
+    """
+
+    def __init__(self, root: Path, split: str, scene_id: int, *, depth_scale: float,
+                 png_compression: int = 3, io_threads: int = 2):
+        self.root, self.split, self.scene_id = Path(root), split, scene_id
+        self.depth_scale, self.compression = depth_scale, png_compression
+        self.final = L.scene_dir(self.root, split, scene_id)
+        self.tmp = L.temp_scene_dir(self.root, split, scene_id, f"{socket.gethostname()}-{os.getpid()}")
+        self._pool = ThreadPoolExecutor(max_workers=io_threads)  # PNG encoding releases the GIL
+        self._pending = []
+        self._json: dict[str, dict] = {}
+
+    def __enter__(self) -> "SceneWriter":
+        for old in L.temp_scene_dirs(self.root, self.split, self.scene_id):
+            shutil.rmtree(old, ignore_errors=True)  # a scene belongs to one shard: ours
+        if self.final.exists():
+            shutil.rmtree(self.final)  # present but not done: an incomplete scene
+        try:
+            self.tmp.mkdir(parents=True)
+        except OSError as e:
+            raise WriteError(e.errno, f"{self.tmp}: cannot create scene folder ({e.strerror})") from None
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        if self.tmp.exists():
+            shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def _submit(self, fn, *args) -> None:
+        self._pending.append(self._pool.submit(fn, *args))
+
+    def write_frame(self, scene, im_id: int, rgb_left: np.ndarray, rgb_right: np.ndarray, frame_gt,
+                    assets: Mapping[int, ObjectAsset]) -> None:
+        """Queue the images of frame ``im_id`` and record its annotations.
+
+        rgb_left, rgb_right : (H, W, 3) uint8 sRGB. frame_gt : FrameGroundTruth (left, right).
+        """
+        for view, rgb, gt in (("left", rgb_left, frame_gt.left), ("right", rgb_right, frame_gt.right)):
+            sfx = L.suffix(view)
+            self._submit(save_png, self.tmp / L.RGB_TPL.format(sfx=sfx, im_id=im_id), rgb, self.compression)
+            self._submit(save_depth, self.tmp / L.DEPTH_TPL.format(sfx=sfx, im_id=im_id), gt.depth_m,
+                         self.depth_scale, self.compression)
+            for gt_id in range(len(scene.objects)):
+                self._submit(save_png, self.tmp / L.MASK_TPL.format(sfx=sfx, im_id=im_id, gt_id=gt_id),
+                             gt.amodal_masks[gt_id].astype(np.uint8) * 255, self.compression)
+                self._submit(save_png, self.tmp / L.MASK_VISIB_TPL.format(sfx=sfx, im_id=im_id, gt_id=gt_id),
+                             gt.visible_masks[gt_id].astype(np.uint8) * 255, self.compression)
+            k = str(im_id)
+            self._json.setdefault(f"scene_camera{sfx}", {})[k] = camera_record(scene, im_id, view, self.depth_scale)
+            self._json.setdefault(f"scene_gt{sfx}", {})[k] = gt_records(scene, im_id, view)
+            self._json.setdefault(f"scene_gt_info{sfx}", {})[k] = gt_info_records(gt)
+        self._json.setdefault("scene_gt_lvs6d", {})[str(im_id)] = lvs6d_records(
+            scene, im_id, assets, frame_gt.left.visib_fract, frame_gt.right.visib_fract)
+        self._drain(block=False)
+
+    def _drain(self, block: bool) -> None:
+        keep = []
+        for f in self._pending:
+            if block or f.done():
+                f.result()  # re-raises a WriteError
+            else:
+                keep.append(f)
+        self._pending = keep
+
+    def finish(self, scene, timings: Mapping[str, float]) -> Path:
+        """Write the JSON files and ``_DONE``, rename into place; returns the scene folder."""
+        self._drain(block=True)
+        for name, content in self._json.items():
+            save_json(self.tmp / f"{name}.json", content)
+        save_json(self.tmp / L.SCENE_INFO, scene_info_record(scene, timings))
+        done = self.tmp / L.DONE_FILE
+        try:
+            done.write_text("")
+            os.replace(self.tmp, self.final)
+        except OSError as e:
+            raise WriteError(e.errno, f"{self.final}: cannot finish scene ({e.strerror})") from None
+        return self.final

@@ -1,0 +1,110 @@
+"""A render run: sample each scene, render both views, compute ground truth, write.
+
+Scene ``i`` is a pure function of (config, run seed, i): its random streams come from the
+run seed and the index alone, so the same scene comes out whatever order, shard or worker
+renders it, and a rerun over a folder skips done scenes and reproduces the rest exactly.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from lvs6d.catalogue.base import Catalogue
+from lvs6d.dataset import layout as L
+from lvs6d.dataset.writer import SceneWriter, write_dataset_files
+
+
+@dataclass
+class RunReport:
+    """What a run did."""
+
+    done: list[int] = field(default_factory=list)       # scenes written by this run
+    skipped: list[int] = field(default_factory=list)    # already complete
+    pairs: int = 0
+    seconds: float = 0.0
+    stage_s: dict = field(default_factory=dict)         # summed per-stage timings
+
+
+def shard_indices(n_scenes: int, shard: tuple[int, int] = (0, 1)) -> list[int]:
+    """Scene indices of shard ``(I, N)``: those congruent to I mod N."""
+    i, n = shard
+    if not (n >= 1 and 0 <= i < n):
+        raise ValueError(f"--shard: expected I/N with 0 <= I < N, got {i}/{n}")
+    return [s for s in range(n_scenes) if s % n == i]
+
+
+def render_scene(root: Path, cfg, seed: int, scene_index: int, catalogue: Catalogue, renderer,
+                 compute_frame_gt: Callable, on_pair: Callable[[], None] | None = None) -> dict:
+    """Sample, render and write scene ``scene_index``; returns its per-stage timings (s)."""
+    from lvs6d.scene.sampler import sample_scene
+
+    t = {"sampling": 0.0, "rgb": 0.0, "ground_truth": 0.0, "writing": 0.0}
+    t0 = time.perf_counter()
+    scene = sample_scene(cfg, catalogue, seed, scene_index)
+    assets = {o.obj_id: catalogue.load(o.key) for o in scene.objects}
+    t["sampling"] = time.perf_counter() - t0
+    with SceneWriter(root, cfg.output.split, scene_index, depth_scale=cfg.output.depth_scale,
+                     png_compression=cfg.output.png_compression) as w:
+        for im_id in range(len(scene.frames)):
+            a = time.perf_counter()
+            rgb = renderer.render_pair(scene, im_id, assets)
+            b = time.perf_counter()
+            gt = compute_frame_gt(scene, im_id, assets)
+            c = time.perf_counter()
+            w.write_frame(scene, im_id, rgb.left, rgb.right, gt, assets)
+            d = time.perf_counter()
+            t["rgb"] += b - a
+            t["ground_truth"] += c - b
+            t["writing"] += d - c
+            if on_pair:
+                on_pair()
+        a = time.perf_counter()
+        timings = dict(t, total=time.perf_counter() - t0)
+        w.finish(scene, timings)
+        t["writing"] += time.perf_counter() - a
+    t["total"] = time.perf_counter() - t0
+    return t
+
+
+def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[int, int] = (0, 1),
+                   renderer=None, catalogue: Catalogue | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> RunReport:
+    """Render the scenes of one shard of a run into ``root`` (resuming where it stopped).
+
+    progress(pairs_done, pairs_total) is called after every stereo pair.
+    """
+    from lvs6d.catalogue import build_catalogue
+    from lvs6d.render import build_ground_truth, build_renderer
+
+    root = Path(root)
+    catalogue = catalogue or build_catalogue(cfg.objects)
+    own = renderer is None
+    renderer = renderer or build_renderer(cfg.render, cfg.camera)
+    try:
+        write_dataset_files(root, cfg, seed, renderer.name, catalogue)
+        todo = [i for i in shard_indices(n_scenes, shard)]
+        report = RunReport()
+        report.skipped = [i for i in todo if L.is_done(root, cfg.output.split, i)]
+        todo = [i for i in todo if i not in set(report.skipped)]
+        total = len(todo) * cfg.scene.frames_per_scene
+        gt_fn = build_ground_truth(cfg.camera)
+        t0 = time.perf_counter()
+
+        def on_pair():
+            report.pairs += 1
+            if progress:
+                progress(report.pairs, total)
+
+        for i in todo:
+            t = render_scene(root, cfg, seed, i, catalogue, renderer, gt_fn, on_pair)
+            for k, v in t.items():
+                report.stage_s[k] = report.stage_s.get(k, 0.0) + v
+            report.done.append(i)
+        report.seconds = time.perf_counter() - t0
+        return report
+    finally:
+        if own:
+            renderer.close()

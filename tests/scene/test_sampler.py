@@ -1,0 +1,128 @@
+"""Scene sampling: objects rest on the table without interpenetration, cameras as configured,
+and a scene depends on (run seed, scene index) only."""
+
+import itertools
+
+import manifold3d
+import numpy as np
+import pytest
+
+from lvs6d.catalogue import build_catalogue
+from lvs6d.config import build_config
+from lvs6d.scene.io import load_scene, save_scene, scene_to_json
+from lvs6d.scene.rig import fraction_in_view
+from lvs6d.scene.sampler import sample_scene
+from lvs6d.scene.transforms import transform_points
+
+N_SCENES = 4
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return build_config(None, {"objects": {"instances_per_category": 2},
+                               "scene": {"objects_min": 6, "objects_max": 10}})
+
+
+@pytest.fixture(scope="module")
+def catalogue(cfg):
+    return build_catalogue(cfg.objects)
+
+
+@pytest.fixture(scope="module")
+def scenes(cfg, catalogue):
+    return [sample_scene(cfg, catalogue, 7, i) for i in range(N_SCENES)]
+
+
+def _world_vertices(catalogue, o):
+    return transform_points(o.T_world_from_obj, catalogue.load(o.key).mesh.vertices)
+
+
+def _manifold(catalogue, o):
+    m = catalogue.load(o.key).mesh
+    v = _world_vertices(catalogue, o).astype(np.float32)
+    return manifold3d.Manifold(manifold3d.Mesh(vert_properties=v, tri_verts=m.faces.astype(np.uint32)))
+
+
+def test_object_count_in_range(scenes, cfg):
+    for s in scenes:
+        assert len(s.objects) + s.dropped >= cfg.scene.objects_min
+        assert len(s.objects) + s.dropped <= cfg.scene.objects_max
+        assert len(s.objects) >= 3
+
+
+def test_objects_rest_on_table(scenes, catalogue):
+    for s in scenes:
+        half = np.asarray(s.table.size_xy_m) / 2
+        for o in s.objects:
+            v = _world_vertices(catalogue, o)
+            # Lowest point on the table plane within 1 mm, and nothing sunk into it.
+            assert abs(v[:, 2].min()) < 1e-3, (s.scene_index, o.key, v[:, 2].min())
+            assert v[:, 2].min() > -1e-6
+            assert np.all(np.abs(v[:, :2]) <= half + 1e-9), "object hangs over the table edge"
+
+
+def test_resting_pose_is_statically_stable(scenes, catalogue):
+    # The centre of mass projects inside the support polygon (vertices touching the table).
+    from shapely.geometry import MultiPoint, Point
+    for s in scenes:
+        for o in s.objects:
+            mesh = catalogue.load(o.key).mesh
+            v = _world_vertices(catalogue, o)
+            com = transform_points(o.T_world_from_obj, mesh.center_mass[None])[0]
+            contact = v[v[:, 2] < v[:, 2].min() + 1.5e-3, :2]
+            support = MultiPoint([tuple(p) for p in contact]).convex_hull.buffer(1e-3)
+            assert support.contains(Point(com[:2])), (o.key, com)
+
+
+def test_no_two_objects_intersect(scenes, catalogue):
+    for s in scenes:
+        solids = [_manifold(catalogue, o) for o in s.objects]
+        for (i, a), (j, b) in itertools.combinations(enumerate(solids), 2):
+            vol = (a ^ b).volume()
+            assert vol < 1e-9, f"scene {s.scene_index}: objects {i} and {j} overlap by {vol * 1e6:.3f} cm^3"
+
+
+def test_right_camera_is_left_moved_along_its_x(scenes):
+    for s in scenes:
+        for f in s.frames:
+            L, R = f.T_world_from_cam(s.rig, "left"), f.T_world_from_cam(s.rig, "right")
+            np.testing.assert_allclose(R[:3, :3], L[:3, :3], atol=1e-12)
+            np.testing.assert_allclose(R[:3, 3] - L[:3, 3], 0.13 * L[:3, 0], atol=1e-12)
+            assert abs(np.linalg.norm(R[:3, 3] - L[:3, 3]) - 0.13) < 1e-12
+
+
+def test_cameras_within_configured_ranges(scenes, cfg):
+    lo, hi = np.deg2rad(cfg.camera.elevation_deg)
+    for s in scenes:
+        centres = np.array([o.T_world_from_obj[:3, 3] for o in s.objects])
+        for f in s.frames:
+            T = f.T_world_from_left
+            R = T[:3, :3]
+            np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+            assert np.linalg.det(R) > 0
+            forward = R[:, 2]
+            elevation = np.arcsin(-forward[2])
+            assert lo - 1e-9 <= elevation <= hi + 1e-9
+            mid = T[:3, 3] + R[:, 0] * s.rig.baseline_m / 2
+            # Distance to the group is the sampled distance up to the look-at jitter.
+            d = np.linalg.norm(mid - centres.mean(0))
+            assert cfg.camera.distance_m[0] - 0.2 < d < cfg.camera.distance_m[1] + 0.2
+            assert mid[2] > 0.2, "the rig is above the table"
+            assert fraction_in_view(s.rig, T, centres) >= 0.75
+
+
+def test_same_seed_same_bytes_and_order_free(cfg, catalogue, scenes, tmp_path):
+    again = sample_scene(cfg, catalogue, 7, 2)
+    assert scene_to_json(again) == scene_to_json(scenes[2])
+    assert scene_to_json(sample_scene(cfg, catalogue, 8, 2)) != scene_to_json(scenes[2])
+    assert scene_to_json(scenes[1]) != scene_to_json(scenes[2])
+    p = save_scene(tmp_path / "s.json", scenes[2])
+    assert scene_to_json(load_scene(p)) == scene_to_json(scenes[2])
+
+
+def test_frames_do_not_move_objects(cfg, catalogue, scenes):
+    from dataclasses import replace
+    more = replace(cfg, scene=replace(cfg.scene, frames_per_scene=cfg.scene.frames_per_scene + 3))
+    s = sample_scene(more, catalogue, 7, 1)
+    assert [o.to_dict() for o in s.objects] == [o.to_dict() for o in scenes[1].objects]
+    assert len(s.frames) == len(scenes[1].frames) + 3
