@@ -77,12 +77,14 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
     progress(pairs_done, pairs_total) is called after every stereo pair.
     """
     from lvs6d.catalogue import build_catalogue
-    from lvs6d.render import build_ground_truth, build_renderer
+    from lvs6d.render import build_renderer
+    from lvs6d.render.groundtruth import build_groundtruth_pass
 
     root = Path(root)
     catalogue = catalogue or build_catalogue(cfg.objects)
     own = renderer is None
     renderer = renderer or build_renderer(cfg.render, cfg.camera)
+    gt_pass = build_groundtruth_pass(cfg.render, cfg.camera)
     try:
         write_dataset_files(root, cfg, seed, renderer.name, catalogue)
         todo = [i for i in shard_indices(n_scenes, shard)]
@@ -90,7 +92,6 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
         report.skipped = [i for i in todo if L.is_done(root, cfg.output.split, i)]
         todo = [i for i in todo if i not in set(report.skipped)]
         total = len(todo) * cfg.scene.frames_per_scene
-        gt_fn = build_ground_truth(cfg.camera)
         t0 = time.perf_counter()
 
         def on_pair():
@@ -99,12 +100,13 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
                 progress(report.pairs, total)
 
         for i in todo:
-            t = render_scene(root, cfg, seed, i, catalogue, renderer, gt_fn, on_pair)
+            t = render_scene(root, cfg, seed, i, catalogue, renderer, gt_pass.frame, on_pair)
             for k, v in t.items():
                 report.stage_s[k] = report.stage_s.get(k, 0.0) + v
             report.done.append(i)
         report.seconds = time.perf_counter() - t0
         return report
     finally:
+        gt_pass.close()
         if own:
             renderer.close()

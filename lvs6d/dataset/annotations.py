@@ -44,15 +44,7 @@ def gt_records(scene: Scene, frame_index: int, view: str) -> list[dict]:
 
 def gt_info_records(view_gt) -> list[dict]:
     """``scene_gt_info.json`` entries from a :class:`~lvs6d.render.groundtruth.ViewGroundTruth`."""
-    out = []
-    for i in range(len(view_gt.px_count_all)):
-        out.append({"bbox_obj": [int(x) for x in view_gt.bbox_obj[i]],
-                    "bbox_visib": [int(x) for x in view_gt.bbox_visib[i]],
-                    "px_count_all": int(view_gt.px_count_all[i]),
-                    "px_count_valid": int(view_gt.px_count_valid[i]),
-                    "px_count_visib": int(view_gt.px_count_visib[i]),
-                    "visib_fract": float(view_gt.visib_fract[i])})
-    return out
+    return [g.to_bop() for g in view_gt.gt_info]
 
 
 def lvs6d_records(scene: Scene, frame_index: int, assets: Mapping[int, ObjectAsset],

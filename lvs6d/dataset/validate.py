@@ -49,10 +49,11 @@ def _close(a, b, tol) -> bool:
 
 
 def _bbox(mask: np.ndarray) -> list[int]:
+    """BOP's calc_2d_bbox of a mask: [x, y, w, h] with w = x_max - x_min (pixel indices)."""
     ys, xs = np.nonzero(mask)
     if len(xs) == 0:
         return [-1, -1, -1, -1]
-    return [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)]
+    return [int(xs.min()), int(ys.min()), int(xs.max() - xs.min()), int(ys.max() - ys.min())]
 
 
 def _dilate(mask: np.ndarray) -> np.ndarray:
@@ -214,9 +215,15 @@ def check_image(sdir, im_id, view, cam, gts, infos, depth_scale, models, rep) ->
             continue
         if np.any(mv & ~m):
             rep.error(f"{where}: visible mask {gt_id} leaves its amodal mask ({int((mv & ~m).sum())} px)")
-        if int(m.sum()) != gi["px_count_all"] or int(mv.sum()) != gi["px_count_visib"]:
-            rep.error(f"{where}: mask {gt_id} areas ({int(m.sum())}, {int(mv.sum())}) differ from "
-                      f"gt_info px_count_all/px_count_visib ({gi['px_count_all']}, {gi['px_count_visib']})")
+        # BOP counts px_count_all on an enlarged canvas (truncated parts included); the in-image
+        # silhouette is px_count_valid here, as synthetic depth is defined under every object.
+        x, y, bw, bh = gi["bbox_obj"]
+        in_image = x >= 0 and y >= 0 and x + bw < w and y + bh < h
+        if (int(m.sum()) != gi["px_count_valid"] or int(mv.sum()) != gi["px_count_visib"]
+                or int(m.sum()) > gi["px_count_all"] or (in_image and int(m.sum()) != gi["px_count_all"])):
+            rep.error(f"{where}: mask {gt_id} areas (amodal {int(m.sum())}, visible {int(mv.sum())}) differ "
+                      f"from gt_info (px_count_all {gi['px_count_all']}, px_count_valid {gi['px_count_valid']}, "
+                      f"px_count_visib {gi['px_count_visib']})")
         if _bbox(mv) != list(gi["bbox_visib"]):
             rep.error(f"{where}: bbox_visib {gi['bbox_visib']} differs from the visible mask's {_bbox(mv)}")
         if np.any(mv & (depth <= 0)):

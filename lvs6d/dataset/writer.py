@@ -167,7 +167,8 @@ class SceneWriter:
             self._json.setdefault(f"scene_gt{sfx}", {})[k] = gt_records(scene, im_id, view)
             self._json.setdefault(f"scene_gt_info{sfx}", {})[k] = gt_info_records(gt)
         self._json.setdefault("scene_gt_lvs6d", {})[str(im_id)] = lvs6d_records(
-            scene, im_id, assets, frame_gt.left.visib_fract, frame_gt.right.visib_fract)
+            scene, im_id, assets, [g.visib_fract for g in frame_gt.left.gt_info],
+            [g.visib_fract for g in frame_gt.right.gt_info])
         self._drain(block=False)
 
     def _drain(self, block: bool) -> None:

@@ -1,0 +1,145 @@
+"""The embedded procedural sky/studio environment: background pixels and ambient light.
+
+A procedural :class:`~lvs6d.scene.data.Environment` is a function of the world direction d
+(unit, z up) only:
+
+- above the horizon (d_z >= 0): ``horizon_rgb`` blending into ``zenith_rgb`` as sqrt(d_z);
+- below: ``horizon_rgb`` blending into ``ground_rgb`` within about 5 degrees of the horizon;
+- plus a soft sun disc (radius :data:`SUN_RADIUS_DEG`) and a glow around ``sun_direction``;
+- everything times ``strength``.
+
+The environment's colours are 0..1 sRGB; radiance is returned in linear RGB. Renderers show it
+where no surface is drawn (the environment is never a surface: ground-truth depth stays 0
+there) and rasterisers use :func:`ambient_rgb` as their ambient term.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lvs6d.render.color import srgb_to_linear
+from lvs6d.scene.data import Environment, Intrinsics
+
+SUN_RADIUS_DEG = 0.6        # a little larger than the real sun (0.27 deg), so it reads as a disc
+SUN_EDGE_DEG = 0.25         # width of the disc's soft edge
+SUN_DISC_GAIN = 30.0        # disc radiance / sun_rgb (saturates 8-bit images, as the sun does)
+SUN_GLOW_GAIN = 0.6         # peak of the glow around the disc / sun_rgb
+SUN_GLOW_DEG = 8.0          # std. dev. of the glow
+GROUND_BLEND = 0.08         # d_z below the horizon where the ground colour is reached (~5 deg)
+
+
+def _check_procedural(env: Environment) -> None:
+    if env.kind != "procedural":
+        raise NotImplementedError(f"environment kind {env.kind!r} is not supported by the "
+                                  f"rasteriser backends yet (only 'procedural')")
+
+
+def _sky_from_elevation(env: Environment, sin_elev: np.ndarray) -> np.ndarray:
+    """(..., 3) float32 linear sky without the sun, from (...,) float32 d_z = sin(elevation)."""
+    zen, hor, gnd = (srgb_to_linear(c) for c in (env.zenith_rgb, env.horizon_rgb, env.ground_rgb))
+    sin_elev = np.asarray(sin_elev, dtype=np.float32)
+    up = np.sqrt(np.clip(sin_elev, 0.0, 1.0))                            # 0 at/below horizon
+    down = np.clip(sin_elev * np.float32(-1.0 / GROUND_BLEND), 0.0, 1.0)  # 0 at/above horizon
+    down = down * down * (3.0 - 2.0 * down)                               # smoothstep
+    # At most one of (up, down) is nonzero, so one blend formula covers both hemispheres.
+    out = np.multiply.outer(up, zen - hor)
+    out += np.multiply.outer(down, gnd - hor)
+    out += hor
+    return out
+def _sun(env: Environment, cos_angle: np.ndarray) -> np.ndarray:
+    """(..., 3) float32 linear sun disc + glow from (...,) cosine of the angle to the sun."""
+    theta2 = np.maximum(2.0 * (1.0 - cos_angle), 0.0)                       # ~ angle^2, rad^2
+    r0 = np.deg2rad(SUN_RADIUS_DEG - SUN_EDGE_DEG)
+    r1 = np.deg2rad(SUN_RADIUS_DEG)
+    disc = np.clip((r1 * r1 - theta2) / (r1 * r1 - r0 * r0), 0.0, 1.0)
+    glow = np.exp(-theta2 / (2.0 * np.deg2rad(SUN_GLOW_DEG) ** 2))
+    w = (SUN_DISC_GAIN * disc + SUN_GLOW_GAIN * glow).astype(np.float32)
+    return w[..., None] * srgb_to_linear(env.sun_rgb)
+
+
+def radiance(env: Environment, directions_world: np.ndarray, *, sun: bool = True) -> np.ndarray:
+    """Environment radiance seen along world directions.
+
+    Parameters
+    ----------
+    env : Environment
+        ``kind == "procedural"``.
+    directions_world : (..., 3) float
+        Unit directions in the world frame (z up), from the scene outwards.
+    sun : bool
+        Include the sun disc and glow.
+
+    Returns
+    -------
+    (..., 3) float32
+        Linear RGB radiance.
+    """
+    _check_procedural(env)
+    d = np.asarray(directions_world, dtype=np.float32)
+    out = _sky_from_elevation(env, d[..., 2])
+    if sun:
+        s = np.asarray(env.sun_direction, dtype=np.float32)
+        out = out + _sun(env, d @ (s / np.linalg.norm(s)))
+    return out * np.float32(env.strength)
+
+
+def background_image(env: Environment, T_world_from_cam: np.ndarray,
+                     intrinsics: Intrinsics) -> np.ndarray:
+    """The environment as seen through a camera, one ray per pixel centre.
+
+    Parameters
+    ----------
+    env : Environment
+        ``kind == "procedural"``.
+    T_world_from_cam : (4, 4) float64
+        Camera pose, OpenCV camera frame -> world, metres.
+    intrinsics : Intrinsics
+        Pixel (i, j) has its centre at (u, v) = (i, j).
+
+    Returns
+    -------
+    (H, W, 3) float32
+        Linear RGB radiance.
+    """
+    _check_procedural(env)
+    K = intrinsics
+    R = np.asarray(T_world_from_cam, dtype=np.float64)[:3, :3]
+    x = ((np.arange(K.width_px) - K.cx) / K.fx).astype(np.float32)[None, :]   # (1, W)
+    y = ((np.arange(K.height_px) - K.cy) / K.fy).astype(np.float32)[:, None]  # (H, 1)
+    inv_norm = 1.0 / np.sqrt(x * x + y * y + 1.0)                           # (H, W)
+    # Only two components of the world ray are needed: its z, and its cosine to the sun.
+    # Both are linear in the camera ray (x, y, 1), so no (H, W, 3) array is formed.
+    rz = R[2].astype(np.float32)
+    sin_elev = (rz[0] * x + rz[1] * y + rz[2]) * inv_norm                   # (H, W)
+    out = _sky_from_elevation(env, sin_elev)
+    s = np.asarray(env.sun_direction, dtype=np.float64)
+    s_cam = (R.T @ (s / np.linalg.norm(s))).astype(np.float32)               # sun in the camera
+    cos_sun = (s_cam[0] * x + s_cam[1] * y + s_cam[2]) * inv_norm
+    if np.any(cos_sun > np.cos(np.deg2rad(5 * SUN_GLOW_DEG))):               # skip when far away
+        out += _sun(env, cos_sun)
+    out *= np.float32(env.strength)
+    return out
+
+
+def _fibonacci_sphere(n: int) -> np.ndarray:
+    """(n, 3) float64 nearly uniform unit directions."""
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    phi = np.pi * (1.0 + 5.0 ** 0.5) * i
+    r = np.sqrt(1.0 - z * z)
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def ambient_rgb(env: Environment, n_directions: int = 1024) -> np.ndarray:
+    """Ambient light for rasterisers: the environment's mean radiance over all directions.
+
+    The sun is left out (backends add it as a directional light). A diffuse surface lit by a
+    uniform environment of radiance L reflects albedo * L, which is how rasterisers (pyrender:
+    ``base_color * ambient_light``) apply it.
+
+    Returns
+    -------
+    (3,) float64
+        Linear RGB.
+    """
+    return radiance(env, _fibonacci_sphere(n_directions), sun=False).mean(axis=0).astype(np.float64)

@@ -1,0 +1,112 @@
+"""The procedural environment: background pixels and ambient light (no GL needed)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from lvs6d.render.color import linear_to_srgb, linear_to_srgb_uint8, srgb_to_linear
+from lvs6d.render.environment import ambient_rgb, background_image, radiance
+from lvs6d.scene.data import Environment, Intrinsics
+from lvs6d.scene.transforms import look_at_opencv
+
+ZEN, HOR, GND = (0.2, 0.4, 0.9), (0.9, 0.85, 0.8), (0.3, 0.2, 0.1)
+
+
+def _env(sun=(0.0, 0.6, 0.8), strength=1.0, kind="procedural"):
+    s = np.asarray(sun) / np.linalg.norm(sun)
+    return Environment(kind, ZEN, HOR, GND, tuple(s), (1.0, 0.9, 0.8), strength=strength)
+
+
+def _look(direction, up=(0.0, 0.0, 1.0)):
+    return look_at_opencv(np.zeros(3), np.asarray(direction, float), up_world=np.asarray(up, float))
+
+
+INTR = Intrinsics(64, 48, 40.0, 40.0, 31.5, 23.5)
+
+
+def test_shape_dtype_and_finite():
+    img = background_image(_env(), _look((1.0, 0.0, 0.0)), INTR)
+    assert img.shape == (48, 64, 3) and img.dtype == np.float32
+    assert np.isfinite(img).all() and (img >= 0).all()
+
+
+def test_zenith_horizon_and_ground_colours():
+    env = _env(sun=(0.0, -0.6, 0.8))      # sun behind the cameras below
+    up = background_image(env, _look((0.0, 0.0, 1.0), up=(0.0, 1.0, 0.0)), INTR)
+    down = background_image(env, _look((0.0, 0.0, -1.0), up=(0.0, 1.0, 0.0)), INTR)
+    level = background_image(env, _look((1.0, 0.0, 0.0)), INTR)
+    c = (INTR.height_px // 2, INTR.width_px // 2)
+    assert np.allclose(up[c], srgb_to_linear(ZEN), atol=0.02)
+    assert np.allclose(down[c], srgb_to_linear(GND), atol=1e-6)
+    # Optical axis on the horizon; rows above blend to the zenith, rows below to the ground.
+    assert np.allclose(radiance(env, np.array([1.0, 0.0, 0.0]), sun=False), srgb_to_linear(HOR))
+    row_above, row_below = level[int(np.floor(INTR.cy))], level[int(np.ceil(INTR.cy))]
+    assert np.abs(row_above - srgb_to_linear(HOR)).max() < 0.1
+    assert np.abs(row_below - srgb_to_linear(HOR)).max() < 0.1
+    assert level[0, 32, 2] > level[int(INTR.cy), 32, 2]     # bluer upwards
+    assert np.allclose(level[-1, 32], srgb_to_linear(GND), atol=1e-6)
+
+
+def test_sun_disc_is_bright_and_centred_where_the_sun_projects():
+    sun = np.array([0.3, 0.5, 0.6])
+    sun /= np.linalg.norm(sun)
+    intr = Intrinsics(64, 48, 1437.0, 1437.0, 31.5, 23.5)   # the dataset's focal length
+    img = background_image(_env(sun=sun), _look(sun), intr)
+    lum = img.sum(axis=2)
+    disc = lum > 10 * np.median(lum)
+    ys, xs = np.nonzero(disc)
+    assert len(xs) > 100                                     # radius ~15 px at fx = 1437
+    assert abs(xs.mean() - intr.cx) < 0.5 and abs(ys.mean() - intr.cy) < 0.5
+
+
+def test_fast_path_matches_per_ray_radiance():
+    T = _look((0.4, 0.7, 0.25))
+    env = _env(sun=(0.4, 0.7, 0.3))
+    img = background_image(env, T, INTR)
+    u, v = np.meshgrid(np.arange(INTR.width_px), np.arange(INTR.height_px))
+    d = np.stack([(u - INTR.cx) / INTR.fx, (v - INTR.cy) / INTR.fy, np.ones(u.shape)], -1)
+    d = d @ T[:3, :3].T
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    assert np.allclose(img, radiance(env, d), rtol=1e-4, atol=1e-4)
+
+
+def test_strength_scales_linearly():
+    T = _look((1.0, 0.2, 0.1))
+    a = background_image(_env(strength=1.0), T, INTR)
+    b = background_image(_env(strength=2.5), T, INTR)
+    assert np.allclose(b, 2.5 * a, rtol=1e-5, atol=1e-6)
+
+
+def test_ambient_is_a_mean_of_the_sky_colours_without_the_sun():
+    amb = ambient_rgb(_env())
+    cols = np.stack([srgb_to_linear(c) for c in (ZEN, HOR, GND)])
+    assert amb.shape == (3,)
+    assert (amb >= cols.min(axis=0) - 1e-6).all() and (amb <= cols.max(axis=0) + 1e-6).all()
+    assert np.allclose(ambient_rgb(_env(strength=2.0)), 2 * amb)
+    uniform = Environment("procedural", (0.5,) * 3, (0.5,) * 3, (0.5,) * 3, (0, 0, 1), (1, 1, 1))
+    assert np.allclose(ambient_rgb(uniform), srgb_to_linear((0.5,) * 3), atol=1e-6)
+
+
+def test_hdri_is_refused_clearly():
+    with pytest.raises(NotImplementedError, match="procedural"):
+        background_image(_env(kind="hdri"), _look((1, 0, 0)), INTR)
+
+
+def test_full_resolution_is_fast():
+    intr = Intrinsics(1920, 1200, 1437.195, 1437.195, 955.626, 592.371)
+    T = _look((0.3, 0.6, 0.5))
+    background_image(_env(), T, intr)
+    t0 = time.perf_counter()
+    img = background_image(_env(), T, intr)
+    assert img.shape == (1200, 1920, 3)
+    assert time.perf_counter() - t0 < 1.0     # ~0.05-0.1 s on 2 shared cores
+
+
+def test_srgb_round_trip_and_fast_encoder():
+    x = np.linspace(0, 1, 1001, dtype=np.float32)
+    assert np.allclose(srgb_to_linear(linear_to_srgb(x)), x, atol=1e-5)
+    ref = (linear_to_srgb(x) * 255 + 0.5).astype(np.uint8)
+    assert np.abs(linear_to_srgb_uint8(x).astype(int) - ref).max() <= 1
