@@ -52,19 +52,21 @@ def box(size_m: Sequence[float]) -> Solid:
     return Solid.cube(tuple(float(s) for s in size_m), True)
 
 
-def rounded_box(size_m: Sequence[float], radius_m: float, *, segments: int = 12) -> Solid:
-    """Box centred at the origin with all edges rounded by ``radius_m``.
+def _sphere_points(radius_m: float, segments: int) -> np.ndarray:
+    """(N, 3) float vertices of a geodesic sphere about the origin."""
+    return np.array(Solid.sphere(float(radius_m), int(segments)).to_mesh64().vert_properties)[:, :3]
 
-    Built as the hull of eight corner spheres, so it is convex and watertight. ``radius_m``
-    is clipped to just under half the smallest side.
+
+def rounded_box(size_m: Sequence[float], radius_m: float, *, segments: int = 12) -> Solid:
+    """Box centred at the origin, edges rounded by ``radius_m`` (clipped below half a side).
+
+    The hull of eight corner spheres, so it is convex and watertight.
     """
     size = np.asarray(size_m, dtype=np.float64)
     r = float(min(radius_m, 0.499 * size.min()))
-    half = size / 2.0 - r
-    ball = np.asarray(Solid.sphere(r, int(segments)).to_mesh64().vert_properties)[:, :3]
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    pts = (corners[:, None, :] * half[None, None, :] + ball[None, :, :]).reshape(-1, 3)
-    return Solid.hull_points(pts)
+    pts = corners[:, None, :] * (size / 2.0 - r) + _sphere_points(r, segments)[None]
+    return Solid.hull_points(pts.reshape(-1, 3))
 
 
 def hull(points_m: np.ndarray) -> Solid:
@@ -76,33 +78,101 @@ def capsule(p0_m: Sequence[float], p1_m: Sequence[float], radius0_m: float,
             radius1_m: float | None = None, *, segments: int = 16) -> Solid:
     """Hull of a sphere at ``p0_m`` and one at ``p1_m`` (a cone-capsule if radii differ)."""
     r1 = radius0_m if radius1_m is None else radius1_m
-    a = np.asarray(Solid.sphere(float(radius0_m), int(segments)).to_mesh64().vert_properties)
-    b = np.asarray(Solid.sphere(float(r1), int(segments)).to_mesh64().vert_properties)
-    pts = np.vstack([a[:, :3] + np.asarray(p0_m), b[:, :3] + np.asarray(p1_m)])
-    return Solid.hull_points(pts)
+    return Solid.hull_points(np.vstack([_sphere_points(radius0_m, segments) + np.asarray(p0_m),
+                                        _sphere_points(r1, segments) + np.asarray(p1_m)]))
 
 
-def tube(points_m: np.ndarray, radii_m: float | np.ndarray, *, segments: int = 16) -> Solid:
-    """Sweep of a sphere along a 3D polyline: the union of hulls of consecutive spheres.
+def _frames(points: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Parallel-transport frames (T, N, B), each (K, 3), along a polyline."""
+    tangent = (np.roll(points, -1, axis=0) - np.roll(points, 1, axis=0) if closed
+               else np.gradient(points, axis=0))
+    tangent = tangent / np.linalg.norm(tangent, axis=1, keepdims=True)
+    seed = np.eye(3)[int(np.argmin(np.abs(tangent[0])))]
+    first = np.cross(tangent[0], seed)
+    normal = [first / np.linalg.norm(first)]
+    for t in tangent[1:]:
+        n = normal[-1] - t * (normal[-1] @ t)  # drop the along-tangent part: minimal twist
+        normal.append(n / np.linalg.norm(n))
+    normal = np.asarray(normal)
+    binormal = np.cross(tangent, normal)
+    if closed:  # spread the twist left over after one loop evenly along it
+        last = normal[-1] - tangent[0] * (normal[-1] @ tangent[0])
+        twist = np.arctan2(np.cross(last, normal[0]) @ tangent[0], last @ normal[0])
+        ang = (twist * np.arange(len(points)) / len(points))[:, None]
+        normal, binormal = (np.cos(ang) * normal + np.sin(ang) * binormal,
+                            np.cos(ang) * binormal - np.sin(ang) * normal)
+    return tangent, normal, binormal
 
-    points_m : (N, 3) float, metres, N >= 2
-    radii_m : float or (N,) float, metres, radius at each polyline point
+
+def _rings_to_solid(rings: np.ndarray, *, closed: bool,
+                    tips: tuple[np.ndarray, np.ndarray] | None = None) -> Solid:
+    """Watertight solid from (K, M, 3) rings: quads between rings, fans at open ends.
+
+    tips : optional (start, end) apex points, each (3,), for the end fans; ring centroids
+    (flat caps) by default.
+    """
+    k, m = rings.shape[:2]
+    verts = rings.reshape(-1, 3)
+    j = np.arange(m)
+    faces = []
+    for i in range(k if closed else k - 1):
+        a, b = i * m, ((i + 1) % k) * m
+        faces += [np.column_stack([a + j, b + j, b + (j + 1) % m]),
+                  np.column_stack([a + j, b + (j + 1) % m, a + (j + 1) % m])]
+    if not closed:
+        ends = tips if tips is not None else (rings[0].mean(axis=0), rings[-1].mean(axis=0))
+        verts = np.vstack([verts, ends[0], ends[1]])
+        c0, c1, last = k * m, k * m + 1, (k - 1) * m
+        faces += [np.column_stack([np.full(m, c0), j, (j + 1) % m]),
+                  np.column_stack([np.full(m, c1), last + (j + 1) % m, last + j])]
+    faces = np.vstack(faces)
+    tri = verts[faces]
+    signed = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum()
+    if signed < 0:  # rings ran clockwise about the path: flip to outward winding
+        faces = faces[:, ::-1]
+    solid = Solid(manifold3d.Mesh64(np.ascontiguousarray(verts, dtype=np.float64),
+                                    np.ascontiguousarray(faces, dtype=np.uint64)))
+    if solid.status() != manifold3d.Error.NoError:
+        raise ValueError(f"ring mesh is not a manifold: {solid.status()}")
+    return solid
+
+
+def tube(points_m: np.ndarray, radii_m: float | np.ndarray, *, segments: int = 16,
+         closed: bool = False, cap_rings: int = 4) -> Solid:
+    """Sweep a circle along a 3D polyline, with hemispherical end caps unless ``closed``.
+
+    points_m : (N, 3) float, metres, N >= 2; keep bend radii above the tube radius.
+    radii_m : float or (N,) float, metres, radius at each polyline point.
+    Built as one ring mesh rather than a union of hulls, so consecutive pieces never share
+    surfaces (which would leave slivers after the union).
     """
     pts = np.asarray(points_m, dtype=np.float64)
     radii = np.broadcast_to(np.asarray(radii_m, dtype=np.float64), (len(pts),))
-    parts = [capsule(pts[i], pts[i + 1], radii[i], radii[i + 1], segments=segments)
-             for i in range(len(pts) - 1)]
-    return union(parts)
+    tangent, normal, binormal = _frames(pts, closed)
+    theta = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    ring_dirs = (np.cos(theta)[None, :, None] * normal[:, None, :]
+                 + np.sin(theta)[None, :, None] * binormal[:, None, :])  # (N, M, 3)
+    rings = pts[:, None, :] + radii[:, None, None] * ring_dirs
+    if closed:
+        return _rings_to_solid(rings, closed=True)
+    phis = np.linspace(0.0, np.pi / 2, cap_rings + 1)[1:-1]  # latitudes of the cap rings
+    head = [pts[0] - tangent[0] * radii[0] * np.sin(p) + radii[0] * np.cos(p) * ring_dirs[0]
+            for p in phis[::-1]]
+    tail = [pts[-1] + tangent[-1] * radii[-1] * np.sin(p) + radii[-1] * np.cos(p) * ring_dirs[-1]
+            for p in phis]
+    rings = np.concatenate([np.asarray(head).reshape(-1, segments, 3), rings,
+                            np.asarray(tail).reshape(-1, segments, 3)])
+    tips = (pts[0] - tangent[0] * radii[0], pts[-1] + tangent[-1] * radii[-1])
+    return _rings_to_solid(rings, closed=False, tips=tips)
 
 
-def loft(rings_m: np.ndarray) -> Solid:
-    """Union of convex hulls of consecutive cross-section rings.
+def loft(rings_m: np.ndarray, *, closed: bool = False) -> Solid:
+    """Skin consecutive cross-section rings into one solid, flat-capped at open ends.
 
-    rings_m : (K, M, 3) float, metres; each ring should be convex and roughly planar. Good
-    for thick blades, leaves and fruit bodies whose sections change along a path.
+    rings_m : (K, M, 3) float, metres; point j of ring i joins point j of ring i + 1.
+    Rings must not cross each other (keep their spacing above the bend's inner radius).
     """
-    rings = np.asarray(rings_m, dtype=np.float64)
-    return union([hull(np.vstack([rings[i], rings[i + 1]])) for i in range(len(rings) - 1)])
+    return _rings_to_solid(np.asarray(rings_m, dtype=np.float64), closed=closed)
 
 
 # ---------------------------------------------------------------- 2D -> 3D
@@ -123,22 +193,42 @@ def circle2d(radius_m: float, *, segments: int = 32) -> Shape2D:
     return Shape2D.circle(float(radius_m), int(segments))
 
 
+def offset(shape: Shape2D, delta_m: float, *, segments: int = 32) -> Shape2D:
+    """Grow (delta_m > 0) or shrink a 2D shape with round joins."""
+    return shape.offset(float(delta_m), manifold3d.JoinType.Round, 2.0, int(segments))
+
+
 def round_corners(shape: Shape2D, radius_m: float, *, segments: int = 16) -> Shape2D:
     """Round convex then concave corners of a 2D shape by ``radius_m`` (open then close)."""
     r = float(radius_m)
-    rnd = manifold3d.JoinType.Round
-    opened = shape.offset(-r, rnd, 2.0, segments).offset(r, rnd, 2.0, segments)
-    return opened.offset(r, rnd, 2.0, segments).offset(-r, rnd, 2.0, segments)
+    opened = offset(offset(shape, -r, segments=segments), r, segments=segments)
+    return offset(offset(opened, r, segments=segments), -r, segments=segments)
+
+
+def _clean_axis(contour: np.ndarray) -> np.ndarray:
+    """Drop contour vertices lying on the axis (r <= 0) between two others on it.
+
+    manifold3d's revolve reads uninitialised memory (and can crash later) when a profile has
+    more than the two end vertices of a run along the axis.
+    """
+    c = np.asarray(contour, dtype=np.float64).copy()
+    on = c[:, 0] <= 1e-12
+    c[on, 0] = 0.0
+    interior = on & np.roll(on, 1) & np.roll(on, -1)
+    return np.ascontiguousarray(c[~interior])
 
 
 def lathe(profile: Shape2D | np.ndarray, *, segments: int = 48) -> Solid:
     """Revolve a 2D (r, z) region about the z axis.
 
     profile : CrossSection or (N, 2) float polygon, metres, x = radius, y = height. Only the
-    part at r > 0 is used, so the region may straddle the axis.
+    part at r >= 0 is used, so the region may straddle the axis.
     """
     cs = profile if isinstance(profile, Shape2D) else polygon(profile)
-    return Solid.revolve(cs, int(segments))
+    half = cs ^ Shape2D([np.array([[0.0, -1e3], [1e3, -1e3], [1e3, 1e3], [0.0, 1e3]])])
+    contours = [_clean_axis(np.asarray(c)) for c in half.to_polygons()]
+    cleaned = Shape2D([c for c in contours if len(c) >= 3], manifold3d.FillRule.EvenOdd)
+    return Solid.revolve(cleaned, int(segments))
 
 
 def extrude(profile: Shape2D | np.ndarray, height_m: float, *, z0_m: float = 0.0,
@@ -147,6 +237,29 @@ def extrude(profile: Shape2D | np.ndarray, height_m: float, *, z0_m: float = 0.0
     cs = profile if isinstance(profile, Shape2D) else polygon(profile)
     solid = Solid.extrude(cs, float(height_m), int(n_divisions), 0.0, scale_top)
     return solid.translate((0.0, 0.0, float(z0_m)))
+
+
+def densify(points: np.ndarray, max_len_m: float, *, closed: bool = True) -> np.ndarray:
+    """Insert points so no polygon edge is longer than ``max_len_m``; (N, D) -> (M, D)."""
+    pts = np.asarray(points, dtype=np.float64)
+    nxt = np.roll(pts, -1, axis=0) if closed else pts[1:]
+    cur = pts if closed else pts[:-1]
+    out = []
+    for a, b in zip(cur, nxt):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / max_len_m)))
+        out.append(a + (b - a) * (np.arange(n) / n)[:, None])
+    if not closed:
+        out.append(pts[-1:])
+    return np.vstack(out)
+
+
+def densify_shape(shape: Shape2D, max_len_m: float) -> Shape2D:
+    """A 2D shape with every contour edge split to at most ``max_len_m``.
+
+    Lathed and extruded faces then carry enough vertices for colour bands to stay sharp.
+    """
+    contours = [densify(np.asarray(c), max_len_m) for c in shape.to_polygons()]
+    return Shape2D([np.ascontiguousarray(c) for c in contours], manifold3d.FillRule.EvenOdd)
 
 
 def smooth_curve(control_xy: np.ndarray, n: int) -> np.ndarray:
@@ -171,9 +284,7 @@ def union(parts: Sequence[Solid]) -> Solid:
 
 def difference(base: Solid, cutters: Sequence[Solid]) -> Solid:
     """``base`` minus every cutter."""
-    if not cutters:
-        return base
-    return Solid.batch_boolean([base, *cutters], manifold3d.OpType.Subtract)
+    return Solid.batch_boolean([base, *cutters], manifold3d.OpType.Subtract) if cutters else base
 
 
 def intersection(parts: Sequence[Solid]) -> Solid:
@@ -268,10 +379,9 @@ def to_trimesh(solid: Solid,
     used, inverse = np.unique(faces, return_inverse=True)
     faces = inverse.reshape(-1, 3)
     vertices = props[used, :3]
-    if props.shape[1] >= 3 + NUM_COLOUR_CHANNELS:
-        rgb = props[used, 3:3 + NUM_COLOUR_CHANNELS]
-    else:
-        rgb = np.broadcast_to(np.asarray(DEFAULT_RGB), vertices.shape)
+    painted = props.shape[1] >= 3 + NUM_COLOUR_CHANNELS
+    rgb = props[used, 3:3 + NUM_COLOUR_CHANNELS] if painted else \
+        np.broadcast_to(np.asarray(DEFAULT_RGB), vertices.shape)
     mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
     if color_fn is not None:
         rgb = color_fn(vertices, np.asarray(mesh.vertex_normals), np.asarray(rgb))
