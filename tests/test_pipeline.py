@@ -1,0 +1,138 @@
+"""End to end: `lvs6d render` on a small preset, validated; resume after a kill; shards; refusals."""
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lvs6d.cli import main
+from lvs6d.dataset import layout as L
+from lvs6d.dataset.validate import validate_dataset
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = str(ROOT / "scenes" / "small.yaml")
+ARGS = ["--config", SMALL, "--seed", "3", "--quiet", "--set", "objects.instances_per_category=1"]
+
+
+def _render(out, *extra):
+    return main(["render", "--out", str(out), *ARGS, *extra])
+
+
+def digest(root: Path) -> dict[str, str]:
+    """sha256 of every file, ignoring what legitimately differs between runs (timings, date)."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        if not p.is_file():
+            continue
+        rel = str(p.relative_to(root))
+        if p.name == L.SCENE_INFO:
+            d = json.loads(p.read_text())
+            d.pop("timings_s")
+            out[rel] = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+        elif rel == L.DATASET_FILES["dataset_info"]:
+            d = json.loads(p.read_text())
+            d.pop("created")
+            out[rel] = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+        else:
+            out[rel] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return out
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ds") / "run"
+    assert _render(out, "--scenes", "2") == 0
+    return out
+
+
+def test_render_writes_every_contract_file(dataset):
+    for rel in L.DATASET_FILES.values():
+        assert (dataset / rel).is_file(), rel
+    info = json.loads((dataset / "dataset_info.json").read_text())
+    assert info["format"] == "lvs6d" and info["format_version"] == 1
+    assert len(info["config_sha256"]) == 64 and info["width"] == 320 and info["height"] == 200
+    for s in (0, 1):
+        sdir = dataset / "train" / f"{s:06d}"
+        assert (sdir / "_DONE").is_file()
+        gt = json.loads((sdir / "scene_gt.json").read_text())
+        n_frames = len(gt)
+        assert n_frames == 2
+        for im in range(n_frames):
+            for sfx in ("", "_right"):
+                assert (sdir / f"rgb{sfx}" / f"{im:06d}.png").is_file()
+                assert (sdir / f"depth{sfx}" / f"{im:06d}.png").is_file()
+                for g in range(len(gt[str(im)])):
+                    assert (sdir / f"mask{sfx}" / f"{im:06d}_{g:06d}.png").is_file()
+                    assert (sdir / f"mask_visib{sfx}" / f"{im:06d}_{g:06d}.png").is_file()
+    assert not list((dataset / "train").glob(".*")), "temporary folders left behind"
+
+
+def test_validate_passes(dataset):
+    rep = validate_dataset(dataset)
+    assert rep.ok, rep.errors[:5]
+    assert rep.scenes_checked == 2 and rep.images_checked == 8 and rep.points_checked > 1000
+
+
+def test_validate_catches_tampering(dataset, tmp_path):
+    import shutil
+    bad = tmp_path / "bad"
+    shutil.copytree(dataset, bad)
+    p = bad / "train" / "000000" / "scene_gt_right.json"
+    gt = json.loads(p.read_text())
+    gt["0"][0]["cam_t_m2c"][0] += 5.0  # right pose no longer the left shifted by the baseline
+    p.write_text(json.dumps(gt))
+    q = bad / "train" / "000001" / "scene_gt.json"
+    gt = json.loads(q.read_text())
+    gt["1"][0]["cam_t_m2c"][1] += 40.0  # 4 cm off: the model no longer lands on its mask
+    q.write_text(json.dumps(gt))
+    rep = validate_dataset(bad)
+    assert not rep.ok
+    text = "\n".join(rep.errors)
+    assert "000000/000000: obj" in text and "baseline" in text
+    assert "000001/000001" in text
+    assert main(["validate", str(bad)]) == 1
+
+
+def test_rerun_skips_and_other_config_refused(dataset, capsys):
+    before = digest(dataset)
+    assert _render(dataset, "--scenes", "2") == 0
+    assert digest(dataset) == before
+    rc = main(["render", "--out", str(dataset), *ARGS, "--scenes", "2", "--set", "camera.baseline_m=0.1"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "another run" in err and "camera.baseline_m" in err
+    assert main(["render", "--out", str(dataset), *ARGS[:2], "--seed", "4", "--quiet",
+                 "--set", "objects.instances_per_category=1", "--scenes", "2"]) == 2
+
+
+def test_shards_make_the_same_dataset(dataset, tmp_path):
+    out = tmp_path / "sharded"
+    assert _render(out, "--scenes", "2", "--shard", "1/2") == 0
+    assert not (out / "train" / "000000").exists() and (out / "train" / "000001" / "_DONE").exists()
+    assert _render(out, "--scenes", "2", "--shard", "0/2") == 0
+    assert digest(out) == digest(dataset)
+
+
+def test_killed_run_resumes_to_the_same_dataset(dataset, tmp_path):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "lvs6d.cli", "render", "--out", str(out), *ARGS, "--scenes", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    # Kill it while the first scene is being written (its temporary folder exists).
+    while time.time() < deadline and proc.poll() is None:
+        if list((out / "train").glob(".000000.tmp-*/rgb/*.png")):
+            break
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (out / "train" / "000000" / "_DONE").exists(), "kill came too late to test anything"
+    assert _render(out, "--scenes", "2") == 0
+    assert digest(out) == digest(dataset)
+    assert not list((out / "train").glob(".*"))
