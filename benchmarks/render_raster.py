@@ -76,7 +76,7 @@ def main() -> None:
         t.add_row(r["resolution"], f"{s['sampling']:.3f}", f"{s['rgb']:.3f}", f"{s['ground_truth']:.3f}",
                   f"{s['writing']:.3f}", f"{s['total']:.3f}", f"{r['gt_s_per_object_per_view']:.4f}",
                   f"{r['peak_rss_mb']:.0f}")
-    Console().print(t)
+    Console(width=160).print(t)
     out = {"machine": {"cpus": __import__("os").cpu_count(), "platform": platform.platform()},
            "args": vars(args), "results": rows, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

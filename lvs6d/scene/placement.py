@@ -107,22 +107,28 @@ class Placement:
 def place_objects(assets: list[ObjectAsset], table_size_xy_m: tuple[float, float],
                   rng: np.random.Generator, *, placement_radius_m: float, min_gap_m: float,
                   max_tries: int, table_margin_m: float = 0.02) -> list[Placement | None]:
-    """Place ``assets`` in order on the table; ``None`` for an object with no free spot.
+    """Place ``assets`` on the table; ``None`` for an object with no free spot.
 
-    Positions are uniform in a disc of ``placement_radius_m`` about the table centre; the
-    whole footprint must lie on the table, ``table_margin_m`` from its edge.
+    Every object first gets its resting rotation; then objects are placed largest footprint
+    first (small objects fill the gaps between big ones rather than blocking them). Positions
+    are uniform in a disc about the table centre whose radius starts at
+    ``placement_radius_m`` and widens to 2.5 x over an object's ``max_tries`` attempts, so a
+    crowded scene spreads out instead of dropping objects. The whole footprint must lie on the
+    table, ``table_margin_m`` from its edge. Results are in the order of ``assets``.
     """
     half = np.asarray(table_size_xy_m) / 2.0 - table_margin_m
     table_area = box(-half[0], -half[1], half[0], half[1])
+    rests = [sample_resting_rotation(a, rng) for a in assets]
+    local_fps = [footprint(a, T) for a, (T, _) in zip(assets, rests)]
+    order = sorted(range(len(assets)), key=lambda i: (-local_fps[i].area, i))
     placed: list[Polygon] = []
-    out: list[Placement | None] = []
-    for asset in assets:
-        T_rest, pose_index = sample_resting_rotation(asset, rng)
-        local_fp = footprint(asset, T_rest)
+    out: list[Placement | None] = [None] * len(assets)
+    for i in order:
+        (T_rest, pose_index), local_fp = rests[i], local_fps[i]
         c = np.asarray(local_fp.centroid.coords[0])
-        result = None
-        for _ in range(max_tries):
-            r = placement_radius_m * np.sqrt(rng.uniform())
+        for attempt in range(max_tries):
+            radius = placement_radius_m * (1.0 + 1.5 * attempt / max(max_tries - 1, 1))
+            r = radius * np.sqrt(rng.uniform())
             phi = rng.uniform(0.0, 2.0 * np.pi)
             xy = np.array([r * np.cos(phi), r * np.sin(phi)]) - c
             fp = affinity.translate(local_fp, xy[0], xy[1])
@@ -133,8 +139,7 @@ def place_objects(assets: list[ObjectAsset], table_size_xy_m: tuple[float, float
                 continue
             T = T_rest.copy()
             T[:2, 3] += xy
-            result = Placement(T, pose_index, fp)
+            out[i] = Placement(T, pose_index, fp)
             placed.append(fp)
             break
-        out.append(result)
     return out
