@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from lvs6d import __version__
@@ -37,7 +38,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (ConfigError, ValueError, FileNotFoundError, RuntimeError) as e:
+    except (ConfigError, ValueError, FileNotFoundError, RuntimeError, OSError) as e:
+        if os.environ.get("LVS6D_DEBUG"):
+            raise  # full traceback for developers
         print(f"lvs6d {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
