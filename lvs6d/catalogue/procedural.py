@@ -44,13 +44,13 @@ class ProceduralCatalogue(Catalogue):
     categories : Sequence[str]
         Categories to list; empty means every registered one. Unknown names raise ValueError.
     cache_size : int
-        Loaded assets kept in memory (LRU).
+        Loaded assets kept in memory (LRU; the default holds the whole default catalogue).
 
     Loaded assets are cached and shared: treat their meshes as read-only.
     """
 
     def __init__(self, *, seed: int, instances_per_category: int, categories: Sequence[str] = (),
-                 cache_size: int = 128) -> None:
+                 cache_size: int = 512) -> None:
         if int(seed) < 0:
             raise ValueError(f"seed must be >= 0, got {seed}")
         if int(instances_per_category) < 1:
