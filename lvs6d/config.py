@@ -102,6 +102,18 @@ class OutputConfig:
 
 
 @dataclass(frozen=True)
+class SplitsConfig:
+    """Seen / unseen instances, train / test backgrounds, Easy / Medium / Hard categories."""
+
+    unseen_fraction: float = _f(0.2, "share of each category's instances held out as unseen (test)", 0.0, 0.9)
+    hdri_test_fraction: float = _f(0.2, "share of HDRI backgrounds held out for the test split", 0.0, 0.9)
+    seed: int = _f(0, "seed of the instance and HDRI splits", 0, 2**32 - 1)
+    subset_method: str = _f("tertiles", "how complexity scores become subsets", choices=("tertiles", "thresholds"))
+    easy_max_score: float = _f(0.33, "thresholds method: score up to this is Easy", 0.0, 1.0)
+    hard_min_score: float = _f(0.66, "thresholds method: score from this is Hard", 0.0, 1.0)
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole run configuration."""
 
@@ -110,6 +122,7 @@ class Config:
     objects: ObjectsConfig = field(default_factory=ObjectsConfig)
     render: RenderConfig = field(default_factory=RenderConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    splits: SplitsConfig = field(default_factory=SplitsConfig)
 
     def to_dict(self) -> dict:
         """Plain nested dict (tuples as lists), as written to ``dataset_info.json``."""
@@ -127,6 +140,7 @@ SECTIONS: dict[str, type] = {
     "objects": ObjectsConfig,
     "render": RenderConfig,
     "output": OutputConfig,
+    "splits": SplitsConfig,
 }
 
 
@@ -228,6 +242,9 @@ def _check_cross_fields(cfg: Config) -> None:
     if cfg.scene.objects_min > cfg.scene.objects_max:
         raise ConfigError(
             f"scene.objects_min: {cfg.scene.objects_min} exceeds scene.objects_max {cfg.scene.objects_max}")
+    if cfg.splits.easy_max_score > cfg.splits.hard_min_score:
+        raise ConfigError(f"splits.easy_max_score: {cfg.splits.easy_max_score} exceeds "
+                          f"splits.hard_min_score {cfg.splits.hard_min_score}")
     if cfg.camera.near_m >= cfg.camera.far_m:
         raise ConfigError(f"camera.near_m: {cfg.camera.near_m} must be below camera.far_m {cfg.camera.far_m}")
 

@@ -34,3 +34,8 @@ render:
 output:
   split: train
   depth_scale: 0.1
+splits:
+  unseen_fraction: 0.2
+  hdri_test_fraction: 0.2
+  seed: 0
+  subset_method: tertiles
