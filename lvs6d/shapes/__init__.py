@@ -1,0 +1,17 @@
+"""Shape samples in UniPR's spherical voxel space, and the dataset that serves them.
+
+Modules, in dependency order: :mod:`~lvs6d.shapes.normalise` (the spherical and cubic
+spaces), :mod:`~lvs6d.shapes.mesh_check` (closed or open), :mod:`~lvs6d.shapes.rays`,
+:mod:`~lvs6d.shapes.winding` and :mod:`~lvs6d.shapes.capped` (the inside tests),
+:mod:`~lvs6d.shapes.occupancy` (their interface and the choice),
+:mod:`~lvs6d.shapes.sampling` (the samplers), :mod:`~lvs6d.shapes.inout` (the npz and its
+I/O), :mod:`~lvs6d.shapes.generate` (``sample_shape``), :mod:`~lvs6d.shapes.folder` (a dataset
+folder over a process pool), :mod:`~lvs6d.shapes.preview` (a PNG to check by eye),
+:mod:`~lvs6d.shapes.dataset` (torch).
+"""
+
+from lvs6d.shapes.generate import prepare_shape, sample_shape
+from lvs6d.shapes.inout import ShapeSamples, load_shape_samples, save_shape_samples, shape_path
+
+__all__ = ["ShapeSamples", "load_shape_samples", "prepare_shape", "sample_shape",
+           "save_shape_samples", "shape_path"]
