@@ -69,11 +69,25 @@ def render_scene(root: Path, cfg, seed: int, scene_index: int, catalogue: Catalo
     return t
 
 
+def write_scene_shapes(root: Path, cfg, scene_index: int) -> None:
+    """Shape samples of the objects of a finished scene that have none yet."""
+    from lvs6d.dataset.bop_io import load_json
+    from lvs6d.shapes.folder import write_shapes
+
+    gt = load_json(L.scene_dir(root, cfg.output.split, scene_index) / "scene_gt.json")
+    obj_ids = sorted({g["obj_id"] for recs in gt.values() for g in recs})
+    failed = [r for r in write_shapes(root, seed=0, workers=1, obj_ids=obj_ids) if r.status == "failed"]
+    if failed:
+        raise RuntimeError(f"shape samples failed: {failed[0].error}")
+
+
 def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[int, int] = (0, 1),
-                   renderer=None, catalogue: Catalogue | None = None,
+                   renderer=None, catalogue: Catalogue | None = None, shapes: bool = False,
                    progress: Callable[[int, int], None] | None = None) -> RunReport:
     """Render the scenes of one shard of a run into ``root`` (resuming where it stopped).
 
+    shapes : also write ``shapes/obj_OBJID.npz`` for the objects of each scene as it is done
+        (the same files ``lvs6d shapes DIR`` writes with its default seed).
     progress(pairs_done, pairs_total) is called after every stereo pair.
     """
     from lvs6d.catalogue import build_catalogue
@@ -104,6 +118,10 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
             for k, v in t.items():
                 report.stage_s[k] = report.stage_s.get(k, 0.0) + v
             report.done.append(i)
+            if shapes:
+                a = time.perf_counter()
+                write_scene_shapes(root, cfg, i)
+                report.stage_s["shapes"] = report.stage_s.get("shapes", 0.0) + time.perf_counter() - a
         report.seconds = time.perf_counter() - t0
         return report
     finally:

@@ -136,3 +136,20 @@ def test_killed_run_resumes_to_the_same_dataset(dataset, tmp_path):
     assert _render(out, "--scenes", "2") == 0
     assert digest(out) == digest(dataset)
     assert not list((out / "train").glob(".*"))
+
+
+def test_render_with_shapes_matches_lvs6d_shapes(tmp_path):
+    from lvs6d.shapes import load_shape_samples
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert _render(a, "--scenes", "1", "--shapes") == 0
+    gt = json.loads((a / "train" / "000000" / "scene_gt.json").read_text())
+    used = sorted({g["obj_id"] for recs in gt.values() for g in recs})
+    written = sorted(int(p.stem[4:]) for p in (a / "shapes").glob("obj_*.npz"))
+    assert written == used  # as it goes: exactly the objects the scene shows
+    assert _render(b, "--scenes", "1") == 0
+    assert main(["shapes", str(b), "--workers", "1", "--quiet"]) == 0
+    for oid in used:
+        x = load_shape_samples(a / "shapes" / f"obj_{oid:06d}.npz")
+        y = load_shape_samples(b / "shapes" / f"obj_{oid:06d}.npz")
+        np.testing.assert_array_equal(x.query_points, y.query_points)
+        np.testing.assert_array_equal(x.occupancy, y.occupancy)

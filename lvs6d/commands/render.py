@@ -27,6 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="render only scenes with index = I mod N (N machines, no coordination)")
     p.add_argument("--resolution", default=None, metavar="WxH",
                    help="image size; the intrinsics are scaled to match")
+    p.add_argument("--shapes", action="store_true",
+                   help="also write shapes/obj_OBJID.npz for each scene's objects as it goes")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -78,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
             f"{cfg.scene.frames_per_scene} pairs, shard {shard[0]}/{shard[1]}, out {args.out}")
     try:
         if args.quiet:
-            report = render_dataset(Path(args.out), cfg, args.seed, args.scenes, shard=shard, renderer=renderer)
+            report = render_dataset(Path(args.out), cfg, args.seed, args.scenes, shard=shard, renderer=renderer,
+                                    shapes=args.shapes)
         else:
             from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                        TimeElapsedColumn, TimeRemainingColumn)
@@ -92,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
                     bar.update(task, completed=done, total=total, rate=f"{done / el:.2f}")
 
                 report = render_dataset(Path(args.out), cfg, args.seed, args.scenes, shard=shard,
-                                        renderer=renderer, progress=progress)
+                                        renderer=renderer, shapes=args.shapes, progress=progress)
     finally:
         renderer.close()
     rate = report.pairs / report.seconds if report.seconds else 0.0
