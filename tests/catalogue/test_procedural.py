@@ -111,16 +111,17 @@ def test_instances_differ_beyond_scale(assets, category):
 @pytest.mark.parametrize("category", THIN)
 def test_thin_parts_have_real_thickness(assets, category):
     """Rays cast inward from surface samples travel at least ~1.5 mm through material."""
-    if not trimesh.ray.has_embree:
-        pytest.importorskip("rtree")  # trimesh's fallback ray caster needs it
+    import open3d as o3d  # exact first-hit ray casting (a dependency of the shape samples)
     for asset in assets[category]:
         mesh = asset.mesh
         pts, face = trimesh.sample.sample_surface(mesh, 300, seed=0)
         normals = mesh.face_normals[face]
-        origins = pts - 1e-6 * normals
-        hits, ray, _ = mesh.ray.intersects_location(origins, -normals, multiple_hits=False)
-        depth = np.full(len(pts), np.inf)
-        depth[ray] = np.linalg.norm(hits - origins[ray], axis=1)
+        origins = pts - 1e-5 * normals  # start just inside, so the sampled face is behind the ray
+        scene = o3d.t.geometry.RaycastingScene()
+        scene.add_triangles(o3d.core.Tensor(mesh.vertices.astype(np.float32)),
+                            o3d.core.Tensor(mesh.faces.astype(np.uint32)))
+        rays = np.concatenate([origins, -normals], axis=1).astype(np.float32)
+        depth = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy() + 1e-5  # metres
         # 5th percentile: tips and rims graze; metres
         assert np.percentile(depth, 5) >= 0.0014, (asset.key, np.percentile(depth, 5))
 
