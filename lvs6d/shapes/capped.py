@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from lvs6d.shapes.mesh_check import open_edges
+from lvs6d.shapes.mesh_check import open_edges, vertex_components
 from lvs6d.shapes.rays import build_ray_occupancy
-from lvs6d.shapes.winding import WINDING_THRESHOLD, build_winding_occupancy
+from lvs6d.shapes.winding import build_winding_occupancy, has_igl, winding_occupancy
 
 
 def cone_caps(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -44,17 +44,13 @@ def cone_caps(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.n
         One triangle ``(b, a, apex)`` per open edge ``(a, b)``; ``faces`` plus ``caps`` is a
         closed 2-cycle. Empty when the mesh is closed.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     v = np.asarray(vertices, dtype=np.float64)
     e = open_edges(faces, len(v))                                          # (E, 2)
     if len(e) == 0:
         return v, np.zeros((0, 3), dtype=np.int64)
     # Loops = connected components of the open-edge graph; each is balanced (as many edges in
     # as out at every vertex), so a cone over it from any apex has a cancelling boundary.
-    graph = coo_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(len(v), len(v)))
-    _, label = connected_components(graph, directed=False)
+    label = vertex_components(e, len(v))
     loop = np.unique(label[e[:, 0]], return_inverse=True)[1]             # (E,) 0 .. L-1
     n_loops = int(loop.max()) + 1
     apex = np.zeros((n_loops, 3))
@@ -90,7 +86,7 @@ class CappedWindingOccupancy:
         if len(caps):
             # Only the cap triangles and their vertices (the apexes and the loop vertices).
             used, local = np.unique(caps, return_inverse=True)
-            self._caps = build_winding_occupancy(v_all[used], local.reshape(-1, 3), exact=not _has_igl())
+            self._caps = build_winding_occupancy(v_all[used], local.reshape(-1, 3), exact=not has_igl())
 
     def winding_numbers(self, points: np.ndarray) -> np.ndarray:
         """Generalised winding numbers.
@@ -112,13 +108,7 @@ class CappedWindingOccupancy:
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """(N,) uint8 occupancy: 1 where ``|w| > 0.5``."""
-        return (np.abs(self.winding_numbers(points)) > WINDING_THRESHOLD).astype(np.uint8)
-
-
-def _has_igl() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("igl") is not None
+        return winding_occupancy(self.winding_numbers(points))
 
 
 def build_capped_occupancy(vertices: np.ndarray, faces: np.ndarray, *, n_threads: int = 1) -> CappedWindingOccupancy:

@@ -82,6 +82,30 @@ def open_edges(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     return np.stack([surplus // n, surplus % n], axis=1)
 
 
+def vertex_components(edges: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Connected component of each vertex in the undirected graph of some edges.
+
+    Parameters
+    ----------
+    edges : (E, 2) int
+        Vertex index pairs ``(a, b)``; direction and repeats do not matter.
+    n_vertices : int
+        Number of vertices (``edges.max() < n_vertices``).
+
+    Returns
+    -------
+    (V,) int
+        Component labels 0 .. C-1; a vertex on no edge is a component of its own.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    e = np.asarray(edges)
+    graph = coo_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(n_vertices, n_vertices))
+    _, label = connected_components(graph, directed=False)
+    return label
+
+
 def open_edge_count(faces: np.ndarray, n_vertices: int) -> int:
     """Number of rows of :func:`open_edges`: 0 iff the triangle list is closed."""
     return int(len(open_edges(faces, n_vertices)))

@@ -31,8 +31,8 @@ import numpy as np
 
 from lvs6d.shapes.capped import build_capped_occupancy
 from lvs6d.shapes.mesh_check import MeshCheck, check_mesh
-from lvs6d.shapes.rays import build_ray_occupancy
-from lvs6d.shapes.winding import build_winding_occupancy
+from lvs6d.shapes.rays import build_ray_occupancy, has_open3d
+from lvs6d.shapes.winding import build_winding_occupancy, has_igl
 
 METHODS = ("auto", "rays", "capped", "winding", "exact")
 
@@ -57,12 +57,6 @@ class OccupancyField(Protocol):
         """(N,) uint8 occupancy at (N, 3) query points: 1 inside, 0 outside."""
 
 
-def _has(module: str) -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec(module) is not None
-
-
 def choose_method(check: MeshCheck) -> str:
     """The inside test ``method="auto"`` takes for a checked mesh (before the cross-check).
 
@@ -77,7 +71,7 @@ def choose_method(check: MeshCheck) -> str:
         ``"rays"`` for a closed mesh, ``"capped"`` for an open one; ``"winding"`` for either
         when Open3D is not installed.
     """
-    if not _has("open3d"):
+    if not has_open3d():
         return "winding"
     return "rays" if check.closed else "capped"
 
@@ -144,7 +138,7 @@ def build_occupancy(vertices: np.ndarray, faces: np.ndarray, *, method: str = "a
                              f"{check.n_open_edges} open edges (use 'capped', 'winding' or 'auto')")
     if method == "auto":
         method = choose_method(check)
-        if method != "winding" and _has("igl"):
+        if method != "winding" and has_igl():
             field = _build(method, vertices, faces, n_threads)
             reference = build_winding_occupancy(vertices, faces)
             if cross_check(field, reference, vertices, faces) > CROSS_CHECK_TOLERANCE:

@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lvs6d.shapes.mesh_check import vertex_components
+
 # One fixed, "generic" ray direction (unit; no simple ratio between components, so no
 # alignment with axis-aligned faces or grid diagonals). Fixed keeps results deterministic.
 RAY_DIRECTION = np.array([0.4472136, 0.7236068, 0.5257311]) / np.linalg.norm(
@@ -47,6 +49,13 @@ def _open3d():
     return o3d
 
 
+def has_open3d() -> bool:
+    """Whether Open3D is installed (without importing it)."""
+    import importlib.util
+
+    return importlib.util.find_spec("open3d") is not None
+
+
 def face_components(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     """Connected component of each face (faces linked through shared vertices).
 
@@ -62,14 +71,9 @@ def face_components(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     (F,) int64
         Component labels 0 .. C-1.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     f = np.asarray(faces, dtype=np.int64)
-    rows = np.concatenate([f[:, 0], f[:, 1]])
-    cols = np.concatenate([f[:, 1], f[:, 2]])
-    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n_vertices, n_vertices))
-    _, label = connected_components(graph, directed=False)
+    # Two edges per face connect all three of its vertices.
+    label = vertex_components(np.concatenate([f[:, [0, 1]], f[:, [1, 2]]]), n_vertices)
     return label[f[:, 0]].astype(np.int64)
 
 

@@ -34,6 +34,29 @@ def _igl():
     return igl
 
 
+def has_igl() -> bool:
+    """Whether libigl is installed (without importing it)."""
+    import importlib.util
+
+    return importlib.util.find_spec("igl") is not None
+
+
+def winding_occupancy(winding: np.ndarray) -> np.ndarray:
+    """Occupancy from generalised winding numbers.
+
+    Parameters
+    ----------
+    winding : (N,) float
+        Winding numbers, e.g. from any field's ``winding_numbers``.
+
+    Returns
+    -------
+    (N,) uint8
+        1 where ``|w| > WINDING_THRESHOLD`` (inside, either orientation), else 0.
+    """
+    return (np.abs(winding) > WINDING_THRESHOLD).astype(np.uint8)
+
+
 def exact_winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Exact generalised winding numbers, summed over every triangle.
 
@@ -116,7 +139,7 @@ class FastWindingOccupancy:
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """(N,) uint8 occupancy: 1 where ``|w| > 0.5``; see :meth:`winding_numbers`."""
-        return (np.abs(self.winding_numbers(points)) > WINDING_THRESHOLD).astype(np.uint8)
+        return winding_occupancy(self.winding_numbers(points))
 
 
 class ExactWindingOccupancy:
@@ -142,7 +165,7 @@ class ExactWindingOccupancy:
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """(N,) uint8 occupancy: 1 where ``|w| > 0.5``."""
-        return (np.abs(self.winding_numbers(points)) > WINDING_THRESHOLD).astype(np.uint8)
+        return winding_occupancy(self.winding_numbers(points))
 
 
 def build_winding_occupancy(vertices: np.ndarray, faces: np.ndarray, *, exact: bool = False):

@@ -4,7 +4,7 @@ import numpy as np
 import trimesh
 
 from lvs6d.shapes.capped import cone_caps
-from lvs6d.shapes.mesh_check import check_mesh, open_edge_count, open_edges, signed_volume
+from lvs6d.shapes.mesh_check import check_mesh, open_edge_count, open_edges, signed_volume, vertex_components
 from lvs6d.shapes.normalise import geometry_only
 
 
@@ -69,3 +69,12 @@ def test_open_edges_are_the_boundary_and_cones_close_it():
     assert check_mesh(v2, np.vstack([f, caps])).closed
     v3, none = cone_caps(m.vertices, m.faces)
     assert len(none) == 0 and len(v3) == len(m.vertices)
+
+
+def test_vertex_components_split_disjoint_pieces_and_isolated_vertices():
+    # Two triangles (0, 1, 2) and (3, 4, 5) as directed edges, vertex 6 on no edge.
+    edges = np.array([[0, 1], [1, 2], [4, 3], [5, 4]])
+    label = vertex_components(edges, 7)
+    assert label.shape == (7,)
+    assert len(set(label[[0, 1, 2]])) == 1 and len(set(label[[3, 4, 5]])) == 1
+    assert len({label[0], label[3], label[6]}) == 3

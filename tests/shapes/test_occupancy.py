@@ -199,3 +199,11 @@ def test_duplicate_rank_numbers_the_copies():
 
     f = np.array([[0, 1, 2], [1, 2, 3], [2, 0, 1], [0, 1, 2], [3, 4, 5]])
     assert duplicate_rank(f).tolist() == [0, 0, 1, 2, 0]
+
+
+def test_winding_occupancy_thresholds_the_absolute_winding_number():
+    from lvs6d.shapes.winding import winding_occupancy
+
+    occ = winding_occupancy(np.array([0.0, 0.49, 0.5, 0.51, 1.0, -1.0, 2.0, -0.3]))
+    assert occ.dtype == np.uint8
+    assert occ.tolist() == [0, 0, 0, 1, 1, 1, 1, 0]
