@@ -100,7 +100,9 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
     renderer = renderer or build_renderer(cfg.render, cfg.camera)
     gt_pass = build_groundtruth_pass(cfg.render, cfg.camera)
     try:
-        write_dataset_files(root, cfg, seed, renderer.name, catalogue)
+        from lvs6d.splits.instances import build_instance_split
+        split_of = {catalogue.obj_id(k): v for k, v in build_instance_split(catalogue.keys(), cfg.splits).items()}
+        write_dataset_files(root, cfg, seed, renderer.name, catalogue, splits=split_of)
         todo = [i for i in shard_indices(n_scenes, shard)]
         report = RunReport()
         report.skipped = [i for i in todo if L.is_done(root, cfg.output.split, i)]

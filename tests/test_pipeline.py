@@ -153,3 +153,24 @@ def test_render_with_shapes_matches_lvs6d_shapes(tmp_path):
         y = load_shape_samples(b / "shapes" / f"obj_{oid:06d}.npz")
         np.testing.assert_array_equal(x.query_points, y.query_points)
         np.testing.assert_array_equal(x.occupancy, y.occupancy)
+
+
+def test_test_split_renders_only_unseen_instances(tmp_path):
+    out = tmp_path / "splits"
+    base = ["--config", SMALL, "--seed", "3", "--quiet", "--set", "objects.instances_per_category=3",
+            "--scenes", "2", "--frames-per-scene", "1"]
+    assert main(["render", "--out", str(out), *base]) == 0
+    assert main(["render", "--out", str(out), *base, "--split", "test"]) == 0
+    objects = json.loads((out / "objects.json").read_text())
+    per_cat = {}
+    for o in objects.values():
+        per_cat.setdefault(o["category"], []).append(o["split"])
+    assert all(s.count("test") == 1 and s.count("train") == 2 for s in per_cat.values())
+    for split in ("train", "test"):
+        for sdir in sorted((out / split).iterdir()):
+            for recs in json.loads((sdir / "scene_gt.json").read_text()).values():
+                assert {objects[str(g["obj_id"])]["split"] for g in recs} == {split}
+    # Test scene i is not train scene i with other objects: its camera differs too.
+    cam = lambda s: json.loads((out / s / "000000" / "scene_camera.json").read_text())["0"]["cam_t_w2c"]
+    assert cam("train") != cam("test")
+    assert validate_dataset(out).ok

@@ -23,6 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="RGB backend (default: config render.renderer, 'auto')")
     p.add_argument("--gl", choices=("auto", "osmesa", "egl"), default=None,
                    help="OpenGL platform of the pyrender backend")
+    p.add_argument("--split", choices=("train", "val", "test"), default=None,
+                   help="split folder; test renders only unseen instances (default: output.split, train)")
     p.add_argument("--shard", default="0/1", metavar="I/N",
                    help="render only scenes with index = I mod N (N machines, no coordination)")
     p.add_argument("--resolution", default=None, metavar="WxH",
@@ -64,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
         extra.setdefault("render", {})["renderer"] = args.renderer
     if args.gl:
         extra.setdefault("render", {})["gl"] = args.gl
+    if args.split:
+        extra.setdefault("output", {})["split"] = args.split
     cfg = config_from_args(args, extra)
     if args.resolution:
         extra["camera"] = resolution_overrides(args.resolution, cfg.camera)

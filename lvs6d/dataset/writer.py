@@ -48,10 +48,11 @@ def check_compatible(root: Path, cfg, seed: int, renderer: str) -> dict | None:
     problems = []
     if info.get("format") != L.FORMAT or info.get("format_version") != L.FORMAT_VERSION:
         problems.append(f"format {info.get('format')} v{info.get('format_version')}")
-    if info.get("config_sha256") != cfg.sha256():
-        old = info.get("config", {})
-        diff = [f"{s}.{k}" for s, sec in cfg.to_dict().items() for k, v in sec.items()
-                if old.get(s, {}).get(k) != v]
+    # The splits of one dataset (train, test) are runs of one config: output.split aside.
+    old = info.get("config", {})
+    diff = [f"{s}.{k}" for s, sec in cfg.to_dict().items() for k, v in sec.items()
+            if old.get(s, {}).get(k) != v and (s, k) != ("output", "split")]
+    if diff or set(old) != set(cfg.to_dict()):
         problems.append("a different config" + (f" ({', '.join(diff)} differ)" if diff else ""))
     if info.get("seed") != int(seed):
         problems.append(f"seed {info.get('seed')} (this run: {seed})")
@@ -66,7 +67,10 @@ def check_compatible(root: Path, cfg, seed: int, renderer: str) -> dict | None:
 
 def write_dataset_files(root: Path, cfg, seed: int, renderer: str, catalogue: Catalogue,
                         splits: Mapping[int, str] | None = None) -> None:
-    """Write the dataset-level files (idempotent: existing models are kept)."""
+    """Write the dataset-level files (idempotent: existing models are kept).
+
+    splits : obj_id -> "train" (seen) | "test" (unseen), for ``objects.json``.
+    """
     root = Path(root)
     if check_compatible(root, cfg, seed, renderer) is None:
         save_json(root / L.DATASET_FILES["dataset_info"], dataset_info_record(cfg, seed, renderer))

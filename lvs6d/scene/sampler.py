@@ -9,10 +9,12 @@ say, the number of frames leaves the objects where they were.
 from __future__ import annotations
 
 import time
+import zlib
+from typing import Sequence
 
 import numpy as np
 
-from lvs6d.catalogue.base import Catalogue
+from lvs6d.catalogue.base import Catalogue, ObjectKey
 from lvs6d.scene.appearance import sample_environment, sample_lights, sample_table
 from lvs6d.scene.data import PlacedObject, Scene, StereoRig
 from lvs6d.scene.placement import place_objects
@@ -21,14 +23,34 @@ from lvs6d.scene.rig import build_rig, sample_rig_pose
 STREAMS = ("table", "objects", "placement", "environment", "cameras")
 
 
-def scene_streams(run_seed: int, scene_index: int) -> dict[str, np.random.Generator]:
-    """One independent generator per concern, from (run seed, scene index) only."""
-    children = np.random.SeedSequence([int(run_seed), int(scene_index)]).spawn(len(STREAMS))
+def scene_streams(run_seed: int, scene_index: int, split: str = "train") -> dict[str, np.random.Generator]:
+    """One independent generator per concern, from (run seed, scene index) only.
+
+    Scenes of another split than "train" add the split's crc32 to the entropy, so test scene i
+    shares no table, light or camera draw with train scene i.
+    """
+    entropy = [int(run_seed), int(scene_index)]
+    if split != "train":
+        entropy.append(zlib.crc32(split.encode()))
+    children = np.random.SeedSequence(entropy).spawn(len(STREAMS))
     return {name: np.random.default_rng(s) for name, s in zip(STREAMS, children)}
 
 
+def split_keys(cfg, catalogue: Catalogue) -> list[ObjectKey]:
+    """The objects a split samples from: seen instances for train / val, unseen for test."""
+    from lvs6d.splits.instances import build_instance_split, filter_keys
+
+    keys = catalogue.keys()
+    want = "test" if cfg.output.split == "test" else "train"
+    chosen = filter_keys(keys, build_instance_split(keys, cfg.splits), want)
+    if not chosen:
+        raise ValueError(f"output.split: no {'unseen' if want == 'test' else 'seen'} instances to sample "
+                         f"(raise objects.instances_per_category or splits.unseen_fraction)")
+    return chosen
+
+
 def sample_scene(cfg, catalogue: Catalogue, run_seed: int, scene_index: int,
-                 rig: StereoRig | None = None) -> Scene:
+                 rig: StereoRig | None = None, keys: Sequence[ObjectKey] | None = None) -> Scene:
     """Sample scene ``scene_index`` of a run.
 
     Parameters
@@ -37,9 +59,13 @@ def sample_scene(cfg, catalogue: Catalogue, run_seed: int, scene_index: int,
     catalogue : the object source; object keys are drawn uniformly over categories, then over
         a category's instances.
     rig : the stereo rig (default: from ``cfg.camera``).
+    keys : the objects to draw from (default: :func:`split_keys`, the split's instances).
     """
     t0 = time.perf_counter()
-    rngs = scene_streams(run_seed, scene_index)
+    rngs = scene_streams(run_seed, scene_index, cfg.output.split)
+    keys_by_cat: dict[str, list[ObjectKey]] = {}
+    for k in (split_keys(cfg, catalogue) if keys is None else keys):
+        keys_by_cat.setdefault(k.category, []).append(k)
     rig = rig or build_rig(cfg.camera)
     sc = cfg.scene
     table = sample_table(rngs["table"], size_m=sc.table_size_m, aspect=sc.table_aspect,
@@ -47,20 +73,19 @@ def sample_scene(cfg, catalogue: Catalogue, run_seed: int, scene_index: int,
 
     r = rngs["objects"]
     n = int(r.integers(sc.objects_min, sc.objects_max + 1))
-    categories = catalogue.categories()
-    keys = []
+    categories = sorted(keys_by_cat)
+    drawn = []
     for _ in range(n):
-        cat = categories[int(r.integers(len(categories)))]
-        inst = catalogue.instances(cat)
-        keys.append(inst[int(r.integers(len(inst)))])
-    assets = [catalogue.load(k) for k in keys]
+        inst = keys_by_cat[categories[int(r.integers(len(categories)))]]
+        drawn.append(inst[int(r.integers(len(inst)))])
+    assets = [catalogue.load(k) for k in drawn]
     t1 = time.perf_counter()
 
     placements = place_objects(assets, table.size_xy_m, rngs["placement"],
                                placement_radius_m=sc.placement_radius_m, min_gap_m=sc.min_gap_m,
                                max_tries=sc.max_placement_tries)
     objects = tuple(PlacedObject(catalogue.obj_id(k), k, p.T_world_from_obj, p.pose_index)
-                    for k, p in zip(keys, placements) if p is not None)
+                    for k, p in zip(drawn, placements) if p is not None)
     dropped = sum(p is None for p in placements)
     t2 = time.perf_counter()
 
