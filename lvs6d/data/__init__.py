@@ -1,0 +1,13 @@
+"""Reading an lvs6d dataset folder for training: the stereo torch dataset and its collate.
+
+Modules, in dependency order: :mod:`~lvs6d.data.records` (the JSON annotations as typed
+records), :mod:`~lvs6d.data.resize` (images, masks, depth, K and boxes resized together),
+:mod:`~lvs6d.data.optional_torch`, :mod:`~lvs6d.data.collate` (``collate_stereo``),
+:mod:`~lvs6d.data.stereo_dataset` (``StereoSceneDataset``). Importing this package does not
+import torch; using the dataset does (the ``model`` extra).
+"""
+
+from lvs6d.data.collate import collate_stereo
+from lvs6d.data.stereo_dataset import StereoSceneDataset, build_stereo_dataset
+
+__all__ = ["StereoSceneDataset", "build_stereo_dataset", "collate_stereo"]
