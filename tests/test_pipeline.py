@@ -174,3 +174,17 @@ def test_test_split_renders_only_unseen_instances(tmp_path):
     cam = lambda s: json.loads((out / s / "000000" / "scene_camera.json").read_text())["0"]["cam_t_w2c"]
     assert cam("train") != cam("test")
     assert validate_dataset(out).ok
+
+
+def test_resume_keeps_subsets_written_by_split(dataset, tmp_path):
+    import shutil
+    out = tmp_path / "with_subsets"
+    shutil.copytree(dataset, out)
+    assert main(["split", str(out), "--quiet"]) == 0
+    before = json.loads((out / "categories.json").read_text())
+    assert {c["subset"] for c in before} == {"easy", "medium", "hard"}
+    assert _render(out, "--scenes", "3") == 0  # resumes and adds scene 2
+    assert json.loads((out / "categories.json").read_text()) == before
+    (out / "previews").mkdir()
+    (out / "previews" / "000000.png").write_bytes(b"")
+    assert validate_dataset(out).ok

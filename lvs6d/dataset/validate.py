@@ -9,6 +9,7 @@ amodal mask, and one whose depth matches the depth image must fall in its visibl
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -262,7 +263,10 @@ def validate_dataset(root: str | Path, max_scenes: int | None = None) -> Validat
     if meta is None:
         return rep
     models = _Models(root)
-    splits = [d for d in sorted(root.iterdir()) if d.is_dir() and d.name not in ("models", "shapes", "splits")]
+    # A split folder is one that holds scene folders (6 digits) or their temporary folders.
+    scene_name = re.compile(r"^\.?\d{6}(\.tmp-.*)?$")
+    splits = [d for d in sorted(root.iterdir()) if d.is_dir() and d.name not in ("models", "shapes", "splits")
+              and any(scene_name.match(p.name) for p in d.iterdir())]
     for split in splits:
         dirs = sorted(p for p in split.iterdir() if p.is_dir())
         n = 0

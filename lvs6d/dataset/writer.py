@@ -83,8 +83,11 @@ def write_dataset_files(root: Path, cfg, seed: int, renderer: str, catalogue: Ca
               {"baseline_mm": b_mm, "R_right_from_left": [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0],
                "t_right_from_left_mm": [-b_mm, 0.0, 0.0], "rectified": True})
     cats = catalogue.categories()
-    save_json(root / L.DATASET_FILES["categories"],
-              [{"id": i + 1, "name": n, "subset": None} for i, n in enumerate(cats)])
+    cat_path = root / L.DATASET_FILES["categories"]
+    subsets = {}  # keep what ``lvs6d split`` wrote when a run resumes or adds a split
+    if cat_path.is_file():
+        subsets = {c.get("name"): c.get("subset") for c in load_json(cat_path)}
+    save_json(cat_path, [{"id": i + 1, "name": n, "subset": subsets.get(n)} for i, n in enumerate(cats)])
     objects, models_info = {}, {}
     for key in catalogue.keys():
         obj_id = catalogue.obj_id(key)

@@ -1,0 +1,1 @@
+"""Splits of a dataset: Easy / Medium / Hard categories, seen / unseen instances, HDRIs."""
