@@ -2,21 +2,28 @@
 
 Renders scenes of exactly N objects (default 8) with full ground truth for both views at
 1920 x 1200 and 960 x 600 and writes them, timing each stage: sampling, RGB (pyrender),
-ground truth (the shared geometry pass), writing (PNG + JSON). Prints a table and writes
-benchmarks/results/render_raster.json.
+ground truth (the shared geometry pass), writing (PNG + JSON). With ``--repeats N`` each
+resolution is run N times in a row (fresh renderer each) and the table shows the median and
+the minimum per stage: on a shared machine single runs vary by tens of per cent. Prints a
+table and writes benchmarks/results/render_raster.json (with the load average). The writer
+encodes PNGs in its threads while the next pair renders, so that work shows partly in the
+next pair's RGB and ground-truth times: compare totals.
 
-    python benchmarks/render_raster.py [--scenes 3] [--frames 2] [--objects 8] [--gl auto]
+    python benchmarks/render_raster.py [--scenes 3] [--frames 2] [--objects 8] [--gl auto] [--repeats 1]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import resource
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 from lvs6d.catalogue import build_catalogue
 from lvs6d.commands.render import resolution_overrides
@@ -63,21 +70,33 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=2)
     p.add_argument("--objects", type=int, default=8)
     p.add_argument("--gl", default="auto")
+    p.add_argument("--repeats", type=int, default=1, help="runs per resolution (median, min)")
     p.add_argument("--out", default=str(Path(__file__).parent / "results" / "render_raster.json"))
     args = p.parse_args()
-    rows = [bench(r, args) for r in ("960x600", "1920x1200")]
+    load_before = os.getloadavg()
+    rows = []
+    for res in ("960x600", "1920x1200"):
+        runs = [bench(res, args) for _ in range(max(1, args.repeats))]
+        stages = runs[0]["s_per_pair"]
+        rows.append(dict(runs[0], runs=len(runs),
+                         s_per_pair={k: float(np.median([r["s_per_pair"][k] for r in runs])) for k in stages},
+                         s_per_pair_min={k: min(r["s_per_pair"][k] for r in runs) for k in stages},
+                         s_per_pair_runs=[r["s_per_pair"] for r in runs],
+                         gt_s_per_object_per_view=float(np.median([r["gt_s_per_object_per_view"] for r in runs])),
+                         peak_rss_mb=max(r["peak_rss_mb"] for r in runs)))
     from rich.console import Console
     from rich.table import Table
-    t = Table(title=f"raster backend, {args.objects} objects, s per stereo pair (both views)")
+    t = Table(title=f"raster backend, {args.objects} objects, s per stereo pair (both views), "
+                    f"median (min) of {max(1, args.repeats)} run(s)")
     for c in ("resolution", "sampling", "rgb", "ground truth", "writing", "total", "GT s/obj/view", "peak RSS MB"):
         t.add_column(c, justify="right")
     for r in rows:
-        s = r["s_per_pair"]
-        t.add_row(r["resolution"], f"{s['sampling']:.3f}", f"{s['rgb']:.3f}", f"{s['ground_truth']:.3f}",
-                  f"{s['writing']:.3f}", f"{s['total']:.3f}", f"{r['gt_s_per_object_per_view']:.4f}",
-                  f"{r['peak_rss_mb']:.0f}")
+        s, m = r["s_per_pair"], r["s_per_pair_min"]
+        t.add_row(r["resolution"], *(f"{s[k]:.3f} ({m[k]:.3f})" for k in ("sampling", "rgb", "ground_truth", "writing", "total")),
+                  f"{r['gt_s_per_object_per_view']:.4f}", f"{r['peak_rss_mb']:.0f}")
     Console(width=160).print(t)
-    out = {"machine": {"cpus": __import__("os").cpu_count(), "platform": platform.platform()},
+    out = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
+                       "loadavg_1_5_15_before": load_before, "loadavg_1_5_15_after": os.getloadavg()},
            "args": vars(args), "results": rows, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=2) + "\n")

@@ -11,13 +11,19 @@ A procedural :class:`~lvs6d.scene.data.Environment` is a function of the world d
 The environment's colours are 0..1 sRGB; radiance is returned in linear RGB. Renderers show it
 where no surface is drawn (the environment is never a surface: ground-truth depth stays 0
 there) and rasterisers use :func:`ambient_rgb` as their ambient term.
+
+:func:`background_image` evaluates every pixel (float32, exact); :func:`background_srgb_uint8`
+is the fast 8-bit version the rasteriser composites with: the sky and the sun's glow are smooth
+(the glow's std. dev. is ~200 px at fx = 1437 px), so they are evaluated every
+:data:`BACKGROUND_STEP_RAD` (4 px at fx = 1437 px) and interpolated, while the sun disc, whose
+edge is sharp, is evaluated at every pixel of a window around it.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from lvs6d.render.color import srgb_to_linear
+from lvs6d.render.color import linear_to_srgb_uint8, srgb_to_linear
 from lvs6d.scene.data import Environment, Intrinsics
 
 SUN_RADIUS_DEG = 0.6        # a little larger than the real sun (0.27 deg), so it reads as a disc
@@ -26,6 +32,8 @@ SUN_DISC_GAIN = 30.0        # disc radiance / sun_rgb (saturates 8-bit images, a
 SUN_GLOW_GAIN = 0.6         # peak of the glow around the disc / sun_rgb
 SUN_GLOW_DEG = 8.0          # std. dev. of the glow
 GROUND_BLEND = 0.08         # d_z below the horizon where the ground colour is reached (~5 deg)
+BACKGROUND_STEP_RAD = 0.0028   # sky sampling step of background_srgb_uint8 (4 px at fx = 1437)
+_SUN_RIM_SAMPLES = 16       # directions on the disc's rim projected to find its pixel window
 
 
 def _check_procedural(env: Environment) -> None:
@@ -118,6 +126,73 @@ def background_image(env: Environment, T_world_from_cam: np.ndarray,
     if np.any(cos_sun > np.cos(np.deg2rad(5 * SUN_GLOW_DEG))):               # skip when far away
         out += _sun(env, cos_sun)
     out *= np.float32(env.strength)
+    return out
+
+
+def _sun_window(env: Environment, R_world_from_cam: np.ndarray, K: Intrinsics,
+                margin_px: float) -> tuple[int, int, int, int] | None:
+    """Pixel box (x0, y0, x1, y1), end-exclusive, that holds the sun disc plus ``margin_px``,
+    or ``None`` when no pixel of the image sees the disc."""
+    s = R_world_from_cam.T @ np.asarray(env.sun_direction, dtype=np.float64)
+    s /= np.linalg.norm(s)                                                 # sun, camera frame
+    e1 = np.cross(s, [1.0, 0.0, 0.0] if abs(s[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(s, e1)
+    a = np.deg2rad(SUN_RADIUS_DEG)
+    phi = np.linspace(0.0, 2.0 * np.pi, _SUN_RIM_SAMPLES, endpoint=False)[:, None]
+    rim = np.cos(a) * s + np.sin(a) * (np.cos(phi) * e1 + np.sin(phi) * e2)   # (16, 3)
+    if rim[:, 2].min() < 0.05:     # > 87 deg off the optical axis: outside any pinhole image
+        return None
+    u = K.fx * rim[:, 0] / rim[:, 2] + K.cx
+    v = K.fy * rim[:, 1] / rim[:, 2] + K.cy
+    # The rim polygon is inscribed in the projected disc, ~2% of its radius inside: margin_px.
+    x0, x1 = max(int(np.floor(u.min() - margin_px)), 0), min(int(np.ceil(u.max() + margin_px)) + 1, K.width_px)
+    y0, y1 = max(int(np.floor(v.min() - margin_px)), 0), min(int(np.ceil(v.max() + margin_px)) + 1, K.height_px)
+    return (x0, y0, x1, y1) if x0 < x1 and y0 < y1 else None
+
+
+def background_srgb_uint8(env: Environment, T_world_from_cam: np.ndarray, intrinsics: Intrinsics,
+                          step_px: int | None = None) -> np.ndarray:
+    """:func:`background_image` encoded as 8-bit sRGB, fast.
+
+    The sky and glow are evaluated at the centre of every ``step_px`` x ``step_px`` block and
+    interpolated bilinearly (in sRGB); the pixels within ``step_px + 2`` of the sun disc are
+    evaluated exactly. Against the exact image codes differ by <= 2 (measured; the largest
+    errors are right at the horizon, where the sky's sqrt(d_z) blend is steep).
+
+    Parameters
+    ----------
+    env : Environment
+        ``kind == "procedural"``.
+    T_world_from_cam : (4, 4) float64
+        Camera pose, OpenCV camera frame -> world, metres.
+    intrinsics : Intrinsics
+        Pixel (i, j) has its centre at (u, v) = (i, j).
+    step_px : int | None
+        Sampling step of the sky, pixels (1 = every pixel); default: the pixels in
+        :data:`BACKGROUND_STEP_RAD` at the focal length, at least 1.
+
+    Returns
+    -------
+    (H, W, 3) uint8
+        sRGB.
+    """
+    import cv2
+    _check_procedural(env)
+    K = intrinsics
+    s = max(1, int(min(K.fx, K.fy) * BACKGROUND_STEP_RAD)) if step_px is None else int(step_px)
+    w, h = -(-K.width_px // s), -(-K.height_px // s)
+    # Low-resolution pixel i samples the ray of u = s i + (s - 1) / 2, the centre of its block:
+    # where cv2.resize (INTER_LINEAR, pixel-centre aligned) puts it when scaling by exactly s.
+    coarse = Intrinsics(w, h, K.fx / s, K.fy / s, (K.cx - 0.5 * (s - 1)) / s, (K.cy - 0.5 * (s - 1)) / s)
+    low = linear_to_srgb_uint8(background_image(env, T_world_from_cam, coarse))   # (h, w, 3)
+    out = cv2.resize(low, (w * s, h * s), interpolation=cv2.INTER_LINEAR)[:K.height_px, :K.width_px]
+    out = np.ascontiguousarray(out)
+    box = _sun_window(env, np.asarray(T_world_from_cam, dtype=np.float64)[:3, :3], K, s + 2.0)
+    if box is not None:
+        x0, y0, x1, y1 = box
+        win = Intrinsics(x1 - x0, y1 - y0, K.fx, K.fy, K.cx - x0, K.cy - y0)
+        out[y0:y1, x0:x1] = linear_to_srgb_uint8(background_image(env, T_world_from_cam, win))
     return out
 
 

@@ -220,30 +220,54 @@ def import_pyrender(gl: str = "auto"):
 
 
 class GLContext:
-    """A headless OpenGL 3.3+ core context of the selected platform, for raw GL passes.
+    """A headless OpenGL 3.3+ core context of the selected platform.
 
     Parameters
     ----------
     gl : str
         "auto" | "osmesa" | "egl"; see :func:`select_platform`.
+    width_px, height_px : int
+        Size of the default framebuffer. It matters on OSMesa only, where it is the
+        in-memory buffer that pyrender draws into (OSMesa has no framebuffer objects for
+        pyrender); raw GL passes draw into their own framebuffer objects and keep 1 x 1.
     """
 
-    def __init__(self, gl: str = "auto"):
+    def __init__(self, gl: str = "auto", *, width_px: int = 1, height_px: int = 1):
         self.platform = select_platform(gl)
         if self.platform == "egl":
             # Imported only here: pyrender.platforms.egl re-binds PyOpenGL to EGL on import.
             from pyrender.platforms import egl
             device = egl.get_device_by_index(int(os.environ.get("EGL_DEVICE_ID", "0")))
-            self._platform = egl.EGLPlatform(1, 1, device=device)
+            self._platform = egl.EGLPlatform(width_px, height_px, device=device)
         else:
             from pyrender.platforms.osmesa import OSMesaPlatform
-            self._platform = OSMesaPlatform(1, 1)
+            self._platform = OSMesaPlatform(width_px, height_px)
         self._platform.init_context()
         self.make_current()
+
+    @property
+    def has_framebuffers(self) -> bool:
+        """Whether pyrender draws into (multisampled) framebuffer objects here (EGL) rather
+        than into the default framebuffer (OSMesa)."""
+        return bool(self._platform.supports_framebuffers())
 
     def make_current(self) -> None:
         """Bind this context to the calling thread (pyrender renderers bind their own)."""
         self._platform.make_current()
+
+    def read_default_framebuffer(self) -> np.ndarray:
+        """(height_px, width_px, 4) uint8 RGBA of the default framebuffer, rows top-down.
+
+        Read through GL even on OSMesa: reading the context's own buffer directly was measured
+        to slow the next context's (the ground-truth pass's) draw by ~20 ms at 1920 x 1200.
+        """
+        import cv2
+        from OpenGL import GL
+        w, h = self._platform.viewport_width, self._platform.viewport_height
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
+        GL.glReadBuffer(GL.GL_FRONT)
+        raw = GL.glReadPixels(0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE)
+        return cv2.flip(np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 4), 0)   # GL: bottom-up
 
     def delete(self) -> None:
         if self._platform is not None:

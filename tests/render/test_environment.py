@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from lvs6d.render.color import linear_to_srgb, linear_to_srgb_uint8, srgb_to_linear
-from lvs6d.render.environment import ambient_rgb, background_image, radiance
+from lvs6d.render.environment import (ambient_rgb, background_image, background_srgb_uint8,
+                                      radiance)
 from lvs6d.scene.data import Environment, Intrinsics
 from lvs6d.scene.transforms import look_at_opencv
 
@@ -103,6 +104,37 @@ def test_full_resolution_is_fast():
     img = background_image(_env(), T, intr)
     assert img.shape == (1200, 1920, 3)
     assert time.perf_counter() - t0 < 1.0     # ~0.05-0.1 s on 2 shared cores
+
+
+# The dataset's sizes (sky step 4 and 2 px) and one not divisible by the step.
+@pytest.mark.parametrize("size", [(1920, 1200), (960, 600), (963, 601)])
+def test_fast_background_matches_the_exact_one_and_keeps_the_sun_disc_sharp(size):
+    W, H = size
+    sun = np.array([0.3, 0.5, 0.4])
+    sun /= np.linalg.norm(sun)
+    env = _env(sun=sun, strength=0.3)           # dim enough that the disc edge is not clipped away
+    fx = 1437.195 * round(W / 960) / 2
+    intr = Intrinsics(W, H, fx, fx, W / 2 - 0.37, H / 2 + 0.21)
+    disc_px = 0
+    for look in (sun + [0.2, -0.1, -0.3], sun + [0.4, 0.3, 0.2], (0.3, 0.5, 0.02)):   # horizon last
+        T = _look(look)
+        exact = linear_to_srgb_uint8(background_image(env, T, intr)).astype(int)
+        fast = background_srgb_uint8(env, T, intr)
+        assert fast.shape == (H, W, 3) and fast.dtype == np.uint8
+        assert np.abs(fast - exact).max() <= 2                  # interpolated sky: <= 2 codes
+        disc = exact.min(axis=2) >= 250
+        assert np.array_equal(fast[disc], exact[disc])          # the disc: every pixel exact
+        disc_px += disc.sum()
+    assert disc_px > 100
+    assert np.array_equal(background_srgb_uint8(env, T, INTR, step_px=1),
+                          linear_to_srgb_uint8(background_image(env, T, INTR)))
+
+
+def test_fast_background_sun_window_handles_a_sun_behind_the_camera():
+    env = _env(sun=(0.0, 0.6, 0.8))
+    T = _look((0.0, -0.6, -0.8), up=(0.0, 1.0, 0.0))          # looking away from the sun
+    exact = linear_to_srgb_uint8(background_image(env, T, INTR)).astype(int)
+    assert np.abs(background_srgb_uint8(env, T, INTR) - exact).max() <= 2
 
 
 def test_srgb_round_trip_and_fast_encoder():

@@ -61,6 +61,27 @@ def test_context_renders(gl_platform):
         ctx.delete()
 
 
+def test_sized_context_reads_its_default_framebuffer_top_down(gl_platform):
+    if gl_platform != "osmesa":
+        pytest.skip("only OSMesa contexts have a default framebuffer here (EGL has none)")
+    from OpenGL import GL
+    ctx = gl_context.GLContext("auto", width_px=6, height_px=4)
+    try:
+        assert not ctx.has_framebuffers
+        GL.glClearColor(1.0, 0.0, 0.0, 1.0)
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT)
+        GL.glEnable(GL.GL_SCISSOR_TEST)
+        GL.glScissor(0, 3, 6, 1)                    # GL row 3: the top row of the image
+        GL.glClearColor(0.0, 0.0, 1.0, 0.0)
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT)
+        GL.glDisable(GL.GL_SCISSOR_TEST)
+        img = ctx.read_default_framebuffer()
+        assert img.shape == (4, 6, 4) and img.dtype == np.uint8
+        assert (img[0] == (0, 0, 255, 0)).all() and (img[1:] == (255, 0, 0, 255)).all()
+    finally:
+        ctx.delete()
+
+
 def test_platform_clash_with_an_earlier_opengl_import_is_explained():
     import subprocess
     import sys

@@ -8,7 +8,7 @@ import trimesh
 from scipy.ndimage import binary_dilation, binary_erosion
 
 from lvs6d.render.color import linear_to_srgb_uint8, srgb_to_linear
-from lvs6d.scene.data import Light, Table
+from lvs6d.scene.data import Light, PlacedObject, Table
 from lvs6d.scene.transforms import look_at_opencv
 
 from .conftest import (BASELINE_M, FX, H, W, T_at, asset, assets_of, front_face_box,
@@ -147,6 +147,66 @@ def test_table_is_textured_deterministic_and_shadowed(gl_platform, gt_pass):
     # Shadows only darken, and only on the table behind the box from the light.
     diff = c.astype(float).mean(axis=2) - lum
     assert diff[table].max() > 20 and diff.min() > -2
+
+
+def test_reused_scene_and_shadow_maps_give_the_images_of_a_fresh_renderer(gl_platform):
+    # One pyrender Scene per size is kept and shadow maps are drawn once per content; neither
+    # may leak into the next view: every image must equal that of a fresh renderer.
+    from dataclasses import replace
+    from lvs6d.render.pyrender_backend import PyrenderRenderer
+    a, assets, T = _table_scene()
+    o = a.objects[0]
+    b = replace(a, objects=(PlacedObject(o.obj_id, o.key, T_at(0.1, 0.05, 0.06)),))   # box moved
+    T2 = look_at_opencv(np.array([0.15, -0.5, 0.45]), np.zeros(3))
+    intr = a.rig.intrinsics
+    views = [(a, T), (a, T2), (b, T), (a, T2)]
+    with PyrenderRenderer(gl=gl_platform) as r:
+        r.render_view(a, assets, T, intr)
+        vp = r._viewports[(intr.width_px, intr.height_px)]
+        passes = []
+        draw_shadows = vp.renderer._shadow_mapping_pass
+        vp.renderer._shadow_mapping_pass = lambda *args: (passes.append(1), draw_shadows(*args))
+        reused = [r.render_view(sc, assets, cam, intr) for sc, cam in views]
+    assert len(passes) == 2                  # b, then a again; not for the camera changes
+    for (sc, cam), img in zip(views, reused):
+        with PyrenderRenderer(gl=gl_platform) as fresh:
+            assert np.array_equal(img, fresh.render_view(sc, assets, cam, intr))
+    assert len({img.tobytes() for img in reused}) == 3       # the three views differ
+
+
+def test_crease_split_equals_trimesh_smooth_shade():
+    from lvs6d.render.pyrender_backend import SMOOTH_ANGLE_DEG, _smooth_geometry
+    parts = [trimesh.creation.box((0.02, 0.03, 0.01)).apply_translation((0.03 * i, 0.0, 0.0))
+             for i in range(6)]
+    meshes = [trimesh.creation.box((0.1, 0.2, 0.3)), trimesh.creation.cylinder(0.05, 0.1, sections=48),
+              trimesh.creation.icosphere(2, 0.1), trimesh.util.concatenate(parts),
+              trimesh.creation.annulus(0.03, 0.05, 0.02, sections=40)]
+    angle = np.deg2rad(SMOOTH_ANGLE_DEG)
+    for m in meshes:
+        ref = trimesh.graph.smooth_shade(m, angle=angle)
+        src, faces, normals = _smooth_geometry(m, angle)
+        assert len(src) == len(ref.vertices) and len(faces) == len(m.faces)
+        # Same corners (position, normal) per face, whatever the vertex and face order.
+        def corners(v, n, f):
+            return {tuple(r) for r in np.concatenate([v[f], n[f]], axis=2).reshape(len(f), 18).round(6)}
+        assert corners(m.vertices[src], normals, faces) == corners(ref.vertices, ref.vertex_normals, ref.faces)
+        assert np.allclose(m.vertices[src][faces], m.vertices[m.faces])     # faces keep order
+
+
+def test_composite_blends_coverage_in_linear_light():
+    from lvs6d.render.pyrender_backend import PYRENDER_GAMMA, PyrenderRenderer
+    bg = np.full((2, 3, 3), (30, 120, 220), np.uint8)
+    fg_lin = np.array([0.6, 0.2, 0.05])
+    code = np.round(255 * fg_lin ** (1 / PYRENDER_GAMMA)).astype(np.uint8)   # pyrender's encoding
+    color = np.zeros((2, 3, 4), np.uint8)
+    color[0, :] = (*code, 255)                                  # covered
+    a = 0.25
+    color[1, 1] = (*np.round(a * code).astype(np.uint8), round(a * 255))   # an EGL edge pixel
+    out = PyrenderRenderer._composite(color, bg).astype(int)
+    assert np.array_equal(out[1, 0], bg[1, 0]) and np.array_equal(out[1, 2], bg[1, 2])
+    assert np.abs(out[0] - linear_to_srgb_uint8(fg_lin).astype(int)).max() <= 1
+    edge = a * fg_lin + (1 - a) * srgb_to_linear(bg[1, 1])
+    assert np.abs(out[1, 1] - linear_to_srgb_uint8(edge).astype(int)).max() <= 3   # 8-bit alpha
 
 
 def test_meshes_are_built_once_per_asset(renderer):
