@@ -98,7 +98,7 @@ class OutputConfig:
 
     split: str = _f("train", "split folder the scenes are written to", choices=("train", "val", "test"))
     depth_scale: float = _f(0.1, "BOP depth_scale: stored uint16 value * depth_scale = mm", 0.001, 10.0)
-    png_compression: int = _f(3, "zlib level of PNG files", 0, 9)
+    png_compression: int = _f(1, "zlib level of PNG files (1: fastest that still compresses well)", 0, 9)
 
 
 @dataclass(frozen=True)

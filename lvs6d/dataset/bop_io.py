@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lvs6d.dataset.png import encode_png
+
 
 class WriteError(OSError):
     """A dataset file could not be written (the message names the file and the reason)."""
@@ -70,22 +72,11 @@ def load_json(path: str | Path, keys_to_int: bool = False):
     return data
 
 
-def _encode_png(image: np.ndarray, compression: int) -> bytes:
-    import cv2
-    img = np.ascontiguousarray(image)
-    if img.ndim == 3:
-        img = img[:, :, ::-1]  # OpenCV writes BGR
-    ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, int(compression)])
-    if not ok:
-        raise ValueError(f"cannot encode image of shape {image.shape} dtype {image.dtype} as PNG")
-    return buf.tobytes()
-
-
-def save_png(path: str | Path, image: np.ndarray, compression: int = 3) -> None:
+def save_png(path: str | Path, image: np.ndarray, compression: int = 1) -> None:
     """Write (H, W, 3) uint8 RGB, (H, W) uint8 or (H, W) uint16 as PNG."""
     if image.dtype not in (np.uint8, np.uint16):
         raise ValueError(f"{path}: PNG needs uint8 or uint16, got {image.dtype}")
-    _atomic_write_bytes(Path(path), _encode_png(image, compression))
+    _atomic_write_bytes(Path(path), encode_png(image, compression))
 
 
 def load_png(path: str | Path) -> np.ndarray:
@@ -109,7 +100,7 @@ def depth_to_png_values(depth_m: np.ndarray, depth_scale: float) -> np.ndarray:
     return v.astype(np.uint16)
 
 
-def save_depth(path: str | Path, depth_m: np.ndarray, depth_scale: float, compression: int = 3) -> None:
+def save_depth(path: str | Path, depth_m: np.ndarray, depth_scale: float, compression: int = 1) -> None:
     save_png(path, depth_to_png_values(depth_m, depth_scale), compression)
 
 

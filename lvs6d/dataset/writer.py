@@ -125,7 +125,7 @@ class SceneWriter:
     """
 
     def __init__(self, root: Path, split: str, scene_id: int, *, depth_scale: float,
-                 png_compression: int = 3, io_threads: int = 2):
+                 png_compression: int = 1, io_threads: int = 2):
         self.root, self.split, self.scene_id = Path(root), split, scene_id
         self.depth_scale, self.compression = depth_scale, png_compression
         self.final = L.scene_dir(self.root, split, scene_id)
