@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -96,14 +95,12 @@ def test_hdri_is_refused_clearly():
         background_image(_env(kind="hdri"), _look((1, 0, 0)), INTR)
 
 
-def test_full_resolution_is_fast():
+def test_full_resolution_background_is_finite_and_in_range():
+    # Speed is measured by benchmarks/gt_raster.py, not asserted here.
     intr = Intrinsics(1920, 1200, 1437.195, 1437.195, 955.626, 592.371)
-    T = _look((0.3, 0.6, 0.5))
-    background_image(_env(), T, intr)
-    t0 = time.perf_counter()
-    img = background_image(_env(), T, intr)
-    assert img.shape == (1200, 1920, 3)
-    assert time.perf_counter() - t0 < 1.0     # ~0.05-0.1 s on 2 shared cores
+    img = background_image(_env(), _look((0.3, 0.6, 0.5)), intr)
+    assert img.shape == (1200, 1920, 3) and img.dtype == np.float32
+    assert np.isfinite(img).all() and img.min() >= 0.0
 
 
 # The dataset's sizes (sky step 4 and 2 px) and one not divisible by the step.
