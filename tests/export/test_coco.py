@@ -83,8 +83,7 @@ def test_min_visible_px_filters_per_view(tiny_dataset, tmp_path):
 def test_wired_into_the_cli(tiny_dataset, tmp_path):
     from lvs6d import cli
 
-    if "export" not in cli.COMMANDS:
-        pytest.skip("'export' is not in lvs6d.cli.COMMANDS yet")
+    assert "export" in cli.COMMANDS
     assert cli.main(["export", str(tiny_dataset), "--format", "coco", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "coco_train_left.json").is_file()
     assert cli.main(["export", str(tiny_dataset), "--format", "coco", "--split", "nope",

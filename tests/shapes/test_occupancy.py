@@ -109,8 +109,7 @@ def test_rays_refuse_an_open_mesh():
 
 @pytest.fixture(scope="module")
 def scissors():
-    if not SCISSORS.exists():
-        pytest.skip(f"{SCISSORS} not found")
+    assert SCISSORS.exists(), f"{SCISSORS} not found: the tests read ../shared/testdata beside the checkout"
     return prepare_shape(trimesh.load(SCISSORS, force="mesh"))
 
 

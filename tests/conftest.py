@@ -1,4 +1,5 @@
-"""A tiny rendered dataset (1 scene x 2 stereo pairs, 320 x 200) with shape samples, once per session."""
+"""Shared fixtures: a tiny rendered dataset (1 scene x 2 stereo pairs, 320 x 200) with shape
+samples, rendered once per session (used by tests/data and tests/export)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 
 
 def render_tiny_dataset(base: Path) -> Path:
