@@ -1,0 +1,98 @@
+"""Running a baseline over a dataset split and writing its predictions file."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from lvs6d.baselines.frames import iter_frames
+from lvs6d.baselines.oracle import build_oracle
+from lvs6d.baselines.predictions_io import predictions_document, save_predictions_json
+from lvs6d.baselines.sgbm import build_sgbm
+
+# Method name -> factory(category_from_gt, min_visib_px, write_meshes).
+BASELINES: dict[str, Callable] = {
+    "oracle": lambda category_from_gt, min_visib_px, write_meshes:
+        build_oracle(min_visib_px=min_visib_px, write_meshes=write_meshes),
+    "sgbm": lambda category_from_gt, min_visib_px, write_meshes:
+        build_sgbm(category_from_gt=category_from_gt, write_meshes=write_meshes),
+}
+
+
+@dataclass(frozen=True)
+class BaselineRun:
+    """What a run wrote.
+
+    Attributes
+    ----------
+    path : Path
+        The predictions file.
+    frames, objects : int
+        Frames processed and objects predicted.
+    seconds : float
+        Wall time, seconds.
+    """
+
+    path: Path
+    frames: int
+    objects: int
+    seconds: float
+
+
+def method_name(method: str, category_from_gt: bool) -> str:
+    """The ``method`` field: "sgbm+gtcat" marks categories taken from ground truth."""
+    return f"{method}+gtcat" if category_from_gt and method != "oracle" else method
+
+
+def save_document(path: Path, doc: dict) -> None:
+    """Write ``doc`` with :func:`lvs6d.eval.predictions.save_predictions` when that module exists
+    (the shared writer and its validation), else with the fallback writer of this package."""
+    try:
+        from lvs6d.eval.predictions import PredFrame, PredObject, Predictions, save_predictions
+    except ImportError:
+        save_predictions_json(path, doc)
+        return
+
+    def obj(o: dict) -> PredObject:
+        tup = (lambda v: None if v is None else tuple(v))
+        return PredObject(score=o["score"], category=o["category"], center_m=tuple(o["center_m"]),
+                          scale_m=o["scale_m"], size_m=tup(o["size_m"]),
+                          R_cam_from_obj=tup(o["R_cam_from_obj"]), mesh_path=o["mesh_path"],
+                          points_m=None if o["points_m"] is None else tuple(map(tuple, o["points_m"])),
+                          latent=None)
+
+    frames = tuple(PredFrame(scene_id=f["scene_id"], im_id=f["im_id"],
+                             objects=tuple(obj(o) for o in f["objects"])) for f in doc["frames"])
+    save_predictions(path, Predictions(method=doc["method"], dataset=doc["dataset"],
+                                       split=doc["split"], frames=frames))
+
+
+def run_baseline(root: str | Path, method: str, out: str | Path, *, split: str = "test",
+                 category_from_gt: bool = False, min_visib_px: int = 200,
+                 max_frames: int | None = None, write_meshes: bool = True,
+                 progress: Callable[[str], None] | None = None) -> BaselineRun:
+    """Run ``method`` over ``split`` of the dataset at ``root`` and write ``out``.
+
+    Meshes go to ``meshes/<out stem>/`` beside ``out``; their paths in the file are relative
+    to it.
+    """
+    if method not in BASELINES:
+        raise ValueError(f"unknown baseline {method!r}; choose from {sorted(BASELINES)}")
+    root, out = Path(root), Path(out)
+    baseline = BASELINES[method](category_from_gt, min_visib_px, write_meshes)
+    mesh_subdir = f"meshes/{out.stem}"
+    t0 = time.perf_counter()
+    frames, n_obj = [], 0
+    for fr in iter_frames(root, split, max_frames):
+        objs = baseline.predict(fr, out.parent, mesh_subdir)
+        frames.append({"scene_id": fr.scene_id, "im_id": fr.im_id, "objects": [o.to_json() for o in objs]})
+        n_obj += len(objs)
+        if progress:
+            progress(f"scene {fr.scene_id} im {fr.im_id}: {len(objs)} objects")
+    if not frames:
+        raise ValueError(f"{root}/{split}: no frames found")
+    doc = predictions_document(method_name(method, category_from_gt), root.resolve().name, split, frames)
+    save_document(out, doc)
+    return BaselineRun(path=out, frames=len(frames), objects=n_obj, seconds=time.perf_counter() - t0)

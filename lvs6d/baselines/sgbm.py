@@ -1,0 +1,214 @@
+"""The stereo baseline: SGBM depth, points above the known table, 3D clusters, a box and a hull each.
+
+No learning and no classifier. Per frame:
+
+1. disparity from OpenCV SGBM on the rectified pair (:mod:`lvs6d.baselines.stereo_depth`),
+   depth Z = fx * B / d, back-projected into the left camera frame;
+2. points moved to the world with the given camera pose (``cam_R_w2c``, ``cam_t_w2c``): the
+   table top is the known plane z = 0 ("camera pose given"; no plane fitting);
+3. points between ``min_height_m`` and ``max_height_m`` above the table are kept, put on a
+   voxel grid and split into 26-connected components (scipy.ndimage.label); components with
+   fewer than ``min_cluster_px`` points are dropped;
+4. per component, a world-up-aligned box: the minimal-area rectangle of the points' x, y
+   (cv2.minAreaRect) and z from the table (0) to the highest point, since objects rest on
+   the table and their lowest part is often unseen. ``R_cam_from_obj`` maps the box axes
+   (rectangle edges, world up) into the camera; ``size_m`` are the box extents;
+   ``center_m`` its centre; ``scale_m`` half the box diagonal (the box's bounding sphere);
+   the mesh is the convex hull of the points and their drops onto the table (trimesh), in
+   the left camera frame, metres;
+5. score = n / (n + n_ref), n the component's point count and n_ref = 0.2 % of the image's
+   pixels: monotone in size and comparable across frames and resolutions.
+
+The category is "unknown", unless ``category_from_gt``: then each cluster takes the category
+of the ground-truth object whose centre is nearest (an upper bound on classification, for
+class-aware metrics only; it reads ground truth and is no real method).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lvs6d.baselines.frames import Frame
+from lvs6d.baselines.oracle import save_mesh_m
+from lvs6d.baselines.predictions_io import PredictedObject
+from lvs6d.baselines.stereo_depth import SgbmParams, backproject, depth_from_disparity, sgbm_disparity
+
+
+@dataclass(frozen=True)
+class Cluster:
+    """One component of above-table points.
+
+    Attributes
+    ----------
+    points_world_m : (N, 3) float64
+        Points, metres, world frame (table top z = 0, z up).
+    pixels : (N, 2) int64
+        (row, column) of each point in the left image.
+    """
+
+    points_world_m: np.ndarray
+    pixels: np.ndarray
+
+
+@dataclass(frozen=True)
+class UprightBox:
+    """A box standing on the table.
+
+    Attributes
+    ----------
+    center_world_m : (3,) float64
+        Box centre, metres, world frame.
+    R_world_from_box : (3, 3) float64
+        Columns: the box axes in the world (two rectangle edges, then world up).
+    size_m : (3,) float64
+        Extents along the box axes, metres.
+    """
+
+    center_world_m: np.ndarray
+    R_world_from_box: np.ndarray
+    size_m: np.ndarray
+
+
+def points_above_table(frame: Frame, depth_m: np.ndarray, min_height_m: float,
+                       max_height_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """World points (N, 3) float64 metres between the two heights, and their (N, 2) pixels."""
+    pts_cam, pix = backproject(depth_m, frame.K)  # (N, 3) metres, left camera
+    # X_cam = R X_world + t  =>  X_world = R^T (X_cam - t); row vectors: (X - t) @ R
+    pts_w = (pts_cam - frame.t_cam_from_world_m) @ frame.R_cam_from_world
+    keep = (pts_w[:, 2] > min_height_m) & (pts_w[:, 2] < max_height_m)
+    return pts_w[keep], pix[keep]
+
+
+def voxel_clusters(points_world_m: np.ndarray, pixels: np.ndarray, voxel_m: float,
+                   min_points: int, min_voxel_points: int = 1) -> list[Cluster]:
+    """26-connected components of the voxels holding >= ``min_voxel_points`` points, largest first.
+
+    Points in sparser voxels (isolated mismatches, streaks at depth edges) are dropped, so they
+    neither form clusters nor bridge two objects.
+    """
+    from scipy import ndimage
+    if len(points_world_m) == 0:
+        return []
+    ijk = np.floor(points_world_m / voxel_m).astype(np.int64)  # (N, 3) voxel indices
+    ijk -= ijk.min(axis=0)
+    counts_v = np.zeros(tuple(ijk.max(axis=0) + 1), np.int32)
+    np.add.at(counts_v, (ijk[:, 0], ijk[:, 1], ijk[:, 2]), 1)
+    labels, n = ndimage.label(counts_v >= min_voxel_points, structure=np.ones((3, 3, 3), bool))
+    lab = labels[ijk[:, 0], ijk[:, 1], ijk[:, 2]]  # (N,) component of each point, 1..n
+    counts = np.bincount(lab, minlength=n + 1)
+    out = []
+    for k in np.argsort(-counts):
+        if k == 0 or counts[k] < min_points:
+            continue
+        sel = lab == k
+        out.append(Cluster(points_world_m=points_world_m[sel], pixels=pixels[sel]))
+    return out
+
+
+def upright_box(points_world_m: np.ndarray) -> UprightBox:
+    """Minimal-area world-up-aligned box over (N, 3) world points, from the table (z = 0) up."""
+    import cv2
+    xy_mm = (points_world_m[:, :2] * 1000.0).astype(np.float32)  # cv2 wants float32; mm keeps precision
+    (cx, cy), (w, h), ang_deg = cv2.minAreaRect(xy_mm)
+    a = np.deg2rad(ang_deg)
+    e1 = np.array([np.cos(a), np.sin(a), 0.0])
+    e2 = np.array([-np.sin(a), np.cos(a), 0.0])  # e1 x e2 = +z: a right-handed frame
+    z_top = float(points_world_m[:, 2].max())
+    return UprightBox(center_world_m=np.array([cx / 1000.0, cy / 1000.0, z_top / 2.0]),
+                      R_world_from_box=np.stack([e1, e2, [0.0, 0.0, 1.0]], axis=1),
+                      size_m=np.array([w / 1000.0, h / 1000.0, z_top]))
+
+
+def hull_mesh_world(points_world_m: np.ndarray, max_points: int = 20000):
+    """Convex hull (trimesh.Trimesh, world metres) of the points and their drops onto z = 0."""
+    import trimesh
+    p = points_world_m
+    if len(p) > max_points:  # the hull of a subsample differs little; qhull is faster
+        p = p[np.linspace(0, len(p) - 1, max_points).astype(np.int64)]
+    base = p.copy()
+    base[:, 2] = 0.0
+    return trimesh.convex.convex_hull(np.concatenate([p, base]))
+
+
+@dataclass
+class SgbmBaseline:
+    """SGBM stereo + above-table clustering (see the module docstring).
+
+    Parameters
+    ----------
+    sgbm : SgbmParams
+        Matcher parameters.
+    min_height_m, max_height_m : float
+        Points kept lie this far above the table top, metres (5 mm clears the table's depth
+        noise at 1 m; 0.5 m is above any tabletop object).
+    voxel_m : float
+        Voxel side for the connected components, metres (1 cm: neighbouring objects a
+        centimetre apart stay apart while one object's surface stays connected).
+    min_cluster_px : int
+        Smallest component kept, points (= left-image pixels).
+    min_voxel_points : int
+        Voxels with fewer points count as empty (3: a 1 cm voxel of a surface at 1 m holds
+        about 6 points at 320 px wide, far more at 1920 px; stray matches hold 1 or 2).
+    category_from_gt : bool
+        Name each cluster after the nearest ground-truth centre (upper bound on classification).
+    write_meshes : bool
+        Write the convex hull meshes (``mesh_path``).
+    """
+
+    sgbm: SgbmParams = field(default_factory=SgbmParams)
+    min_height_m: float = 0.005
+    max_height_m: float = 0.5
+    voxel_m: float = 0.01
+    min_cluster_px: int = 100
+    min_voxel_points: int = 3
+    category_from_gt: bool = False
+    write_meshes: bool = True
+    name: str = "sgbm"
+
+    def depth_m(self, frame: Frame) -> np.ndarray:
+        """(H, W) float64 SGBM depth of the left view, metres; NaN where no match."""
+        fx = float(frame.K[0, 0])
+        disp = sgbm_disparity(frame.rgb("left"), frame.rgb("right"), fx, frame.baseline_m, self.sgbm)
+        return depth_from_disparity(disp, fx, frame.baseline_m)
+
+    def clusters(self, frame: Frame, depth_m: np.ndarray | None = None) -> list[Cluster]:
+        """Above-table clusters of one frame, largest first (``depth_m`` computed if None)."""
+        depth_m = self.depth_m(frame) if depth_m is None else depth_m
+        pts, pix = points_above_table(frame, depth_m, self.min_height_m, self.max_height_m)
+        return voxel_clusters(pts, pix, self.voxel_m, self.min_cluster_px, self.min_voxel_points)
+
+    def _category(self, frame: Frame, center_cam_m: np.ndarray) -> str:
+        if not self.category_from_gt or not frame.gt:
+            return "unknown"
+        c = np.array([g["center_m"] for g in frame.gt], np.float64)  # (G, 3) metres, left camera
+        return str(frame.gt[int(np.argmin(np.linalg.norm(c - center_cam_m, axis=1)))]["category"])
+
+    def predict(self, frame: Frame, pred_dir: Path, mesh_subdir: str) -> list[PredictedObject]:
+        """Predictions of one frame; hull meshes go to ``pred_dir / mesh_subdir``."""
+        R_cw, t_cw = frame.R_cam_from_world, frame.t_cam_from_world_m
+        depth = self.depth_m(frame)
+        n_ref = 0.002 * depth.size  # 0.2 % of the image, pixels
+        out = []
+        for k, cl in enumerate(self.clusters(frame, depth)):
+            box = upright_box(cl.points_world_m)
+            center_cam = R_cw @ box.center_world_m + t_cw
+            mesh_path = None
+            if self.write_meshes:
+                hull = hull_mesh_world(cl.points_world_m)
+                v_cam = np.asarray(hull.vertices) @ R_cw.T + t_cw  # (V, 3) metres, left camera
+                mesh_path = f"{mesh_subdir}/{frame.scene_id:06d}_{frame.im_id:06d}_{k:06d}.ply"
+                save_mesh_m(Path(pred_dir) / mesh_path, v_cam, np.asarray(hull.faces))
+            n = len(cl.points_world_m)
+            out.append(PredictedObject(
+                score=n / (n + n_ref), category=self._category(frame, center_cam),
+                center_m=center_cam, scale_m=0.5 * float(np.linalg.norm(box.size_m)),
+                size_m=box.size_m, R_cam_from_obj=R_cw @ box.R_world_from_box,
+                mesh_path=mesh_path))
+        return out
+
+
+def build_sgbm(category_from_gt: bool = False, write_meshes: bool = True, **kwargs) -> SgbmBaseline:
+    return SgbmBaseline(category_from_gt=category_from_gt, write_meshes=write_meshes, **kwargs)

@@ -1,0 +1,50 @@
+"""``lvs6d eval DIR --predictions P``: score predictions per category, per subset and overall."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("eval", help="score a predictions file against a dataset split",
+                       description="Detection AP at 3D IoU 0.25/0.5/0.75, APE, Chamfer distance, "
+                                   "F-Score, SPE and pose accuracy (protocol lvs6d), or the UniPR "
+                                   "authors' hit protocol (protocol unipr). See docs/evaluation.md.")
+    p.add_argument("dir", help="dataset folder")
+    p.add_argument("--predictions", required=True, help="lvs6d-predictions JSON file")
+    p.add_argument("--split", default="test", help="split to evaluate (default: test)")
+    p.add_argument("--protocol", choices=("lvs6d", "unipr"), default="lvs6d")
+    p.add_argument("--out", default=None, help="output stem; writes OUT.json and OUT.md "
+                                               "(default: beside the predictions, PRED_eval_PROTOCOL)")
+    p.add_argument("--compare", nargs="*", default=[], metavar="P", help="more predictions files, side by side")
+    p.add_argument("--min-visible-px", type=int, default=200,
+                   help="ignore ground truth with fewer visible pixels in the left view (default: 200)")
+    p.add_argument("--per-category", action="store_true", help="also print one row per category")
+    p.add_argument("--n-points", type=int, default=10000, help="points sampled per mesh (default: 10000)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from lvs6d.eval.ground_truth import load_ground_truth
+    from lvs6d.eval.summary import evaluate_predictions
+    from lvs6d.eval.tables import print_rich, to_markdown
+
+    gt = load_ground_truth(args.dir, args.split, args.min_visible_px)
+    paths = [Path(args.predictions), *[Path(p) for p in args.compare]]
+    summaries = [evaluate_predictions(args.dir, p, split=args.split, protocol=args.protocol,
+                                      min_visible_px=args.min_visible_px, n_points=args.n_points, gt=gt)
+                 for p in paths]
+    print_rich(summaries, per_category=args.per_category)
+    first = paths[0]
+    stem = Path(args.out) if args.out else first.with_name(f"{first.stem}_eval_{args.protocol}")
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    report = {"dataset": str(args.dir), "split": args.split, "protocol": args.protocol,
+              "min_visible_px": args.min_visible_px, "predictions": [str(p) for p in paths],
+              "methods": [s.to_json() for s in summaries]}
+    json_path, md_path = stem.with_name(stem.name + ".json"), stem.with_name(stem.name + ".md")
+    json_path.write_text(json.dumps(report, indent=1))
+    md_path.write_text(to_markdown(summaries, per_category=True))
+    print(f"wrote {json_path} and {md_path}")
+    return 0

@@ -1,0 +1,143 @@
+"""The lvs6d protocol: NOCS-style detection AP, APE, CD / F-Score, SPE and pose accuracy.
+
+Per category: AP at 3D IoU 0.25 / 0.5 / 0.75 (:mod:`lvs6d.eval.detection`); the other metrics
+are measured on the pairs matched at IoU 0.25 (:data:`MATCH_IOU`):
+
+- ``APE_m`` / ``APE_cm``: mean |c_pred - c_gt| over matched pairs.
+- ``CD_m``: mean Chamfer distance (not squared) over matched pairs with a reconstruction.
+- ``F@1cm``: mean F-Score at 1 cm over the same pairs.
+- ``SPE``: mean shape proportion error over matched pairs.
+- ``acc_5deg2cm`` ...: fraction of (non-ignored) ground truth whose match has a rotation and
+  passes the threshold; NaN when no prediction of the category has a rotation.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+
+import numpy as np
+
+from lvs6d.eval.detection import match_frame, voc_average_precision
+from lvs6d.eval.ground_truth import GroundTruth, ModelPoints
+from lvs6d.eval.pose import POSE_THRESHOLDS, pose_hits
+from lvs6d.eval.predictions import Predictions
+from lvs6d.eval.reconstruction import prediction_box, prediction_points_m
+from lvs6d.eval.shape import extents_m, shape_proportion_error, shape_scores
+from lvs6d.eval.symmetry import SymmetryTable, build_symmetry_table, rotation_error_deg, symmetric_iou
+from lvs6d.eval.boxes import build_box
+
+AP_IOU_THRESHOLDS = (0.25, 0.5, 0.75)
+MATCH_IOU = 0.25  # IoU at which APE, CD, SPE and pose accuracy are measured
+METRICS = ("AP25", "AP50", "AP75", "APE_cm", "CD_m", "F@1cm", "SPE") + tuple(f"acc_{n}" for n, _, _ in POSE_THRESHOLDS)
+
+
+@dataclass(frozen=True)
+class CategoryResult:
+    """Metrics of one category: ``metrics`` name -> value (NaN: not measurable) and counts."""
+
+    category: str
+    metrics: dict
+    n_gt: int
+    n_pred: int
+    n_matched: int
+
+
+class LVS6DEvaluator:
+    """Scores a predictions file against one split's ground truth.
+
+    Parameters
+    ----------
+    symmetry : SymmetryTable
+        Category symmetry kinds.
+    n_points : int
+        Points sampled from meshes (ground truth and predicted) for the shape metrics.
+    seed : int
+        Seed of that sampling.
+    fscore_threshold_m : float
+        F-Score distance threshold, metres.
+    """
+
+    def __init__(self, *, symmetry: SymmetryTable, n_points: int = 10000, seed: int = 0,
+                 fscore_threshold_m: float = 0.01):
+        self.symmetry, self.n_points, self.seed = symmetry, n_points, seed
+        self.fscore_threshold_m = fscore_threshold_m
+
+    def evaluate(self, gt: GroundTruth, preds: Predictions) -> dict[str, CategoryResult]:
+        """Per-category results for every category with at least one non-ignored ground truth."""
+        models = ModelPoints(gt.root, self.n_points, self.seed)
+        by_frame = {(f.scene_id, f.im_id): f.objects for f in preds.frames}
+        det = defaultdict(lambda: {t: ([], []) for t in AP_IOU_THRESHOLDS})  # cat -> t -> (scores, tp)
+        acc = defaultdict(lambda: defaultdict(list))  # cat -> metric -> per-pair values
+        n_gt, n_pred, has_R = defaultdict(int), defaultdict(int), defaultdict(bool)
+        for key, gts in gt.frames.items():
+            objs = by_frame.get(key, ())
+            for cat in sorted({g.category for g in gts} | {o.category for o in objs}):
+                g_idx = [i for i, g in enumerate(gts) if g.category == cat]
+                p_list = [o for o in objs if o.category == cat]
+                cat_gts = [gts[i] for i in g_idx]
+                ignore = np.array([g.ignore for g in cat_gts], bool)
+                n_gt[cat] += int((~ignore).sum())
+                pts = [prediction_points_m(o, preds.base_dir, self.n_points, self.seed) for o in p_list]
+                boxes = [prediction_box(o, p) for o, p in zip(p_list, pts)]
+                kind = self.symmetry.kind(cat)
+                iou = np.array([[symmetric_iou(b, build_box(g.center_m, g.size_m, g.R_cam_from_obj), kind)
+                                 for g in cat_gts] for b in boxes]).reshape(len(p_list), len(cat_gts))
+                scores = np.array([o.score for o in p_list], float)
+                for t in AP_IOU_THRESHOLDS:
+                    m = match_frame(iou, scores, ignore, t)
+                    keep = ~m.pred_ignored
+                    det[cat][t][0].extend(scores[keep])
+                    det[cat][t][1].extend(m.gt_of_pred[keep] >= 0)
+                    if t == MATCH_IOU:
+                        n_pred[cat] += int(keep.sum())
+                        has_R[cat] |= any(o.R_cam_from_obj is not None for o in p_list)
+                        for p, g in enumerate(m.gt_of_pred):
+                            if g >= 0:
+                                self._score_pair(acc[cat], p_list[p], pts[p], cat_gts[g], models, kind)
+        return {cat: self._category_result(cat, det[cat], acc[cat], n_gt[cat], n_pred[cat], has_R[cat])
+                for cat in sorted(n_gt) if n_gt[cat] > 0}
+
+    def _score_pair(self, acc: dict, obj, pts, g, models: ModelPoints, kind: str) -> None:
+        """Append one matched pair's errors to ``acc`` (metric -> list)."""
+        err_m = float(np.linalg.norm(np.asarray(obj.center_m) - g.center_m))
+        acc["APE_m"].append(err_m)
+        R = None if obj.R_cam_from_obj is None else np.asarray(obj.R_cam_from_obj, float).reshape(3, 3)
+        gt_pts = None
+        if pts is not None:
+            gt_pts = models.posed_points_m(g)
+            s = shape_scores(pts, gt_pts, self.fscore_threshold_m)
+            acc["CD_m"].append(s.chamfer_m)
+            acc["F@1cm"].append(s.fscore)
+        pred_ext = extents_m(pts, R, np.asarray(obj.center_m)) if pts is not None else \
+            (None if obj.size_m is None else np.asarray(obj.size_m, float))
+        if pred_ext is not None:
+            if R is not None:
+                gt_ext = g.size_m
+            else:
+                gt_ext = extents_m(models.posed_points_m(g) if gt_pts is None else gt_pts, None, g.center_m)
+            acc["SPE"].append(shape_proportion_error(pred_ext, gt_ext))
+        if R is not None:
+            hits = pose_hits(rotation_error_deg(R, g.R_cam_from_obj, kind), err_m)
+            for name, ok in hits.items():
+                acc[f"acc_{name}"].append(float(ok))
+
+    @staticmethod
+    def _category_result(cat, det, acc, n_gt, n_pred, has_R) -> CategoryResult:
+        nan = float("nan")
+        m = {f"AP{int(round(t * 100))}": voc_average_precision(np.array(det[t][0]), np.array(det[t][1], bool), n_gt)
+             for t in AP_IOU_THRESHOLDS}
+        ape = float(np.mean(acc["APE_m"])) if acc["APE_m"] else nan
+        m.update({"APE_m": ape, "APE_cm": ape * 100.0})
+        for k in ("CD_m", "F@1cm", "SPE"):
+            m[k] = float(np.mean(acc[k])) if acc[k] else nan
+        for name, _, _ in POSE_THRESHOLDS:  # denominator: all non-ignored ground truth
+            m[f"acc_{name}"] = float(np.sum(acc[f"acc_{name}"])) / n_gt if has_R else nan
+        return CategoryResult(cat, m, n_gt, n_pred, len(acc["APE_m"]))
+
+
+def build_lvs6d_evaluator(*, symmetry_overrides: dict | None = None, n_points: int = 10000,
+                          seed: int = 0, fscore_threshold_m: float = 0.01) -> LVS6DEvaluator:
+    """An :class:`LVS6DEvaluator` with the default symmetry table plus ``symmetry_overrides``."""
+    return LVS6DEvaluator(symmetry=build_symmetry_table(symmetry_overrides), n_points=n_points, seed=seed,
+                          fscore_threshold_m=fscore_threshold_m)

@@ -1,0 +1,101 @@
+"""Oracle predictions built from the ground truth score perfectly; shifted centres do not."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from lvs6d.eval.ground_truth import ModelPoints, load_ground_truth
+from lvs6d.eval.predictions import PredFrame, PredObject, Predictions, save_predictions
+from lvs6d.eval.summary import evaluate_predictions
+
+SPLIT = "train"  # the tiny fixture renders one train scene
+N_POINTS = 1000
+SEED = 0
+
+
+def _oracle(root, shift_m: float = 0.0, mesh_free: bool = False) -> Predictions:
+    gt = load_ground_truth(root, SPLIT, 0)
+    models = ModelPoints(root, N_POINTS, SEED)
+    rng = np.random.default_rng(1)
+    frames = []
+    for (sid, im), objs in gt.frames.items():
+        out = []
+        for g in objs:
+            d = rng.normal(size=3)
+            c = g.center_m + shift_m * d / np.linalg.norm(d)
+            pts = None if mesh_free else tuple(map(tuple, models.posed_points_m(g)))
+            out.append(PredObject(score=1.0, category=g.category, center_m=tuple(c), scale_m=g.scale_m,
+                                  size_m=tuple(g.size_m), R_cam_from_obj=tuple(g.R_cam_from_obj.ravel()),
+                                  points_m=pts))
+        frames.append(PredFrame(sid, im, tuple(out)))
+    return Predictions(method="oracle", dataset=str(root), split=SPLIT, frames=tuple(frames))
+
+
+def _finite(v):
+    return v is not None and not (isinstance(v, float) and math.isnan(v))
+
+
+def test_oracle_is_perfect(tiny_dataset):
+    s = evaluate_predictions(tiny_dataset, _oracle(tiny_dataset), split=SPLIT, min_visible_px=0,
+                             n_points=N_POINTS, seed=SEED)
+    assert s.per_category
+    for cat, m in s.per_category.items():
+        for k in ("AP25", "AP50", "AP75", "acc_5deg2cm", "acc_5deg5cm", "acc_10deg5cm", "acc_10deg10cm", "F@1cm"):
+            assert m[k] == pytest.approx(1.0), (cat, k)
+        assert m["APE_m"] == pytest.approx(0.0, abs=1e-12)
+        assert m["CD_m"] == pytest.approx(0.0, abs=1e-12)
+        # 1000 surface samples fall short of the exact AABB by < 2 % (unitless relative error)
+        assert m["SPE"] < 0.02
+    assert s.overall["AP50"] == pytest.approx(1.0)
+
+
+def test_shifted_centres(tiny_dataset):
+    s = evaluate_predictions(tiny_dataset, _oracle(tiny_dataset, 0.03, mesh_free=True), split=SPLIT,
+                             min_visible_px=0, n_points=N_POINTS, seed=SEED)
+    apes = [m["APE_m"] for m in s.per_category.values() if _finite(m["APE_m"])]
+    assert apes and np.allclose(apes, 0.03)
+    assert s.overall["APE_cm"] == pytest.approx(3.0)
+    for m in s.per_category.values():
+        assert m["acc_5deg2cm"] == 0.0
+    assert s.overall["AP75"] < 1.0
+
+
+def test_min_visible_px_ignores(tiny_dataset):
+    gt0 = load_ground_truth(tiny_dataset, SPLIT, 0)
+    gt_hi = load_ground_truth(tiny_dataset, SPLIT, 10 ** 9)
+    assert not any(g.ignore for objs in gt0.frames.values() for g in objs)
+    assert all(g.ignore for objs in gt_hi.frames.values() for g in objs)
+
+
+def test_unipr_oracle(tiny_dataset):
+    s = evaluate_predictions(tiny_dataset, _oracle(tiny_dataset), split=SPLIT, protocol="unipr",
+                             min_visible_px=0, n_points=N_POINTS, seed=SEED)
+    for m in s.per_category.values():
+        assert m["AP"] == pytest.approx(1.0) and m["recall"] == pytest.approx(1.0)
+        assert m["APE_cm"] == pytest.approx(0.0, abs=1e-9) and m["CD_x100"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_cli(tiny_dataset, tmp_path):
+    from lvs6d import cli
+
+    p, q = tmp_path / "oracle.json", tmp_path / "shifted.json"
+    save_predictions(p, _oracle(tiny_dataset))
+    shifted = _oracle(tiny_dataset, 0.03, mesh_free=True)
+    save_predictions(q, Predictions("shifted", shifted.dataset, SPLIT, shifted.frames))
+    args = ["eval", str(tiny_dataset), "--predictions", str(p), "--split", SPLIT, "--compare", str(q),
+            "--min-visible-px", "0", "--n-points", str(N_POINTS), "--per-category", "--out", str(tmp_path / "r")]
+    if "eval" in cli.COMMANDS:
+        assert cli.main(args) == 0
+    else:  # pragma: no cover - before the CLI lists the command
+        import argparse
+        from lvs6d.commands import eval as ev
+        sub = argparse.ArgumentParser().add_subparsers()
+        ev.register(sub)
+        assert ev.run(sub.choices["eval"].parse_args(args[1:])) == 0
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert [m["method"] for m in rep["methods"]] == ["oracle", "shifted"]
+    assert rep["methods"][0]["overall"]["AP50"] == pytest.approx(1.0)
+    md = (tmp_path / "r.md").read_text()
+    assert "| Overall | oracle |" in md and "shifted" in md
