@@ -86,16 +86,34 @@ def test_cli(tiny_dataset, tmp_path):
     save_predictions(q, Predictions("shifted", shifted.dataset, SPLIT, shifted.frames))
     args = ["eval", str(tiny_dataset), "--predictions", str(p), "--split", SPLIT, "--compare", str(q),
             "--min-visible-px", "0", "--n-points", str(N_POINTS), "--per-category", "--out", str(tmp_path / "r")]
-    if "eval" in cli.COMMANDS:
-        assert cli.main(args) == 0
-    else:  # pragma: no cover - before the CLI lists the command
-        import argparse
-        from lvs6d.commands import eval as ev
-        sub = argparse.ArgumentParser().add_subparsers()
-        ev.register(sub)
-        assert ev.run(sub.choices["eval"].parse_args(args[1:])) == 0
+    assert cli.main(args) == 0
     rep = json.loads((tmp_path / "r.json").read_text())
     assert [m["method"] for m in rep["methods"]] == ["oracle", "shifted"]
     assert rep["methods"][0]["overall"]["AP50"] == pytest.approx(1.0)
     md = (tmp_path / "r.md").read_text()
     assert "| Overall | oracle |" in md and "shifted" in md
+
+
+def test_commands_end_to_end_with_meshes_and_subsets(tiny_dataset, tmp_path):
+    """split -> baseline oracle (mesh_path predictions) -> eval: perfect, with subset rows."""
+    import shutil
+
+    from lvs6d import cli
+
+    root = tmp_path / "ds"
+    shutil.copytree(tiny_dataset, root)
+    assert cli.main(["split", str(root), "--quiet"]) == 0
+    pred = tmp_path / "oracle.json"
+    assert cli.main(["baseline", str(root), "--method", "oracle", "--split", SPLIT, "--out", str(pred),
+                     "--min-visib-px", "0", "--quiet"]) == 0
+    saved = json.loads(pred.read_text())
+    assert all(o["mesh_path"] and o["points_m"] is None for f in saved["frames"] for o in f["objects"])
+    s = evaluate_predictions(root, pred, split=SPLIT, min_visible_px=0, n_points=5000, seed=SEED)
+    subsets = {c["subset"] for c in json.loads((root / "categories.json").read_text())
+               if c["name"] in s.per_category}
+    assert subsets and None not in subsets
+    for sub in subsets:
+        assert s.subsets[sub]["AP50"] == pytest.approx(1.0)
+        # metres: two independent 5000-point samplings of one surface (~0.5 * sqrt(area / N) apart)
+        assert s.subsets[sub]["CD_m"] < 2e-3
+    assert s.overall["APE_cm"] == pytest.approx(0.0, abs=1e-7)
