@@ -81,24 +81,78 @@ def write_scene_shapes(root: Path, cfg, scene_index: int) -> None:
         raise RuntimeError(f"shape samples failed: {failed[0].error}")
 
 
+# Per-process state of a pool worker: its own catalogue, renderer and ground-truth pass,
+# built on its first scene (OpenGL contexts cannot cross processes) and kept for the next.
+_WORKER_STATE: dict = {}
+
+
+@dataclass(frozen=True)
+class SceneJob:
+    """What a worker process needs to render any scene of a run (picklable)."""
+
+    root: Path
+    cfg: object
+    seed: int
+
+
+def _worker_state(job: SceneJob) -> dict:
+    key = (str(job.root), job.seed, repr(job.cfg))
+    if _WORKER_STATE.get("key") != key:
+        import atexit
+
+        from lvs6d.catalogue import build_catalogue
+        from lvs6d.render import build_renderer
+        from lvs6d.render.groundtruth import build_groundtruth_pass
+        _close_worker_state()
+        renderer = build_renderer(job.cfg.render, job.cfg.camera)
+        gt_pass = build_groundtruth_pass(job.cfg.render, job.cfg.camera)
+        _WORKER_STATE.update(key=key, catalogue=build_catalogue(job.cfg.objects), renderer=renderer,
+                             gt_pass=gt_pass)
+        atexit.register(_close_worker_state)
+    return _WORKER_STATE
+
+
+def _close_worker_state() -> None:
+    if "key" in _WORKER_STATE:
+        _WORKER_STATE.pop("gt_pass").close()
+        _WORKER_STATE.pop("renderer").close()
+        _WORKER_STATE.clear()
+
+
+def render_scene_job(job: SceneJob, scene_index: int) -> dict:
+    """Render one scene in a worker process (see :mod:`lvs6d.executors`); its timings (s)."""
+    from lvs6d.executors import report_pair
+    st = _worker_state(job)
+    return render_scene(job.root, job.cfg, job.seed, scene_index, st["catalogue"], st["renderer"],
+                        st["gt_pass"].frame, report_pair)
+
+
 def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[int, int] = (0, 1),
                    renderer=None, catalogue: Catalogue | None = None, shapes: bool = False,
-                   progress: Callable[[int, int], None] | None = None) -> RunReport:
+                   progress: Callable[[int, int], None] | None = None, executor=None) -> RunReport:
     """Render the scenes of one shard of a run into ``root`` (resuming where it stopped).
 
     shapes : also write ``shapes/obj_OBJID.npz`` for the objects of each scene as it is done
-        (the same files ``lvs6d shapes DIR`` writes with its default seed).
-    progress(pairs_done, pairs_total) is called after every stereo pair.
+        (the same files ``lvs6d shapes DIR`` writes with its default seed). Written by this
+        process, one scene at a time, so workers never race on a shared object's file.
+    progress(pairs_done, pairs_total) is called after every stereo pair, whichever worker
+        rendered it.
+    executor : where scenes run (:func:`lvs6d.executors.build_executor`); default in this
+        process, with ``renderer``. Out-of-process workers build their own renderers; this
+        process writes the dataset-level files first, then hands out the scene indices.
     """
     from lvs6d.catalogue import build_catalogue
+    from lvs6d.executors import InlineExecutor, report_pair
     from lvs6d.render import build_renderer
     from lvs6d.render.groundtruth import build_groundtruth_pass
 
     root = Path(root)
+    executor = executor or InlineExecutor()
+    inline = isinstance(executor, InlineExecutor)
     catalogue = catalogue or build_catalogue(cfg.objects)
     own = renderer is None
     renderer = renderer or build_renderer(cfg.render, cfg.camera)
-    gt_pass = build_groundtruth_pass(cfg.render, cfg.camera)
+    gt_pass = build_groundtruth_pass(cfg.render, cfg.camera) if inline else None
     try:
         from lvs6d.splits.instances import build_instance_split
         split_of = {catalogue.obj_id(k): v for k, v in build_instance_split(catalogue.keys(), cfg.splits).items()}
@@ -115,8 +169,13 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
             if progress:
                 progress(report.pairs, total)
 
-        for i in todo:
-            t = render_scene(root, cfg, seed, i, catalogue, renderer, gt_pass.frame, on_pair)
+        if inline:
+            def fn(i):
+                return render_scene(root, cfg, seed, i, catalogue, renderer, gt_pass.frame, report_pair)
+        else:
+            import functools
+            fn = functools.partial(render_scene_job, SceneJob(root=root, cfg=cfg, seed=seed))
+        for i, t in executor.map_scenes(fn, todo, on_pair):
             for k, v in t.items():
                 report.stage_s[k] = report.stage_s.get(k, 0.0) + v
             report.done.append(i)
@@ -125,8 +184,10 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
                 write_scene_shapes(root, cfg, i)
                 report.stage_s["shapes"] = report.stage_s.get("shapes", 0.0) + time.perf_counter() - a
         report.seconds = time.perf_counter() - t0
+        report.done.sort()  # completion order varies with workers
         return report
     finally:
-        gt_pass.close()
+        if gt_pass is not None:
+            gt_pass.close()
         if own:
             renderer.close()

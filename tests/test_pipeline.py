@@ -188,3 +188,33 @@ def test_resume_keeps_subsets_written_by_split(dataset, tmp_path):
     (out / "previews").mkdir()
     (out / "previews" / "000000.png").write_bytes(b"")
     assert validate_dataset(out).ok
+
+
+def test_two_workers_make_the_same_dataset(dataset, tmp_path):
+    out = tmp_path / "two_workers"
+    assert _render(out, "--scenes", "2", "--workers", "2") == 0
+    assert digest(out) == digest(dataset)
+    assert not list((out / "train").glob(".*"))
+
+
+def test_failing_scene_in_a_worker_stops_cleanly(tmp_path, capsys):
+    # A plain file where scene 1's folder goes: its worker cannot clear the place and raises.
+    out = tmp_path / "failing"
+    (out / "train").mkdir(parents=True)
+    (out / "train" / "000001").write_text("in the way")
+    rc = _render(out, "--scenes", "4", "--workers", "2")
+    err = capsys.readouterr().err
+    assert rc == 2 and "scene 000001" in err, err
+    assert not list((out / "train").glob(".*")), "half-written scene left behind"
+    for d in (out / "train").iterdir():  # every scene folder there is complete
+        assert d.name == "000001" or (d / "_DONE").is_file(), d
+
+
+def test_ray_executor_without_ray_names_the_extra(tmp_path, capsys):
+    try:
+        import ray  # noqa: F401
+        pytest.skip("ray installed")
+    except ModuleNotFoundError:
+        pass
+    assert _render(tmp_path / "ray", "--scenes", "1", "--executor", "ray") == 2
+    assert "'ray' extra" in capsys.readouterr().err

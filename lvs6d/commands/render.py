@@ -31,6 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="image size; the intrinsics are scaled to match")
     p.add_argument("--shapes", action="store_true",
                    help="also write shapes/obj_OBJID.npz for each scene's objects as it goes")
+    p.add_argument("--workers", type=int, default=1,
+                   help="scenes rendered at once, one process each (default 1: in this process; "
+                        "0: one per core)")
+    p.add_argument("--executor", choices=("local", "ray"), default="local",
+                   help="where scenes run: local processes, or Ray tasks (the 'ray' extra)")
+    p.add_argument("--address", default=None, metavar="ADDR",
+                   help="Ray cluster to join (with --executor ray; default: start a local one)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -75,17 +82,23 @@ def run(args: argparse.Namespace) -> int:
     if args.scenes < 1:
         raise ValueError(f"--scenes: must be at least 1, got {args.scenes}")
     shard = parse_shard(args.shard)
+    from lvs6d.executors import build_executor, default_workers
+    if args.workers < 0:
+        raise ValueError(f"--workers: must be 0 (one per core) or more, got {args.workers}")
+    workers = args.workers or default_workers()
+    executor = build_executor(args.executor, workers=workers, address=args.address)
 
     from lvs6d.render import build_renderer
     renderer = build_renderer(cfg.render, cfg.camera)
     print(f"lvs6d render: renderer {renderer.name}"
           + (f" ({cfg.render.renderer} picked it)" if cfg.render.renderer == "auto" else "")
           + f", {cfg.camera.width_px}x{cfg.camera.height_px}, {args.scenes} scenes x "
-            f"{cfg.scene.frames_per_scene} pairs, shard {shard[0]}/{shard[1]}, out {args.out}")
+            f"{cfg.scene.frames_per_scene} pairs, shard {shard[0]}/{shard[1]}, "
+            f"{workers} worker{'s' if workers > 1 else ''} ({args.executor}), out {args.out}")
     try:
         if args.quiet:
             report = render_dataset(Path(args.out), cfg, args.seed, args.scenes, shard=shard, renderer=renderer,
-                                    shapes=args.shapes)
+                                    shapes=args.shapes, executor=executor)
         else:
             from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                        TimeElapsedColumn, TimeRemainingColumn)
@@ -99,7 +112,8 @@ def run(args: argparse.Namespace) -> int:
                     bar.update(task, completed=done, total=total, rate=f"{done / el:.2f}")
 
                 report = render_dataset(Path(args.out), cfg, args.seed, args.scenes, shard=shard,
-                                        renderer=renderer, shapes=args.shapes, progress=progress)
+                                        renderer=renderer, shapes=args.shapes, progress=progress,
+                                        executor=executor)
     finally:
         renderer.close()
     rate = report.pairs / report.seconds if report.seconds else 0.0

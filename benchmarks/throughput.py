@@ -1,0 +1,102 @@
+"""Throughput of a render run with 1 and 2 local workers: pairs/s, speed-up, efficiency.
+
+A fixed workload (default 6 scenes x 2 pairs at 640 x 400, scenes/small.yaml otherwise, one
+instance per category) is rendered into a fresh folder once per worker count, timed from the
+first scene handed out to the last one written (the dataset-level files and worker start-up
+are inside the timing for the pool: that is what a user pays). Each worker count also checks
+that its dataset equals the 1-worker one, byte for byte (timings and dates aside). Prints a
+table and writes benchmarks/results/throughput.json with the load average, since on a shared
+machine other jobs take cores away.
+
+Speed-up = rate(N) / rate(1); efficiency = speed-up / N.
+
+    python benchmarks/throughput.py [--scenes 6] [--frames 2] [--resolution 640x400] [--workers 1 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+from lvs6d.commands.render import resolution_overrides
+from lvs6d.config import build_config
+from lvs6d.dataset import layout as L
+from lvs6d.executors import build_executor
+from lvs6d.pipeline import render_dataset
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _digest(root: Path) -> str:
+    h = hashlib.sha256()
+    for p in sorted(root.rglob("*")):
+        if not p.is_file():
+            continue
+        rel = str(p.relative_to(root))
+        if p.name == L.SCENE_INFO or rel == L.DATASET_FILES["dataset_info"]:
+            d = json.loads(p.read_text())
+            d.pop("timings_s", None)
+            d.pop("created", None)
+            data = json.dumps(d, sort_keys=True).encode()
+        else:
+            data = p.read_bytes()
+        h.update(rel.encode() + hashlib.sha256(data).digest())
+    return h.hexdigest()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=6)
+    ap.add_argument("--frames", type=int, default=2)
+    ap.add_argument("--resolution", default="640x400")
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "throughput.json"))
+    a = ap.parse_args()
+
+    over = {"scene": {"frames_per_scene": a.frames}, "objects": {"instances_per_category": 1}}
+    base = build_config(str(ROOT / "scenes" / "small.yaml"), over)
+    over["camera"] = resolution_overrides(a.resolution, base.camera)
+    cfg = build_config(str(ROOT / "scenes" / "small.yaml"), over)
+
+    rows, ref = [], None
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in a.workers:
+            out = Path(tmp) / f"w{n}"
+            t0 = time.perf_counter()
+            rep = render_dataset(out, cfg, a.seed, a.scenes, executor=build_executor("local", workers=n))
+            wall = time.perf_counter() - t0
+            d = _digest(out)
+            ref = ref or d
+            rows.append({"workers": n, "pairs": rep.pairs, "wall_s": round(wall, 3),
+                         "pairs_per_s": round(rep.pairs / wall, 4), "same_bytes_as_first": d == ref,
+                         "stage_s": {k: round(v, 3) for k, v in rep.stage_s.items()}})
+    r1 = rows[0]["pairs_per_s"] / rows[0]["workers"]  # per-worker rate of the first row
+    for r in rows:
+        r["speedup"] = round(r["pairs_per_s"] / r1, 3)
+        r["efficiency"] = round(r["speedup"] / r["workers"], 3)
+
+    print(f"workload: {a.scenes} scenes x {a.frames} pairs at {a.resolution} "
+          f"({os.cpu_count()} cores, load {os.getloadavg()[0]:.2f})")
+    print(f"{'workers':>8}{'pairs':>7}{'wall s':>9}{'pairs/s':>9}{'speed-up':>10}{'effic.':>8}  same bytes")
+    for r in rows:
+        print(f"{r['workers']:>8}{r['pairs']:>7}{r['wall_s']:>9.2f}{r['pairs_per_s']:>9.3f}"
+              f"{r['speedup']:>10.2f}{r['efficiency']:>8.0%}  {r['same_bytes_as_first']}")
+    result = {"workload": {"scenes": a.scenes, "frames_per_scene": a.frames, "resolution": a.resolution,
+                           "config": "scenes/small.yaml", "seed": a.seed},
+              "machine": {"cpus": os.cpu_count(), "loadavg": os.getloadavg(), "python": platform.python_version()},
+              "rows": rows}
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(json.dumps(result, indent=2))
+    print(f"wrote {a.out}")
+    return 0 if all(r["same_bytes_as_first"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

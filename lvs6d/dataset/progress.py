@@ -1,0 +1,116 @@
+"""How far a dataset folder has got: scenes done, in progress and missing; pairs/s; ETA.
+
+Read from the folder alone, so it works on a run in progress on other machines sharing the
+folder: a scene is done when its ``_DONE`` exists, in progress while a temporary
+``.SCENE.tmp-*`` folder exists, missing otherwise. The rate is wall-clock: pairs done divided
+by the time from the first scene's start (its ``_DONE`` mtime less its ``timings_s.total``)
+to the last ``_DONE``; idle gaps between resumed runs count too, so it is a lower bound.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lvs6d.dataset import layout as L
+
+_SCENE_RE = re.compile(r"^(\d{6})$")
+_TMP_RE = re.compile(r"^\.(\d{6})\.tmp-")
+
+
+@dataclass(frozen=True)
+class SplitProgress:
+    """Progress of one split folder (``DATASET/SPLIT``)."""
+
+    split: str
+    done: list[int]                  # scene indices with _DONE
+    in_progress: list[int]           # scene indices with a temporary folder (and no _DONE)
+    missing: list[int]               # of range(n_scenes), neither done nor in progress
+    n_scenes: int                    # the run's scene count (given, or highest index seen + 1)
+    pairs_done: int                  # stereo pairs in the done scenes
+    pairs_per_s: float | None        # wall-clock rate so far; None with under one scene timed
+    eta_s: float | None              # remaining pairs / rate; None where the rate is unknown
+    cpu_s_per_pair: float | None = None  # summed scene timings / pairs (one worker's cost)
+
+    def to_dict(self) -> dict:
+        return {"split": self.split, "n_scenes": self.n_scenes, "done": len(self.done),
+                "in_progress": len(self.in_progress), "missing": len(self.missing),
+                "pairs_done": self.pairs_done, "pairs_per_s": self.pairs_per_s, "eta_s": self.eta_s,
+                "cpu_s_per_pair": self.cpu_s_per_pair}
+
+
+@dataclass(frozen=True)
+class DatasetProgress:
+    """Progress of every split of a dataset folder."""
+
+    root: Path
+    splits: list[SplitProgress] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return {"root": str(self.root), "splits": [s.to_dict() for s in self.splits]}
+
+
+def _scene_pairs_and_times(sdir: Path) -> tuple[int, float | None, float]:
+    """(pairs, scene total seconds or None, _DONE mtime) of a done scene."""
+    done_mtime = (sdir / L.DONE_FILE).stat().st_mtime
+    total = None
+    pairs = 0
+    try:
+        info = json.loads((sdir / L.SCENE_INFO).read_text())
+        total = float(info.get("timings_s", {}).get("total")) if "timings_s" in info else None
+    except (OSError, ValueError, TypeError):
+        pass
+    try:
+        pairs = len(json.loads((sdir / "scene_gt.json").read_text()))
+    except (OSError, ValueError):
+        pairs = len(list((sdir / "rgb").glob("*.png")))
+    return pairs, total, done_mtime
+
+
+def split_progress(root: Path, split: str, n_scenes: int | None = None) -> SplitProgress:
+    """Progress of ``root/split``; ``n_scenes`` is the run's scene count if known."""
+    d = Path(root) / split
+    done, tmp = set(), set()
+    for p in d.iterdir() if d.is_dir() else ():
+        m = _SCENE_RE.match(p.name)
+        if m and (p / L.DONE_FILE).is_file():
+            done.add(int(m.group(1)))
+            continue
+        m = _TMP_RE.match(p.name)
+        if m and p.is_dir():
+            tmp.add(int(m.group(1)))
+    tmp -= done
+    seen = done | tmp
+    n = n_scenes if n_scenes is not None else (max(seen) + 1 if seen else 0)
+    missing = [i for i in range(n) if i not in seen]
+    pairs, cpu_s, starts, ends = 0, 0.0, [], []
+    for i in sorted(done):
+        k, total, mtime = _scene_pairs_and_times(L.scene_dir(root, split, i))
+        pairs += k
+        ends.append(mtime)
+        if total is not None:
+            cpu_s += total
+            starts.append(mtime - total)
+    rate = eta = None
+    if starts:
+        wall = max(ends) - min(starts)
+        rate = pairs / wall if wall > 0 else None
+    if rate and done:
+        per_scene = pairs / len(done)
+        eta = (len(missing) + len(tmp)) * per_scene / rate
+    return SplitProgress(split=split, done=sorted(done), in_progress=sorted(tmp), missing=missing,
+                         n_scenes=n, pairs_done=pairs, pairs_per_s=rate, eta_s=eta,
+                         cpu_s_per_pair=(cpu_s / pairs if pairs and starts else None))
+
+
+def dataset_progress(root: Path, n_scenes: int | None = None, splits: list[str] | None = None) -> DatasetProgress:
+    """Progress of every split folder of ``root`` (those holding scenes), or of ``splits``."""
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: no such dataset folder")
+    if splits is None:
+        splits = sorted(p.name for p in root.iterdir() if p.is_dir() and any(
+            _SCENE_RE.match(q.name) or _TMP_RE.match(q.name) for q in p.iterdir()))
+    return DatasetProgress(root=root, splits=[split_progress(root, s, n_scenes) for s in splits])
