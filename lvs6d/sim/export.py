@@ -1,0 +1,81 @@
+"""Export a SimScene to a folder: meshes, the MJCF or URDF document, and a manifest.
+
+The folder holds ``meshes/``, ``scene.xml`` (MJCF) or ``scene.urdf`` and ``sim_manifest.json``
+(source frame, clearance, per object: collision method and piece count, density, mass,
+volume, coverage of the visual mesh by the pieces).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+FORMATS = ("mjcf", "urdf")
+CLEARANCE_M = 0.0005     # 0.5 mm: objects start this far above the table (no initial penetration)
+MANIFEST_FILE = "sim_manifest.json"
+
+
+@dataclass(frozen=True)
+class ExportResult:
+    """Where the export went: ``path`` (scene.xml / scene.urdf) and the manifest dict."""
+
+    path: Path
+    manifest: dict
+
+
+def export_scene(scene, out_dir: str | Path, fmt: str = "mjcf", collision: str = "auto",
+                 clearance_m: float = CLEARANCE_M, seed: int = 0) -> ExportResult:
+    """Write ``scene`` (SimScene) for a simulator.
+
+    Parameters
+    ----------
+    fmt : "mjcf" or "urdf".
+    collision : "auto", "coacd" or "hull" (see :mod:`lvs6d.sim.collision`).
+    clearance_m : metres, gap between each object's lowest point and the table top.
+    seed : seeds coacd and the coverage samples.
+    """
+    from lvs6d.dataset.bop_io import save_json
+    from lvs6d.sim.assets import write_body_assets
+    from lvs6d.sim.collision import coverage, decompose
+    from lvs6d.sim.materials import build_friction
+    from lvs6d.sim.scene import lift_objects
+
+    if fmt not in FORMATS:
+        raise ValueError(f"format must be one of {FORMATS}, got {fmt!r}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    scene = lift_objects(scene, clearance_m)
+    rng = np.random.default_rng(seed)
+    assets, rows, cache = [], [], {}
+    for o in scene.objects:
+        key = id(o.mesh)   # the same model twice in a frame: decompose once
+        if key not in cache:
+            cache[key] = decompose(o.mesh, method=collision, seed=seed)
+        dec = cache[key]
+        a = write_body_assets(o, dec, out)
+        cov = coverage(o.mesh, dec.pieces, rng)
+        assets.append(a)
+        rows.append({"name": o.name, "obj_id": o.obj_id, "category": o.category,
+                     "collision": a.collision_method, "n_pieces": len(a.collision_files),
+                     "density_kg_m3": a.density_kg_m3, "mass_kg": a.mass_kg, "volume_m3": a.volume_m3,
+                     "coverage": asdict(cov), "T_world_from_obj": o.T_world_from_obj})
+    friction = build_friction()
+    if fmt == "mjcf":
+        from lvs6d.sim.mjcf import write_mjcf
+        path = write_mjcf(out, scene, assets, friction)
+    else:
+        from lvs6d.sim.urdf import write_urdf
+        path = write_urdf(out, scene, assets, friction)
+    manifest = {"format": fmt, "scene_file": path.name, "source": scene.source, "clearance_m": clearance_m,
+                "friction": asdict(friction), "table": asdict(scene.table), "objects": rows}
+    save_json(out / MANIFEST_FILE, manifest)
+    return ExportResult(path=path, manifest=manifest)
+
+
+def build_exporter(fmt: str = "mjcf", collision: str = "auto", clearance_m: float = CLEARANCE_M):
+    """A ``(scene, out_dir) -> ExportResult`` callable with fixed options."""
+    if fmt not in FORMATS:
+        raise ValueError(f"format must be one of {FORMATS}, got {fmt!r}")
+    return lambda scene, out_dir: export_scene(scene, out_dir, fmt, collision, clearance_m)
