@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="coacd decomposition, one convex hull, or coacd when installed (default)")
     p.add_argument("--clearance-mm", type=float, default=CLEARANCE_M * 1000.0,
                    help="gap between each object and the table top at the start, mm (default %(default)s)")
-    p.add_argument("--dataset", default=None, help="dataset folder of a predictions file (camera pose, table)")
+    p.add_argument("--dataset", default=None, help="dataset folder of a predictions file (camera pose, table); without it the "
+                        "table plane is estimated from the predicted meshes")
     p.add_argument("--scene", type=int, default=None, help="scene_id of the predicted frame (default: first)")
     p.add_argument("--im", type=int, default=None, help="im_id of the predicted frame (default: first)")
     p.add_argument("--seed", type=int, default=0, help="seed of coacd and the coverage samples")
@@ -51,8 +52,6 @@ def run_export(args: argparse.Namespace) -> int:
     src = str(args.source)
     if src.endswith(".json"):
         from lvs6d.sim.predicted import load_predicted_scene
-        if args.dataset is None:
-            raise ValueError("a predictions file needs --dataset (the camera pose of its frame)")
         scene = load_predicted_scene(src, args.dataset, args.scene, args.im)
     else:
         from lvs6d.sim.scene import load_gt_scene, parse_scene_ref

@@ -3,8 +3,9 @@
 
 Predicted meshes are in the left camera frame, metres; each becomes an object whose frame is
 centred at ``center_m`` with the axes of ``R_cam_from_obj`` (camera axes when not predicted),
-placed in the world with ``T_world_from_cam`` of the frame (``scene_camera.json``). Objects
-without a mesh are skipped.
+placed in the world with ``T_world_from_cam`` of the frame (``scene_camera.json``), or, with
+no dataset given, with the table plane estimated from the predicted meshes
+(:mod:`lvs6d.sim.table_plane`). Objects without a mesh are skipped.
 """
 
 from __future__ import annotations
@@ -54,18 +55,22 @@ def load_predicted_scene(pred_path: str | Path, dataset_root: str | Path, scene_
     if not frames:
         raise ValueError(f"{pred_path}: no predicted frame for scene {scene_id}, image {im_id}")
     fr = frames[0]
-    sdir = L.scene_dir(Path(dataset_root), preds.split, fr.scene_id)
-    cams = load_json(sdir / L.SCENE_JSON["scene_camera"].format(sfx=""))
-    T_wc = T_world_from_cam(cams[str(fr.im_id)])
-    info_path = sdir / L.SCENE_INFO
-    table = table_from_info(load_json(info_path)) if info_path.is_file() else SimTable()
-    objs = []
-    for k, o in enumerate(fr.objects):
-        if o.mesh_path is None or o.score < min_score:
-            continue
-        mesh = trimesh.load(Path(preds.base_dir) / o.mesh_path, force="mesh", process=False)
-        objs.append(predicted_object(f"pred{k:02d}_{o.category}", o.category, mesh, o.center_m,
-                                     o.R_cam_from_obj, T_wc))
+    kept = [(k, o, trimesh.load(Path(preds.base_dir) / o.mesh_path, force="mesh", process=False))
+            for k, o in enumerate(fr.objects) if o.mesh_path is not None and o.score >= min_score]
+    if dataset_root is None:
+        from lvs6d.sim.table_plane import estimate_T_world_from_cam
+        T_wc = estimate_T_world_from_cam([np.asarray(m.vertices, np.float64) for _, _, m in kept])
+        table, pose = SimTable(), "estimated from the predicted meshes"
+    else:
+        sdir = L.scene_dir(Path(dataset_root), preds.split, fr.scene_id)
+        cams = load_json(sdir / L.SCENE_JSON["scene_camera"].format(sfx=""))
+        T_wc = T_world_from_cam(cams[str(fr.im_id)])
+        info_path = sdir / L.SCENE_INFO
+        table = table_from_info(load_json(info_path)) if info_path.is_file() else SimTable()
+        pose = "dataset camera pose"
+    objs = [predicted_object(f"pred{k:02d}_{o.category}", o.category, mesh, o.center_m, o.R_cam_from_obj, T_wc)
+            for k, o, mesh in kept]
     return SimScene(table=table, objects=tuple(objs),
                     source={"kind": "prediction", "predictions": str(pred_path), "method": preds.method,
-                            "split": preds.split, "scene_id": fr.scene_id, "im_id": fr.im_id})
+                            "split": preds.split, "scene_id": fr.scene_id, "im_id": fr.im_id,
+                            "camera_pose": pose})

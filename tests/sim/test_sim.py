@@ -157,3 +157,39 @@ def test_snapshot_renders_offscreen(mjcf_dir):
     except RuntimeError as e:
         pytest.skip(f"no offscreen GL here: {e}")
     assert img.shape == (120, 160, 3) and img.std() > 5
+
+
+def test_table_plane_estimated_without_camera_pose(dataset, tmp_path):
+    """With no dataset camera pose, the table plane comes from the predicted meshes alone."""
+    import trimesh
+
+    from lvs6d.eval.predictions import PredFrame, PredObject, Predictions, save_predictions
+    from lvs6d.sim.scene import T_world_from_cam, load_gt_scene
+    from lvs6d.sim.table_plane import estimate_T_world_from_cam
+
+    gt = load_gt_scene(dataset, "train", 0, 0)
+    cam = json.loads((dataset / "train" / "000000" / "scene_camera.json").read_text())["0"]
+    T_wc_true = T_world_from_cam(cam)
+    T_cw = np.linalg.inv(T_wc_true)
+    verts, objs = [], []
+    for k, o in enumerate(gt.objects):
+        T = T_cw @ o.T_world_from_obj
+        v = np.asarray(o.mesh.vertices) @ T[:3, :3].T + T[:3, 3]
+        verts.append(v)
+        trimesh.Trimesh(v, o.mesh.faces, process=False).export(tmp_path / f"m{k}.ply")
+        objs.append(PredObject(score=1.0, category=o.category, center_m=tuple(T[:3, 3]), scale_m=0.1,
+                               mesh_path=f"m{k}.ply"))
+    T_wc = estimate_T_world_from_cam(verts)
+    # The estimated world z (table normal) matches the true one, and the plane passes through the
+    # true table top: every GT vertex is at the same height in both frames to 1 mm.
+    angle = np.degrees(np.arccos(np.clip(T_wc[2, :3] @ T_wc_true[2, :3], -1, 1)))
+    assert angle < 1.0, angle
+    for v in verts:
+        z_est = v @ T_wc[2, :3] + T_wc[2, 3]
+        z_true = v @ T_wc_true[2, :3] + T_wc_true[2, 3]
+        assert np.abs(z_est - z_true).max() < 1e-3  # metres
+    save_predictions(tmp_path / "pred.json", Predictions("gt", str(dataset), "train",
+                                                         (PredFrame(0, 0, tuple(objs)),)))
+    out = tmp_path / "sim"
+    assert _run("sim-export", tmp_path / "pred.json", "--out", out, "--collision", "hull") == 0
+    assert _run("sim-check", out) == 0
