@@ -1,13 +1,11 @@
 """Writing predictions files (``lvs6d-predictions`` version 1) and the object record they hold.
 
-The files are written through :mod:`lvs6d.eval.predictions` when it is installed (see
-:func:`lvs6d.baselines.runner.save_document`); :func:`save_predictions_json` is the fallback.
+The files are written through :mod:`lvs6d.eval.predictions` (see
+:func:`lvs6d.baselines.runner.save_document`).
 """
 
 from __future__ import annotations
 
-import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -67,12 +65,3 @@ def predictions_document(method: str, dataset: str, split: str, frames: list[dic
     """The whole file's content; ``frames`` holds {scene_id, im_id, objects: [json dicts]}."""
     return {"format": PRED_FORMAT, "version": PRED_VERSION, "method": method, "dataset": dataset,
             "split": split, "frames": frames}
-
-
-def save_predictions_json(path: str | Path, doc: dict) -> None:
-    """Write ``doc`` atomically (temporary file, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=1))
-    os.replace(tmp, path)

@@ -9,7 +9,7 @@ from typing import Callable
 
 from lvs6d.baselines.frames import iter_frames
 from lvs6d.baselines.oracle import build_oracle
-from lvs6d.baselines.predictions_io import predictions_document, save_predictions_json
+from lvs6d.baselines.predictions_io import predictions_document
 from lvs6d.baselines.sgbm import build_sgbm
 
 # Method name -> factory(category_from_gt, min_visib_px, write_meshes).
@@ -47,13 +47,8 @@ def method_name(method: str, category_from_gt: bool) -> str:
 
 
 def save_document(path: Path, doc: dict) -> None:
-    """Write ``doc`` with :func:`lvs6d.eval.predictions.save_predictions` when that module exists
-    (the shared writer and its validation), else with the fallback writer of this package."""
-    try:
-        from lvs6d.eval.predictions import PredFrame, PredObject, Predictions, save_predictions
-    except ImportError:
-        save_predictions_json(path, doc)
-        return
+    """Write ``doc`` with :func:`lvs6d.eval.predictions.save_predictions` (the shared writer)."""
+    from lvs6d.eval.predictions import PredFrame, PredObject, Predictions, save_predictions
 
     def obj(o: dict) -> PredObject:
         tup = (lambda v: None if v is None else tuple(v))

@@ -18,6 +18,8 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lvs6d.dataset.bop_io import load_json
+
 FORMAT = "lvs6d-predictions"
 VERSION = 1
 
@@ -194,12 +196,7 @@ def load_predictions(path: str | Path) -> Predictions:
     """
     path = Path(path)
     c = _Checker(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: missing") from None
-    except (OSError, json.JSONDecodeError) as e:
-        raise ValueError(f"{path}: not valid JSON ({e})") from None
+    data = load_json(path)  # names the file when missing or not JSON
     if not isinstance(data, dict):
         c.fail("top level", "expected an object")
     if data.get("format") != FORMAT:
