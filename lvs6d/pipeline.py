@@ -157,10 +157,11 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
         from lvs6d.splits.instances import build_instance_split
         split_of = {catalogue.obj_id(k): v for k, v in build_instance_split(catalogue.keys(), cfg.splits).items()}
         write_dataset_files(root, cfg, seed, renderer.name, catalogue, splits=split_of)
-        todo = [i for i in shard_indices(n_scenes, shard)]
+        todo = shard_indices(n_scenes, shard)
         report = RunReport()
         report.skipped = [i for i in todo if L.is_done(root, cfg.output.split, i)]
-        todo = [i for i in todo if i not in set(report.skipped)]
+        done = set(report.skipped)  # built once: a shard may hold 10^5 scenes
+        todo = [i for i in todo if i not in done]
         total = len(todo) * cfg.scene.frames_per_scene
         t0 = time.perf_counter()
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import trimesh
 
 from lvs6d.dataset import layout as L
 from lvs6d.dataset.bop_io import load_depth, load_json, load_ply, load_png
@@ -70,7 +71,7 @@ class _Models:
         if obj_id not in self.cache:
             m = load_ply(self.root / L.MODEL_TPL.format(obj_id=obj_id))
             rng = np.random.default_rng(obj_id)
-            pts, _ = __import__("trimesh").sample.sample_surface(m, POINTS_PER_OBJECT, seed=rng)
+            pts, _ = trimesh.sample.sample_surface(m, POINTS_PER_OBJECT, seed=rng)
             self.cache[obj_id] = np.asarray(pts) / 1000.0
         return self.cache[obj_id]
 
