@@ -1,8 +1,10 @@
 """Seconds to sample one scene (objects, resting poses, placement, rig poses), no rendering.
 
-Cold: a fresh process, so every object's mesh is generated and its stable poses computed on
-first use. Warm: the same objects again (the catalogue and stable poses are cached per
-process). Prints a table and writes benchmarks/results/sampling.json.
+Cold: an empty stable-pose disk cache and a fresh catalogue, so every object's mesh is
+generated and its stable poses computed on first use. Disk: a fresh catalogue and an empty
+in-process cache, but the stable poses on disk (what a new worker process of a later run, or
+a second worker of the same run, pays). Warm: the same objects again in the same process.
+Prints a table and writes benchmarks/results/sampling.json.
 
     python benchmarks/sampling.py [--scenes 20]
 """
@@ -11,6 +13,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import tempfile
 import time
 from pathlib import Path
 
@@ -26,10 +30,14 @@ def main() -> None:
     p.add_argument("--scenes", type=int, default=20)
     p.add_argument("--out", default=str(Path(__file__).parent / "results" / "sampling.json"))
     a = p.parse_args()
+    os.environ["LVS6D_CACHE_DIR"] = tempfile.mkdtemp(prefix="lvs6d-bench-cache-")  # empty
+    from lvs6d.scene.placement import _stable_poses_cached
     cfg = build_config(None)
-    cat = build_catalogue(cfg.objects)
     rows = {}
-    for phase in ("cold", "warm"):
+    for phase in ("cold", "disk", "warm"):
+        if phase != "warm":
+            cat = build_catalogue(cfg.objects)
+            _stable_poses_cached.cache_clear()
         times, stages, n_obj, dropped = [], {}, [], 0
         for i in range(a.scenes):
             t = time.perf_counter()

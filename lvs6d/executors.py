@@ -1,4 +1,4 @@
-"""Where scenes run: in this process, in a local process pool, or (later) as Ray tasks.
+"""Where scenes run: in this process, in a local process pool, or as Ray tasks.
 
 Every executor has one method, ``map_scenes(fn, indices, on_pair=None)``: it calls
 ``fn(i)`` for each scene index, somewhere, and yields ``(i, fn(i))`` as scenes finish (in
@@ -43,9 +43,41 @@ def report_pair() -> None:
         _PAIR_CALLBACK()
 
 
-def _init_worker(pair_queue) -> None:
+def _init_worker(pair_queue, core_groups=None) -> None:
     global _PAIR_QUEUE
     _PAIR_QUEUE = pair_queue
+    if core_groups is not None:
+        _pin_to(core_groups.get())
+
+
+def _pin_to(cores: tuple[int, ...]) -> None:
+    """Confine this process to ``cores``, with Mesa's llvmpipe and OpenMP using that many threads.
+
+    Without it every worker's rasteriser starts one thread per core of the machine, and N
+    workers on N cores fight over them (N^2 busy threads); pinned, the workers share nothing.
+    Runs before a worker builds its OpenGL context, which is when llvmpipe reads LP_NUM_THREADS.
+    """
+    try:
+        os.sched_setaffinity(0, set(cores))
+    except (AttributeError, OSError):  # not Linux, or the cores went away
+        return
+    for var in ("LP_NUM_THREADS", "OMP_NUM_THREADS"):
+        os.environ[var] = str(len(cores))
+
+
+def core_groups(workers: int, cores: list[int] | None = None) -> list[tuple[int, ...]] | None:
+    """Split this process's cores into ``workers`` disjoint groups (sizes differ by at most one);
+    ``None`` when there are fewer cores than workers (pinning would then only get in the way)."""
+    cores = sorted(os.sched_getaffinity(0)) if cores is None else sorted(cores)
+    if workers > len(cores):
+        return None
+    q, r = divmod(len(cores), workers)
+    out, at = [], 0
+    for k in range(workers):
+        n = q + (k < r)
+        out.append(tuple(cores[at:at + n]))
+        at += n
+    return out
 
 
 def _call_scene(fn: Callable[[int], Any], i: int) -> Any:
@@ -86,21 +118,31 @@ class LocalExecutor:
 
     "spawn" (default) or "forkserver": each worker is a fresh interpreter that builds its own
     OpenGL context; forking a process that already holds one is unsafe.
+
+    ``pin_cores`` (default): when there are at least as many cores as workers, each worker is
+    confined to its own share of them (:func:`core_groups`, :func:`_pin_to`).
     """
 
-    def __init__(self, *, workers: int, start_method: str = "spawn") -> None:
+    def __init__(self, *, workers: int, start_method: str = "spawn", pin_cores: bool = True) -> None:
         if workers < 1:
             raise ValueError(f"--workers: must be at least 1, got {workers}")
         if start_method not in ("spawn", "forkserver"):
             raise ValueError(f"start_method must be 'spawn' or 'forkserver', got {start_method!r}")
         self.workers = workers
         self.start_method = start_method
+        self.pin_cores = pin_cores
 
     def map_scenes(self, fn, indices, on_pair=None):
         ctx = mp.get_context(self.start_method)
         ticks = ctx.Queue()
+        groups = core_groups(self.workers) if self.pin_cores else None
+        slots = None
+        if groups is not None:
+            slots = ctx.Queue()  # each worker takes one group as it starts
+            for g in groups:
+                slots.put(g)
         pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
-                                   initializer=_init_worker, initargs=(ticks,))
+                                   initializer=_init_worker, initargs=(ticks, slots))
         failed = None
         try:
             pending = {pool.submit(_call_scene, fn, i): i for i in indices}
@@ -124,6 +166,8 @@ class LocalExecutor:
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
             ticks.close()
+            if slots is not None:
+                slots.close()
         if failed is not None:
             if isinstance(failed, SceneFailed):
                 raise SceneFailed(str(failed))
@@ -142,22 +186,148 @@ def _drain(ticks, on_pair) -> None:
 
 
 class RayExecutor:
-    """Scenes as Ray tasks on a local or existing cluster (the ``ray`` extra).
+    """Scenes as Ray tasks, on a local Ray instance or an existing cluster (the ``ray`` extra).
 
-    Not implemented yet beyond the import check: ``ray`` is an optional, heavy dependency.
+    ``address=None`` joins the cluster named by ``RAY_ADDRESS`` when that is set, and otherwise
+    starts a local instance with ``workers`` CPUs (one per core by default); ``"auto"`` or
+    ``"HOST:PORT"`` (or ``"ray://HOST:10001"`` through Ray Client) joins a running cluster. Every
+    node must have lvs6d installed and see the output folder at the same path (a shared file
+    system).
+
+    At most ``workers`` scenes are in flight (one Ray task each, 1 CPU each); ``workers=None``
+    means one per CPU of the cluster. A task whose worker process or node dies is retried up to
+    ``max_retries`` times; an exception inside a scene is not retried (it would fail the same
+    way: a scene is a pure function of its index) and stops the run like the local executor
+    does. A retried scene may run twice at once; each attempt writes its own temporary folder
+    and the rename into place decides which one lands (:class:`~lvs6d.dataset.writer.SceneWriter`).
     """
 
-    def __init__(self, *, workers: int, address: str | None = None) -> None:
-        try:
-            import ray  # noqa: F401
-        except ModuleNotFoundError:
-            raise RuntimeError("--executor ray needs Ray: pip install 'lvs6d[ray]' "
-                               "(the 'ray' extra)") from None
-        raise RuntimeError("--executor ray: the Ray executor is not implemented yet; "
-                           "use --executor local, or --shard I/N on several machines")
+    def __init__(self, *, workers: int | None = None, address: str | None = None,
+                 max_retries: int = 3) -> None:
+        _import_ray()
+        if workers is not None and workers < 1:
+            raise ValueError(f"--workers: must be at least 1, got {workers}")
+        if max_retries < 0:
+            raise ValueError(f"max_retries: must be 0 or more, got {max_retries}")
+        self.workers = workers
+        self.address = address
+        self.max_retries = max_retries
 
-    def map_scenes(self, fn, indices, on_pair=None):  # pragma: no cover - see __init__
-        raise NotImplementedError
+    def _connect(self):
+        ray = _import_ray()
+        if not ray.is_initialized():
+            # Each task holds 1 CPU: its rasteriser gets one thread (see _pin_to).
+            kwargs = dict(include_dashboard=False, log_to_driver=True, logging_level="WARNING",
+                          runtime_env={"env_vars": {"LP_NUM_THREADS": "1"}})
+            if self.address is None and not os.environ.get("RAY_ADDRESS"):
+                kwargs["num_cpus"] = self.workers or default_workers()
+            try:
+                ray.init(address=self.address, **kwargs)
+            except ConnectionError as e:
+                raise RuntimeError(f"--address {self.address}: cannot join the Ray cluster ({e})") from None
+        if self.workers is None:
+            self.workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        return ray
+
+    def map_scenes(self, fn, indices, on_pair=None):
+        ray = self._connect()
+        counter = _PairCounter.options(num_cpus=0).remote() if on_pair else None
+        task = ray.remote(num_cpus=1)(_ray_scene).options(max_retries=self.max_retries,
+                                                         retry_exceptions=False)
+        fn_ref = ray.put(fn)  # serialised once, not once per scene
+        todo = list(indices)[::-1]
+        running: dict = {}
+        failed: str | None = None
+        try:
+            while running or (todo and failed is None):
+                while todo and failed is None and len(running) < self.workers:
+                    i = todo.pop()
+                    running[task.remote(fn_ref, i, counter)] = i
+                ready, _ = ray.wait(list(running), num_returns=1, timeout=0.2)
+                _drain_counter(ray, counter, on_pair)
+                for ref in ready:
+                    i = running.pop(ref)
+                    try:
+                        result = ray.get(ref)
+                    except Exception as e:  # noqa: BLE001 - a scene error, or retries used up
+                        failed = failed or _ray_failure_message(e, i)
+                        continue  # let the running scenes finish whole, start no more
+                    if failed is None:
+                        yield i, result
+            _drain_counter(ray, counter, on_pair)
+        finally:
+            for ref in running:  # the caller stopped early (an error, Ctrl-C): stop the rest
+                ray.cancel(ref, force=True)
+            if counter is not None:
+                ray.kill(counter)
+        if failed is not None:
+            raise SceneFailed(failed)
+
+
+def _import_ray():
+    try:
+        import ray
+    except ModuleNotFoundError:
+        raise RuntimeError("--executor ray needs Ray: pip install 'lvs6d[ray]' "
+                           "(the 'ray' extra)") from None
+    return ray
+
+
+def _ray_scene(fn, i: int, counter) -> Any:
+    """The body of one Ray task: run scene ``i``, forwarding report_pair() to ``counter``."""
+    global _PAIR_CALLBACK
+    _PAIR_CALLBACK = (lambda: counter.add.remote()) if counter is not None else None
+    try:
+        return _call_scene(fn, i)
+    finally:
+        _PAIR_CALLBACK = None
+
+
+class _PairCounterImpl:
+    """Counts report_pair() ticks from every task; the driver takes them every 0.2 s."""
+
+    def __init__(self) -> None:
+        self.n = 0
+
+    def add(self) -> None:
+        self.n += 1
+
+    def take(self) -> int:
+        n, self.n = self.n, 0
+        return n
+
+
+class _LazyActor:
+    """``ray.remote(cls)`` made at first use, so importing this module never imports Ray."""
+
+    def __init__(self, cls) -> None:
+        self.cls, self.actor = cls, None
+
+    def options(self, **kw):
+        if self.actor is None:
+            self.actor = _import_ray().remote(self.cls)
+        return self.actor.options(**kw)
+
+
+_PairCounter = _LazyActor(_PairCounterImpl)
+
+
+def _drain_counter(ray, counter, on_pair) -> None:
+    if counter is None:
+        return
+    for _ in range(ray.get(counter.take.remote())):
+        on_pair()
+
+
+def _ray_failure_message(e: Exception, i: int) -> str:
+    """What to tell the user about a failed Ray task (the scene's own error when there is one)."""
+    cause = getattr(e, "cause", None)
+    if isinstance(cause, SceneFailed):
+        return str(cause)
+    name = type(e).__name__
+    if "WorkerCrashed" in name or "NodeDied" in name or "ActorDied" in name or "ObjectLost" in name:
+        return f"scene {i:06d}: its Ray worker died and the retries ran out ({name}: {e})"
+    return f"scene {i:06d}: {name}: {e}"
 
 
 def default_workers() -> int:
@@ -168,8 +338,8 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def build_executor(kind: str = "local", *, workers: int = 1, address: str | None = None,
-                   start_method: str = "spawn") -> Executor:
+def build_executor(kind: str = "local", *, workers: int | None = 1, address: str | None = None,
+                   start_method: str = "spawn", max_retries: int = 3) -> Executor:
     """The executor of ``--executor KIND --workers N [--address ADDR]``.
 
     ``local`` with one worker runs in this process (no pool, no second OpenGL context).
@@ -177,7 +347,7 @@ def build_executor(kind: str = "local", *, workers: int = 1, address: str | None
     if kind not in EXECUTORS:
         raise ValueError(f"--executor: expected one of {EXECUTORS}, got {kind!r}")
     if kind == "ray":
-        return RayExecutor(workers=workers, address=address)
+        return RayExecutor(workers=workers, address=address, max_retries=max_retries)
     if address:
         raise ValueError("--address is for --executor ray")
     if workers == 1:

@@ -14,7 +14,7 @@ from typing import Callable
 
 from lvs6d.catalogue.base import Catalogue
 from lvs6d.dataset import layout as L
-from lvs6d.dataset.writer import SceneWriter, write_dataset_files
+from lvs6d.dataset.writer import SceneWriter, clear_stale_temp_dirs, write_dataset_files
 
 
 @dataclass
@@ -26,6 +26,10 @@ class RunReport:
     pairs: int = 0
     seconds: float = 0.0
     stage_s: dict = field(default_factory=dict)         # summed per-stage timings
+
+
+# Key of the timings render_scene returns for a scene another attempt had already written.
+ALREADY_DONE = "already_done"
 
 
 def shard_indices(n_scenes: int, shard: tuple[int, int] = (0, 1)) -> list[int]:
@@ -41,6 +45,9 @@ def render_scene(root: Path, cfg, seed: int, scene_index: int, catalogue: Catalo
     """Sample, render and write scene ``scene_index``; returns its per-stage timings (s)."""
     from lvs6d.scene.sampler import sample_scene
 
+    if L.is_done(root, cfg.output.split, scene_index):
+        # A retried task whose first attempt finished after all (Ray): nothing to do.
+        return {ALREADY_DONE: 1.0}
     t = {"sampling": 0.0, "rgb": 0.0, "ground_truth": 0.0, "writing": 0.0}
     t0 = time.perf_counter()
     scene = sample_scene(cfg, catalogue, seed, scene_index)
@@ -162,6 +169,7 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
         report.skipped = [i for i in todo if L.is_done(root, cfg.output.split, i)]
         done = set(report.skipped)  # built once: a shard may hold 10^5 scenes
         todo = [i for i in todo if i not in done]
+        clear_stale_temp_dirs(root, cfg.output.split, todo)  # leftovers of an interrupted run
         total = len(todo) * cfg.scene.frames_per_scene
         t0 = time.perf_counter()
 
@@ -177,6 +185,9 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
             import functools
             fn = functools.partial(render_scene_job, SceneJob(root=root, cfg=cfg, seed=seed))
         for i, t in executor.map_scenes(fn, todo, on_pair):
+            if t.get(ALREADY_DONE):
+                report.skipped.append(i)
+                continue
             for k, v in t.items():
                 report.stage_s[k] = report.stage_s.get(k, 0.0) + v
             report.done.append(i)
@@ -185,6 +196,8 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
                 write_scene_shapes(root, cfg, i)
                 report.stage_s["shapes"] = report.stage_s.get("shapes", 0.0) + time.perf_counter() - a
         report.seconds = time.perf_counter() - t0
+        # Attempts that died mid-scene (a killed worker Ray retried elsewhere) left folders.
+        clear_stale_temp_dirs(root, cfg.output.split, todo)
         report.done.sort()  # completion order varies with workers
         return report
     finally:

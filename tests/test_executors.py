@@ -1,9 +1,15 @@
 """Executors: the same scenes come back wherever they run; a failing scene stops the run, named."""
 
+import functools
+import os
+import signal
+import sys
+from pathlib import Path
+
 import pytest
 
-from lvs6d.executors import (InlineExecutor, LocalExecutor, SceneFailed, build_executor,
-                             report_pair)
+from lvs6d.executors import (InlineExecutor, LocalExecutor, RayExecutor, SceneFailed,
+                             build_executor, report_pair)
 
 
 def _square(i: int) -> int:
@@ -49,12 +55,61 @@ def test_build_executor():
         LocalExecutor(workers=2, start_method="fork")
 
 
-def test_ray_executor_names_the_extra_when_missing():
+def test_ray_executor_names_the_extra_when_missing(monkeypatch):
     # ray is optional; without it the message must say what to install.
-    try:
-        import ray  # noqa: F401
-        pytest.skip("ray installed")
-    except ModuleNotFoundError:
-        pass
+    monkeypatch.setitem(sys.modules, "ray", None)  # "import ray" now fails as if not installed
     with pytest.raises(RuntimeError, match=r"lvs6d\[ray\].*'ray' extra"):
         build_executor("ray", workers=2)
+
+
+# ---- Ray (the 'ray' extra; CI installs it with the test extra) --------------------------------
+
+def _die_once(marker_dir: str, i: int) -> int:
+    """Scene 1 kills its own worker process (kill -9) the first time it runs."""
+    marker = Path(marker_dir) / f"attempt-{i}"
+    if i == 1 and not marker.exists():
+        marker.write_text(str(os.getpid()))
+        os.kill(os.getpid(), signal.SIGKILL)
+    report_pair()
+    return i + 100
+
+
+@pytest.fixture(scope="module")
+def ray_local():
+    ray = pytest.importorskip("ray")
+    # Workers unpickle this module's functions by value: tests/ is not on their sys.path.
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    started = not ray.is_initialized()
+    if started:
+        ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING")
+    yield ray
+    if started:
+        ray.shutdown()
+
+
+def test_ray_map_scenes_returns_every_scene_and_counts_pairs(ray_local):
+    ticks = []
+    out = dict(RayExecutor(workers=2).map_scenes(_square, range(7), on_pair=lambda: ticks.append(1)))
+    assert out == {i: i * i for i in range(7)}
+    assert len(ticks) == 14
+
+
+def test_ray_failing_scene_is_named_and_stops_the_run(ray_local):
+    got = []
+    with pytest.raises(SceneFailed, match=r"scene 000002: ValueError: boom"):
+        for i, r in RayExecutor(workers=2).map_scenes(_fail_on_two, range(40)):
+            got.append(i)
+    assert 2 not in got and len(got) < 40  # no more scenes were handed out after the failure
+
+
+def test_ray_retries_a_scene_whose_worker_was_killed(ray_local, tmp_path):
+    fn = functools.partial(_die_once, str(tmp_path))
+    out = dict(RayExecutor(workers=2, max_retries=2).map_scenes(fn, range(4)))
+    assert out == {i: i + 100 for i in range(4)}
+    assert (tmp_path / "attempt-1").is_file()  # the first attempt really died
+
+
+def test_ray_without_retries_names_the_dead_worker(ray_local, tmp_path):
+    fn = functools.partial(_die_once, str(tmp_path))
+    with pytest.raises(SceneFailed, match=r"scene 000001: .*worker died"):
+        list(RayExecutor(workers=2, max_retries=0).map_scenes(fn, range(4)))

@@ -210,11 +210,131 @@ def test_failing_scene_in_a_worker_stops_cleanly(tmp_path, capsys):
         assert d.name == "000001" or (d / "_DONE").is_file(), d
 
 
-def test_ray_executor_without_ray_names_the_extra(tmp_path, capsys):
-    try:
-        import ray  # noqa: F401
-        pytest.skip("ray installed")
-    except ModuleNotFoundError:
-        pass
+def test_ray_executor_without_ray_names_the_extra(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if the 'ray' extra were not installed
     assert _render(tmp_path / "ray", "--scenes", "1", "--executor", "ray") == 2
     assert "'ray' extra" in capsys.readouterr().err
+
+
+def test_ray_run_makes_the_same_dataset_as_a_local_one(dataset, tmp_path):
+    pytest.importorskip("ray")
+    out = tmp_path / "ray2"
+    assert _render(out, "--scenes", "2", "--executor", "ray", "--workers", "2") == 0
+    assert digest(out) == digest(dataset)
+    assert not list((out / "train").glob(".*"))
+    assert validate_dataset(out).ok
+
+
+def test_duplicate_attempts_at_one_scene_leave_one_whole_folder(dataset, tmp_path):
+    # Two attempts at scene 0 (a task Ray retried while the first still ran): both write their
+    # own temporary folder, the first rename wins, the second is dropped; a third finds it done.
+    from lvs6d.catalogue import build_catalogue
+    from lvs6d.config import build_config
+    from lvs6d.dataset.writer import SceneWriter
+    from lvs6d.pipeline import ALREADY_DONE, render_scene
+    from lvs6d.render import build_renderer
+    from lvs6d.render.groundtruth import build_groundtruth_pass
+    from lvs6d.scene.sampler import sample_scene
+
+    cfg = build_config(SMALL, {"objects": {"instances_per_category": 1}})
+    out = tmp_path / "dup"
+    import shutil
+    shutil.copytree(dataset, out)
+    shutil.rmtree(out / "train" / "000000")
+    cat = build_catalogue(cfg.objects)
+    scene = sample_scene(cfg, cat, 3, 0)
+    assets = {o.obj_id: cat.load(o.key) for o in scene.objects}
+    with build_renderer(cfg.render, cfg.camera) as r, build_groundtruth_pass(cfg.render, cfg.camera) as gt:
+        a = SceneWriter(out, "train", 0, depth_scale=cfg.output.depth_scale)
+        b = SceneWriter(out, "train", 0, depth_scale=cfg.output.depth_scale)
+        with a, b:
+            for im_id in range(len(scene.frames)):
+                rgb = r.render_pair(scene, im_id, assets)
+                g = gt.frame(scene, im_id, assets)
+                a.write_frame(scene, im_id, rgb.left, rgb.right, g, assets)
+                b.write_frame(scene, im_id, rgb.left, rgb.right, g, assets)
+            a.finish(scene, {"total": 1.0})
+            b.finish(scene, {"total": 1.0})
+        assert not a.lost_race and b.lost_race
+        assert render_scene(out, cfg, 3, 0, cat, r, gt.frame) == {ALREADY_DONE: 1.0}
+    assert not list((out / "train").glob(".*"))
+    assert digest(out) == digest(dataset)
+
+
+def _tree_bytes(paths) -> int:
+    return sum(f.stat().st_size for p in paths for f in ([p] if p.is_file() else p.rglob("*")) if f.is_file())
+
+
+def _check_stopped_cleanly(out: Path, reference: Path, rc: int, err: str) -> list[str]:
+    """A run that hit a full disk: a clear error, no half-written scene, the rest intact."""
+    assert rc == 2, err
+    assert "No space left" in err and str(out) in err, err
+    assert not list((out / "train").glob(".*")), "temporary scene folder left behind"
+    scenes = sorted(d.name for d in (out / "train").iterdir())
+    ref = digest(reference)
+    for name in scenes:  # every scene there is whole and byte-identical to the reference
+        assert (out / "train" / name / "_DONE").is_file(), name
+        got = {k: v for k, v in digest(out).items() if k.startswith(f"train/{name}/")}
+        assert got == {k: v for k, v in ref.items() if k.startswith(f"train/{name}/")}, name
+    return scenes
+
+
+def test_full_disk_stops_the_run_cleanly(dataset, tmp_path, capsys):
+    # A size-limited tmpfs with room for the dataset-level files and about 1.5 scenes.
+    base = _tree_bytes([p for p in dataset.iterdir() if p.name != "train"])
+    scene = _tree_bytes([dataset / "train" / "000000"])
+    out = tmp_path / "small"
+    out.mkdir()
+    size_kb = (base + int(1.5 * scene)) // 1024 + 64
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", str(out)],
+                       capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"cannot mount a size-limited tmpfs here: {r.stderr.decode().strip()} "
+                    "(test_injected_enospc_stops_the_run_cleanly covers this case)")
+    try:
+        rc = _render(out, "--scenes", "2")
+        scenes = _check_stopped_cleanly(out, dataset, rc, capsys.readouterr().err)
+        assert scenes == ["000000"]
+    finally:
+        subprocess.run(["umount", str(out)], check=False)
+
+
+def test_injected_enospc_stops_the_run_cleanly(dataset, tmp_path, capsys, monkeypatch):
+    # Where no small file system can be mounted: every file write draws on a byte budget and
+    # fails with ENOSPC once it is spent, as a full disk would.
+    import builtins
+    import errno
+
+    from lvs6d.dataset import bop_io
+    base = _tree_bytes([p for p in dataset.iterdir() if p.name != "train"])
+    budget = {"left": base + int(1.5 * _tree_bytes([dataset / "train" / "000000"]))}
+    real_open = builtins.open
+
+    class Metered:
+        def __init__(self, f):
+            self.f = f
+
+        def write(self, data):
+            budget["left"] -= len(data)
+            if budget["left"] < 0:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            return self.f.write(data)
+
+        def __getattr__(self, name):
+            return getattr(self.f, name)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.f.close()
+
+    def metered_open(file, mode="r", *a, **k):
+        f = real_open(file, mode, *a, **k)
+        return Metered(f) if "w" in mode else f
+
+    monkeypatch.setattr(bop_io, "open", metered_open, raising=False)
+    out = tmp_path / "enospc"
+    rc = _render(out, "--scenes", "2")
+    scenes = _check_stopped_cleanly(out, dataset, rc, capsys.readouterr().err)
+    assert scenes == ["000000"]

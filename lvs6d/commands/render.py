@@ -31,9 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="image size; the intrinsics are scaled to match")
     p.add_argument("--shapes", action="store_true",
                    help="also write shapes/obj_OBJID.npz for each scene's objects as it goes")
-    p.add_argument("--workers", type=int, default=1,
-                   help="scenes rendered at once, one process each (default 1: in this process; "
-                        "0: one per core)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="scenes rendered at once, one process each (local default 1: in this "
+                        "process; ray default: one per CPU of the cluster; 0: one per core)")
     p.add_argument("--executor", choices=("local", "ray"), default="local",
                    help="where scenes run: local processes, or Ray tasks (the 'ray' extra)")
     p.add_argument("--address", default=None, metavar="ADDR",
@@ -83,9 +83,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--scenes: must be at least 1, got {args.scenes}")
     shard = parse_shard(args.shard)
     from lvs6d.executors import build_executor, default_workers
-    if args.workers < 0:
+    if args.workers is not None and args.workers < 0:
         raise ValueError(f"--workers: must be 0 (one per core) or more, got {args.workers}")
-    workers = args.workers or default_workers()
+    if args.workers is None:
+        workers = 1 if args.executor == "local" else None  # ray: one per CPU of the cluster
+    else:
+        workers = args.workers or (default_workers() if args.executor == "local" else None)
     executor = build_executor(args.executor, workers=workers, address=args.address)
 
     from lvs6d.render import build_renderer
@@ -94,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
           + (f" ({cfg.render.renderer} picked it)" if cfg.render.renderer == "auto" else "")
           + f", {cfg.camera.width_px}x{cfg.camera.height_px}, {args.scenes} scenes x "
             f"{cfg.scene.frames_per_scene} pairs, shard {shard[0]}/{shard[1]}, "
-            f"{workers} worker{'s' if workers > 1 else ''} ({args.executor}), out {args.out}")
+            f"{workers or 'one per CPU'} worker{'' if workers == 1 else 's'} ({args.executor}), out {args.out}")
     try:
         if args.quiet:
             report = render_dataset(Path(args.out), cfg, args.seed, args.scenes, shard=shard, renderer=renderer,

@@ -12,6 +12,7 @@ import datetime as _dt
 import os
 import shutil
 import socket
+import uuid
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Mapping
@@ -129,16 +130,20 @@ class SceneWriter:
         self.root, self.split, self.scene_id = Path(root), split, scene_id
         self.depth_scale, self.compression = depth_scale, png_compression
         self.final = L.scene_dir(self.root, split, scene_id)
-        self.tmp = L.temp_scene_dir(self.root, split, scene_id, f"{socket.gethostname()}-{os.getpid()}")
+        # One folder per attempt: a retried or duplicated task (Ray) never writes into another's.
+        tag = f"{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        self.tmp = L.temp_scene_dir(self.root, split, scene_id, tag)
         self._pool = ThreadPoolExecutor(max_workers=io_threads)  # PNG encoding releases the GIL
         self._pending = []
         self._json: dict[str, dict] = {}
+        self.lost_race = False   # True when another attempt finished this scene first
 
     def __enter__(self) -> "SceneWriter":
-        for old in L.temp_scene_dirs(self.root, self.split, self.scene_id):
-            shutil.rmtree(old, ignore_errors=True)  # a scene belongs to one shard: ours
-        if self.final.exists():
-            shutil.rmtree(self.final)  # present but not done: an incomplete scene
+        # Other attempts' temporary folders are left alone: one may still be writing (a task
+        # Ray retried while the first was alive). The run's parent clears stale ones
+        # (clear_stale_temp_dirs) before handing scenes out and after the last one is in.
+        if self.final.exists() and not L.is_done(self.root, self.split, self.scene_id):
+            shutil.rmtree(self.final)  # present but not done: not written by us (renames are whole)
         try:
             self.tmp.mkdir(parents=True)
         except OSError as e:
@@ -196,7 +201,37 @@ class SceneWriter:
         done = self.tmp / L.DONE_FILE
         try:
             done.write_text("")
+        except OSError as e:
+            raise WriteError(e.errno, f"{done}: cannot finish scene ({e.strerror})") from None
+        try:
             os.replace(self.tmp, self.final)
         except OSError as e:
+            if L.is_done(self.root, self.split, self.scene_id):
+                # Another attempt at this scene renamed first: the rename decides, one writer wins
+                # and the bytes are the same; ours is dropped.
+                shutil.rmtree(self.tmp, ignore_errors=True)
+                self.lost_race = True
+                return self.final
             raise WriteError(e.errno, f"{self.final}: cannot finish scene ({e.strerror})") from None
         return self.final
+
+
+def clear_stale_temp_dirs(root: Path, split: str, scene_ids) -> int:
+    """Remove leftover temporary folders (``SPLIT/.NNNNNN.tmp-*``) of ``scene_ids``; their count.
+
+    Only the process that owns a shard's run calls this, while none of its scenes is being
+    written: before handing scenes out (leftovers of an interrupted run) and after the last one
+    is in (attempts that died mid-scene and were retried elsewhere). One listing of the split
+    folder, whatever the number of scenes.
+    """
+    d = Path(root) / split
+    if not d.is_dir():
+        return 0
+    wanted = {f".{int(i):06d}.tmp-" for i in scene_ids}
+    n = 0
+    with os.scandir(d) as it:
+        for e in it:
+            if e.name.startswith(".") and e.name[:12] in wanted:
+                shutil.rmtree(e.path, ignore_errors=True)
+                n += 1
+    return n

@@ -12,7 +12,11 @@ non-intersection (and conservative: it never stacks or nests objects).
 from __future__ import annotations
 
 import functools
+import hashlib
+import os
+import zipfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from shapely import affinity
@@ -36,11 +40,58 @@ class StablePoses:
     probabilities: np.ndarray
 
 
+# Bump when _compute_stable_poses changes what it returns: old cache files are then ignored.
+_CACHE_VERSION = 1
+
+
+def stable_pose_cache_dir() -> Path | None:
+    """Where stable poses are kept between processes: ``$LVS6D_CACHE_DIR/stable_poses``
+    (default ``~/.cache/lvs6d/stable_poses``); ``LVS6D_CACHE_DIR=off`` turns the disk cache off.
+
+    The analysis costs up to ~1 s per object and every worker process of every run would
+    otherwise redo it for each object it meets.
+    """
+    root = os.environ.get("LVS6D_CACHE_DIR", "")
+    if root.lower() in ("off", "none", "0"):
+        return None
+    return (Path(root) if root else Path.home() / ".cache" / "lvs6d") / "stable_poses"
+
+
 @functools.lru_cache(maxsize=512)
 def _stable_poses_cached(key: str, vertices_bytes: bytes, faces_bytes: bytes) -> StablePoses:
     vertices = np.frombuffer(vertices_bytes, dtype=np.float64).reshape(-1, 3)
     faces = np.frombuffer(faces_bytes, dtype=np.int64).reshape(-1, 3)
-    return _compute_stable_poses(trimesh.Trimesh(vertices, faces, process=False))
+    cache = stable_pose_cache_dir()
+    path = None
+    if cache is not None:
+        # Keyed by the geometry itself: the same mesh gets the same poses whatever its name.
+        h = hashlib.sha256(f"v{_CACHE_VERSION}".encode() + vertices_bytes + b"|" + faces_bytes)
+        path = cache / f"{h.hexdigest()[:32]}.npz"
+        try:
+            with np.load(path) as z:
+                return StablePoses(z["transforms"].astype(np.float64), z["probabilities"].astype(np.float64))
+        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
+            pass  # not cached yet (or a damaged entry): compute and (re)write it
+    poses = _compute_stable_poses(trimesh.Trimesh(vertices, faces, process=False))
+    if path is not None:
+        _save_cache_entry(path, poses)
+    return poses
+
+
+def _save_cache_entry(path: Path, poses: StablePoses) -> None:
+    """Write ``path`` atomically (another worker may be reading or writing the same entry);
+    a cache that cannot be written is only slower, never an error."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as f:
+            np.savez(f, transforms=poses.transforms, probabilities=poses.probabilities)
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
 
 
 def _compute_stable_poses(mesh: trimesh.Trimesh) -> StablePoses:
@@ -67,7 +118,7 @@ def _compute_stable_poses(mesh: trimesh.Trimesh) -> StablePoses:
 
 
 def stable_poses(asset: ObjectAsset) -> StablePoses:
-    """The resting poses of ``asset`` (cached per object within the process)."""
+    """The resting poses of ``asset`` (cached in the process and on disk: :func:`stable_pose_cache_dir`)."""
     m = asset.mesh
     return _stable_poses_cached(str(asset.key), np.ascontiguousarray(m.vertices, np.float64).tobytes(),
                                 np.ascontiguousarray(m.faces, np.int64).tobytes())
