@@ -178,8 +178,32 @@ def _lean_renderer(pyrender, width: int, height: int, shader_dir: str):
                     self._shadow_mapping_pass(scene, ln, flags)
             return self._forward_pass(scene, flags)
 
+    class StableKeyProgramCache(ShaderProgramCache):
+        """pyrender keys its shader cache on ``OpenGL.contextdata.getContext()``, a ctypes
+        pointer that compares by identity and is a new object on every call (OSMesa and EGL),
+        so the cache never hit: every primitive drawn compiled a new program, which cost a
+        compile per draw and leaked ~3 MB per render (llvmpipe's JIT code). This cache serves
+        one renderer, i.e. one context, and keys on the shader files and defines alone."""
+
+        def __init__(self, shader_dir=None):
+            super().__init__(shader_dir=shader_dir)
+            self._by_source: dict = {}
+
+        def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
+            key = (vertex_shader, fragment_shader, geometry_shader,
+                   tuple(sorted((defines or {}).items())))
+            prog = self._by_source.get(key)
+            if prog is None:
+                prog = super().get_program(vertex_shader, fragment_shader, geometry_shader, defines)
+                self._by_source[key] = prog
+            return prog
+
+        def clear(self):
+            self._by_source = {}
+            super().clear()   # deletes every program it compiled, ours included
+
     r = LeanRenderer(width, height)
-    r._program_cache = ShaderProgramCache(shader_dir=shader_dir)
+    r._program_cache = StableKeyProgramCache(shader_dir=shader_dir)
     return r
 
 
