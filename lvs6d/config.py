@@ -76,10 +76,28 @@ class SceneConfig:
 class ObjectsConfig:
     """Which object catalogue to draw from."""
 
-    catalogue: str = _f("procedural", "object source", choices=("procedural",))
+    catalogue: str = _f("procedural", "object source; combined: the sources listed in objects.sources",
+                        choices=("procedural", "gso", "omni", "folder", "combined"))
     catalogue_seed: int = _f(0, "seed of the procedural catalogue (an instance is a pure function of it)", 0, 2**32 - 1)
     instances_per_category: int = _f(8, "procedural instances per category", 1, 1000)
     categories: tuple[str, ...] = _f((), "categories to use; empty means all")
+    sources: tuple[str, ...] = _f((), "catalogue=combined: the sources, in obj_id order (procedural|gso|omni|folder)",
+                                  choices=("procedural", "gso", "omni", "folder"))
+    gso_dir: str = _f("", "root of a Google Scanned Objects copy: one <model>/meshes/model.obj per model")
+    omni_dir: str = _f("", "root of an OmniObject3D copy: raw_scans/<category>/<category>_<id>/Scan/Scan.obj")
+    folder_dir: str = _f("", "root of a plain folder: <category>/<instance>/*.{obj,ply,glb,gltf,stl}")
+    gso_unit: str = _f("m", "length unit of the GSO files (auto: the one whose size fits the category)",
+                       choices=("auto", "m", "cm", "mm"))
+    omni_unit: str = _f("auto", "length unit of the OmniObject3D files", choices=("auto", "m", "cm", "mm"))
+    folder_unit: str = _f("auto", "length unit of the plain folder's files", choices=("auto", "m", "cm", "mm"))
+    category_table: str = _f("", "YAML file: GSO model names / keywords -> categories, size ranges; "
+                                 "merged over the bundled table")
+    max_faces: int = _f(200000, "face budget of a scanned asset for rendering: larger ones are decimated, "
+                                "texture kept (0: never)", 0, 100000000)
+    missing_texture: str = _f("untextured", "a scan whose texture file is missing: rendered untextured, or skipped",
+                              choices=("untextured", "skip"))
+    cache_dir: str = _f("", "cache of prepared scanned assets, keyed by content hash "
+                            "(empty: $LVS6D_CACHE_DIR/assets, default ~/.cache/lvs6d/assets)")
 
 
 @dataclass(frozen=True)
@@ -88,8 +106,25 @@ class RenderConfig:
 
     renderer: str = _f("auto", "RGB backend", choices=("auto", "pyrender", "blender"))
     gl: str = _f("auto", "OpenGL platform for pyrender", choices=("auto", "osmesa", "egl"))
-    environment: str = _f("procedural", "background and world light", choices=("procedural",))
+    environment: str = _f("procedural", "background and world light: the procedural sky, or HDRIs from render.hdri_dir",
+                          choices=("procedural", "hdri"))
+    hdri_dir: str = _f("", "environment=hdri: folder of equirectangular .hdr / .exr files (searched recursively)")
+    hdri_strength: tuple[float, float] = _f((0.7, 1.3), "environment=hdri: range of the strength, relative to "
+                                            "the map's exposure normalisation", 0.0, 100.0)
     samples: int = _f(64, "path-tracing samples per pixel (Blender)", 1, 100000)
+    adaptive_threshold: float = _f(0.01, "Blender: Cycles' adaptive-sampling noise threshold, pixels stop "
+                                         "below it (0: every pixel takes all samples)", 0.0, 1.0)
+    denoise: bool = _f(True, "Blender: OpenImageDenoise (albedo and normal guided) on each image")
+    max_bounces: int = _f(4, "Blender: most light bounces along a path (diffuse, glossy, transmission)", 0, 1024)
+    device: str = _f("auto", "Blender: Cycles device; auto = OptiX, else CUDA when a GPU is found, else CPU",
+                     choices=("auto", "cpu", "cuda", "optix"))
+    blender_threads: int = _f(0, "Blender: CPU render threads (0: one per core)", 0, 1024)
+    blender_restart_every: int = _f(10, "Blender: restart the worker process after this many scenes "
+                                        "(its memory grows; 0: never)", 0, 1000000)
+    blender_filter_px: float = _f(1.5, "Blender: pixel filter width (Blackman-Harris), pixels; 0.01 samples "
+                                       "pixel centres only (no anti-aliasing)", 0.01, 10.0)
+    blender_timeout_s: float = _f(3600.0, "Blender: longest wait for one scene build or stereo pair before the "
+                                          "worker is killed and the run fails", 1.0, 1e6)
 
 
 @dataclass(frozen=True)
@@ -247,6 +282,22 @@ def _check_cross_fields(cfg: Config) -> None:
                           f"splits.hard_min_score {cfg.splits.hard_min_score}")
     if cfg.camera.near_m >= cfg.camera.far_m:
         raise ConfigError(f"camera.near_m: {cfg.camera.near_m} must be below camera.far_m {cfg.camera.far_m}")
+    # Sources named but not located: fail before a run writes anything.
+    o = cfg.objects
+    used = tuple(o.sources) if o.catalogue == "combined" else (o.catalogue,)
+    if o.catalogue == "combined" and not used:
+        raise ConfigError("objects.sources: catalogue=combined needs at least one source")
+    for src in used:
+        key = {"gso": "gso_dir", "omni": "omni_dir", "folder": "folder_dir"}.get(src)
+        if key and not getattr(o, key):
+            raise ConfigError(f"objects.{key}: catalogue source {src!r} needs its folder (objects.{key})")
+        if key and not Path(getattr(o, key)).expanduser().is_dir():
+            raise ConfigError(f"objects.{key}: {getattr(o, key)} is not a folder")
+    if cfg.render.environment == "hdri":
+        if not cfg.render.hdri_dir:
+            raise ConfigError("render.hdri_dir: render.environment=hdri needs a folder of .hdr/.exr files")
+        if not Path(cfg.render.hdri_dir).expanduser().is_dir():
+            raise ConfigError(f"render.hdri_dir: {cfg.render.hdri_dir} is not a folder")
 
 
 def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:

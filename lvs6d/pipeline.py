@@ -26,6 +26,7 @@ class RunReport:
     pairs: int = 0
     seconds: float = 0.0
     stage_s: dict = field(default_factory=dict)         # summed per-stage timings
+    problems: list[str] = field(default_factory=list)   # bad assets / HDRIs met, "path: reason (action)"
 
 
 # Key of the timings render_scene returns for a scene another attempt had already written.
@@ -134,6 +135,17 @@ def render_scene_job(job: SceneJob, scene_index: int) -> dict:
                         st["gt_pass"].frame, report_pair)
 
 
+def _problems(catalogue: Catalogue) -> list[str]:
+    """The bad assets and HDRIs this process met, for the end-of-run summary."""
+    from lvs6d.catalogue import catalogue_problems
+    out = [str(p) for p in catalogue_problems(catalogue)]
+    try:
+        from lvs6d.hdri.library import known_hdri_problems
+    except ImportError:
+        return out
+    return out + [f"{path}: {reason} (skipped)" for path, reason in sorted(known_hdri_problems().items())]
+
+
 def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[int, int] = (0, 1),
                    renderer=None, catalogue: Catalogue | None = None, shapes: bool = False,
                    progress: Callable[[int, int], None] | None = None, executor=None) -> RunReport:
@@ -199,6 +211,7 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
         # Attempts that died mid-scene (a killed worker Ray retried elsewhere) left folders.
         clear_stale_temp_dirs(root, cfg.output.split, todo)
         report.done.sort()  # completion order varies with workers
+        report.problems = _problems(catalogue)
         return report
     finally:
         if gt_pass is not None:

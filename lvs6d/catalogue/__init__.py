@@ -4,12 +4,31 @@ from __future__ import annotations
 
 from lvs6d.catalogue.base import Catalogue, Material, ObjectAsset, ObjectKey
 
-__all__ = ["Catalogue", "Material", "ObjectAsset", "ObjectKey", "build_catalogue"]
+__all__ = ["Catalogue", "Material", "ObjectAsset", "ObjectKey", "build_catalogue", "catalogue_problems"]
 
 
 def build_catalogue(objects_cfg) -> Catalogue:
-    """Factory: the catalogue named by ``objects_cfg.catalogue`` (an ``ObjectsConfig``)."""
-    if objects_cfg.catalogue == "procedural":
+    """Factory: the catalogue named by ``objects_cfg.catalogue`` (an ``ObjectsConfig``).
+
+    "procedural" (embedded), "gso", "omni", "folder" (scanned meshes under
+    ``objects.<source>_dir``) or "combined" (the sources of ``objects.sources``, in order).
+    """
+    name = objects_cfg.catalogue
+    if name == "procedural":
+        if getattr(objects_cfg, "sources", ()):
+            raise ValueError("objects.sources: only used with objects.catalogue=combined")
         from lvs6d.catalogue.procedural import build_procedural_catalogue
         return build_procedural_catalogue(objects_cfg)
-    raise ValueError(f"objects.catalogue: unknown catalogue {objects_cfg.catalogue!r}")
+    if name in ("gso", "omni", "folder"):
+        from lvs6d.catalogue.scanned import build_scanned_catalogue
+        return build_scanned_catalogue(objects_cfg, name)
+    if name == "combined":
+        from lvs6d.catalogue.combined import build_combined_catalogue
+        return build_combined_catalogue(objects_cfg)
+    raise ValueError(f"objects.catalogue: unknown catalogue {name!r}")
+
+
+def catalogue_problems(catalogue: Catalogue) -> list:
+    """The bad assets a catalogue met (``AssetProblem``s; none for the procedural one)."""
+    fn = getattr(catalogue, "problems", None)
+    return list(fn()) if fn else []

@@ -123,4 +123,8 @@ def run(args: argparse.Namespace) -> int:
     stages = ", ".join(f"{k} {v:.1f} s" for k, v in report.stage_s.items() if k != "total")
     print(f"done: {len(report.done)} scenes written, {len(report.skipped)} already complete; "
           f"{report.pairs} pairs in {report.seconds:.1f} s ({rate:.2f} pairs/s)" + (f"; {stages}" if stages else ""))
+    if report.problems:
+        print(f"{len(report.problems)} bad asset(s) or HDRI(s) met (skipped or used without texture):")
+        for line in report.problems:
+            print(f"  {line}")
     return 0

@@ -111,8 +111,15 @@ def write_model(root: Path, obj_id: int, asset: ObjectAsset) -> Path:
         return path
     m = asset.mesh
     colors = None
-    if getattr(m.visual, "kind", None) == "vertex":
+    kind = getattr(m.visual, "kind", None)
+    if kind == "vertex":
         colors = np.asarray(m.visual.vertex_colors)[:, :3]
+    elif kind == "texture":
+        # Scans: the texture sampled at each vertex's UV (the PLY carries colours, not images).
+        try:
+            colors = np.asarray(m.visual.to_color().vertex_colors)[:, :3]
+        except Exception:  # noqa: BLE001 - a texture that cannot be sampled: geometry only
+            colors = None
     save_ply_mm(path, np.asarray(m.vertices) * 1000.0, m.faces, colors, m.vertex_normals)
     return path
 

@@ -17,6 +17,14 @@ is the fast 8-bit version the rasteriser composites with: the sky and the sun's 
 (the glow's std. dev. is ~200 px at fx = 1437 px), so they are evaluated every
 :data:`BACKGROUND_STEP_RAD` (4 px at fx = 1437 px) and interpolated, while the sun disc, whose
 edge is sharp, is evaluated at every pixel of a window around it.
+
+An HDRI :class:`~lvs6d.scene.data.Environment` (``kind == "hdri"``) is the equirectangular map
+at ``hdri_path`` (linear RGB, :mod:`lvs6d.hdri.io` for the map convention) rotated by
+``yaw_deg`` about world +z and multiplied by ``strength``: a world direction d is looked up at
+``R_z(-yaw) d``, bilinearly (wrapping around in longitude), in the map box-filtered down to
+about one texel per pixel when it is finer than the image (:func:`hdri_map_for`). Its ambient
+term is :func:`lvs6d.hdri.lighting.analyse_hdri`'s (the map's power less its key light, which
+the scene's lights carry), times ``strength``.
 """
 
 from __future__ import annotations
@@ -36,10 +44,92 @@ BACKGROUND_STEP_RAD = 0.0028   # sky sampling step of background_srgb_uint8 (4 p
 _SUN_RIM_SAMPLES = 16       # directions on the disc's rim projected to find its pixel window
 
 
-def _check_procedural(env: Environment) -> None:
-    if env.kind != "procedural":
+def _check_kind(env: Environment) -> None:
+    if env.kind not in ("procedural", "hdri"):
         raise NotImplementedError(f"environment kind {env.kind!r} is not supported by the "
-                                  f"rasteriser backends yet (only 'procedural')")
+                                  f"rasteriser backends (only 'procedural' and 'hdri')")
+    if env.kind == "hdri" and not env.hdri_path:
+        raise ValueError("an environment of kind 'hdri' needs hdri_path")
+
+
+def hdri_map_for(path: str, max_width_px: int | None = None) -> np.ndarray:
+    """(H, W, 3) float32 linear map of ``path``, box-filtered to at most ``max_width_px``
+    columns (kept 2:1) when it is wider: a texel per pixel or more avoids aliasing. The last
+    downsampled map is kept (a run uses one image size)."""
+    import cv2
+    from lvs6d.hdri.library import load_map
+    img = load_map(str(path))
+    if max_width_px is None or img.shape[1] <= max_width_px:
+        return img
+    w = int(max_width_px)
+    key = (str(path), w)
+    hit = _DOWNSAMPLED.get(key)
+    if hit is None:
+        hit = cv2.resize(img, (w, max(1, img.shape[0] * w // img.shape[1])), interpolation=cv2.INTER_AREA)
+        _DOWNSAMPLED.clear()
+        _DOWNSAMPLED[key] = hit
+    return hit
+
+
+_DOWNSAMPLED: dict = {}
+
+
+def _texel_per_pixel_width(K: Intrinsics) -> int:
+    """Map width with about one texel per pixel at the image centre: 2 pi f texels around."""
+    return int(np.ceil(2 * np.pi * max(K.fx, K.fy)))
+
+
+def _hdri_pixel_maps(env: Environment, R_world_from_cam: np.ndarray, K: Intrinsics,
+                     w_map: int, h_map: int) -> tuple[np.ndarray, np.ndarray]:
+    """(H, W) float32 map column and row (``cv2.remap`` coordinates: texel i at i) seen by
+    each pixel centre of a camera: ray (x, y, 1) -> map frame -> (u, v) -> texels."""
+    from lvs6d.hdri.io import yaw_matrix
+    R = (yaw_matrix(env.yaw_deg).T @ R_world_from_cam).astype(np.float32)     # map <- camera
+    x = ((np.arange(K.width_px) - K.cx) / K.fx).astype(np.float32)[None, :]   # (1, W)
+    y = ((np.arange(K.height_px) - K.cy) / K.fy).astype(np.float32)[:, None]  # (H, 1)
+    # The map-frame ray components are linear in (x, y, 1); no normalisation is needed for
+    # the two angles.
+    dx, dy, dz = (R[i, 0] * x + R[i, 1] * y + R[i, 2] for i in range(3))     # (H, W) each
+    lon = np.arctan2(dy, dx)
+    lat = np.arctan2(dz, np.hypot(dx, dy))
+    mx = (np.float32(0.5) - lon * np.float32(1 / (2 * np.pi))) * np.float32(w_map) - np.float32(0.5)
+    my = (np.float32(0.5) - lat * np.float32(1 / np.pi)) * np.float32(h_map) - np.float32(0.5)
+    np.clip(my, 0.0, h_map - 1.0, out=my)          # no wrap over the poles
+    return mx.astype(np.float32), my.astype(np.float32)
+
+
+_SRGB_MAP: dict = {}
+
+
+def _hdri_srgb_map(env: Environment, max_width_px: int) -> np.ndarray:
+    """(h, w, 3) uint8 sRGB of the map times ``env.strength`` (the last one kept)."""
+    key = (str(env.hdri_path), float(env.strength), int(max_width_px))
+    hit = _SRGB_MAP.get(key)
+    if hit is None:
+        hit = linear_to_srgb_uint8(hdri_map_for(env.hdri_path, max_width_px) * np.float32(env.strength))
+        _SRGB_MAP.clear()
+        _SRGB_MAP[key] = hit
+    return hit
+
+
+def _hdri_radiance(env: Environment, d_world: np.ndarray, max_width_px: int | None = None) -> np.ndarray:
+    """(..., 3) float32 linear radiance of an HDRI environment along (..., 3) world directions."""
+    import cv2
+    from lvs6d.hdri.io import directions_to_uv, yaw_matrix
+    img = hdri_map_for(env.hdri_path, max_width_px)
+    h, w = img.shape[:2]
+    d = np.asarray(d_world, dtype=np.float64)
+    shape = d.shape[:-1]
+    d_map = d.reshape(-1, 3) @ yaw_matrix(env.yaw_deg)          # rows: R^T d, world -> map
+    u, v = directions_to_uv(d_map)
+    # Texel i has its centre at u = (i + 0.5) / W; remap puts texel i at coordinate i.
+    n = len(d_map)
+    cols = 1024                                                   # remap's maps: < 32767 rows and columns
+    pad = -n % cols
+    mx = np.pad(u * w - 0.5, (0, pad)).astype(np.float32).reshape(-1, cols)
+    my = np.pad(np.clip(v * h - 0.5, 0.0, h - 1.0), (0, pad)).astype(np.float32).reshape(-1, cols)
+    out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP).reshape(-1, 3)[:n]
+    return (out * np.float32(env.strength)).reshape(*shape, 3)
 
 
 def _sky_from_elevation(env: Environment, sin_elev: np.ndarray) -> np.ndarray:
@@ -71,7 +161,7 @@ def radiance(env: Environment, directions_world: np.ndarray, *, sun: bool = True
     Parameters
     ----------
     env : Environment
-        ``kind == "procedural"``.
+        ``kind`` "procedural" or "hdri" (see the module docstring).
     directions_world : (..., 3) float
         Unit directions in the world frame (z up), from the scene outwards.
     sun : bool
@@ -82,7 +172,9 @@ def radiance(env: Environment, directions_world: np.ndarray, *, sun: bool = True
     (..., 3) float32
         Linear RGB radiance.
     """
-    _check_procedural(env)
+    _check_kind(env)
+    if env.kind == "hdri":
+        return _hdri_radiance(env, directions_world)
     d = np.asarray(directions_world, dtype=np.float32)
     out = _sky_from_elevation(env, d[..., 2])
     if sun:
@@ -98,7 +190,7 @@ def background_image(env: Environment, T_world_from_cam: np.ndarray,
     Parameters
     ----------
     env : Environment
-        ``kind == "procedural"``.
+        ``kind`` "procedural" or "hdri" (see the module docstring).
     T_world_from_cam : (4, 4) float64
         Camera pose, OpenCV camera frame -> world, metres.
     intrinsics : Intrinsics
@@ -109,11 +201,17 @@ def background_image(env: Environment, T_world_from_cam: np.ndarray,
     (H, W, 3) float32
         Linear RGB radiance.
     """
-    _check_procedural(env)
+    _check_kind(env)
     K = intrinsics
     R = np.asarray(T_world_from_cam, dtype=np.float64)[:3, :3]
     x = ((np.arange(K.width_px) - K.cx) / K.fx).astype(np.float32)[None, :]   # (1, W)
     y = ((np.arange(K.height_px) - K.cy) / K.fy).astype(np.float32)[:, None]  # (H, 1)
+    if env.kind == "hdri":
+        import cv2
+        img = hdri_map_for(env.hdri_path, _texel_per_pixel_width(K))
+        mx, my = _hdri_pixel_maps(env, R, K, img.shape[1], img.shape[0])
+        out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+        return out * np.float32(env.strength)
     inv_norm = 1.0 / np.sqrt(x * x + y * y + 1.0)                           # (H, W)
     # Only two components of the world ray are needed: its z, and its cosine to the sun.
     # Both are linear in the camera ray (x, y, 1), so no (H, W, 3) array is formed.
@@ -163,7 +261,7 @@ def background_srgb_uint8(env: Environment, T_world_from_cam: np.ndarray, intrin
     Parameters
     ----------
     env : Environment
-        ``kind == "procedural"``.
+        ``kind`` "procedural" or "hdri" (see the module docstring).
     T_world_from_cam : (4, 4) float64
         Camera pose, OpenCV camera frame -> world, metres.
     intrinsics : Intrinsics
@@ -178,7 +276,16 @@ def background_srgb_uint8(env: Environment, T_world_from_cam: np.ndarray, intrin
         sRGB.
     """
     import cv2
-    _check_procedural(env)
+    _check_kind(env)
+    if env.kind == "hdri":
+        # The map is encoded to 8-bit sRGB once per (map, strength) and the pixels interpolate
+        # its codes: on the 1k studio map >= 98% of pixels within 1 code of the exact image,
+        # 99% within 3; the rest at lamp edges, where sRGB and linear interpolation differ.
+        K = intrinsics
+        srgb = _hdri_srgb_map(env, _texel_per_pixel_width(K))
+        mx, my = _hdri_pixel_maps(env, np.asarray(T_world_from_cam, dtype=np.float64)[:3, :3], K,
+                                  srgb.shape[1], srgb.shape[0])
+        return cv2.remap(srgb, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
     K = intrinsics
     s = max(1, int(min(K.fx, K.fy) * BACKGROUND_STEP_RAD)) if step_px is None else int(step_px)
     w, h = -(-K.width_px // s), -(-K.height_px // s)
@@ -208,6 +315,7 @@ def _fibonacci_sphere(n: int) -> np.ndarray:
 def ambient_rgb(env: Environment, n_directions: int = 1024) -> np.ndarray:
     """Ambient light for rasterisers: the environment's mean radiance over all directions.
 
+    HDRI: the map's power less its key light, as uniform radiance (:mod:`lvs6d.hdri.lighting`).
     The sun is left out (backends add it as a directional light). A diffuse surface lit by a
     uniform environment of radiance L reflects albedo * L, which is how rasterisers (pyrender:
     ``base_color * ambient_light``) apply it.
@@ -217,4 +325,8 @@ def ambient_rgb(env: Environment, n_directions: int = 1024) -> np.ndarray:
     (3,) float64
         Linear RGB.
     """
+    _check_kind(env)
+    if env.kind == "hdri":
+        from lvs6d.hdri.library import lighting_of
+        return np.asarray(lighting_of(str(env.hdri_path)).ambient_rgb, dtype=np.float64) * env.strength
     return radiance(env, _fibonacci_sphere(n_directions), sun=False).mean(axis=0).astype(np.float64)

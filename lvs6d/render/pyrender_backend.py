@@ -100,10 +100,37 @@ def _smooth_geometry(mesh, angle_rad: float):
     meshes of many parts): faces form groups (large planar facets alone, the rest joined across edges
     flatter than ``angle_rad``) and each (vertex, group) pair becomes one output vertex.
 
+    A textured mesh (``TextureVisuals``) is split at its texture seams: its faces are grouped
+    and its normals averaged on the surface with coincident vertices merged, so a seam shades
+    smoothly, while the output keeps one vertex per (original vertex, group) for its UV.
+
     Returns (src (V',) int64: original vertex of each output vertex; faces (F, 3) int64, in
     ``mesh``'s face order; normals (V', 3) float64: angle-weighted within each group, unit).
     """
     import trimesh
+    geo, merged_of = mesh, None
+    if getattr(mesh.visual, "kind", None) == "texture":
+        uniq, merged_of = np.unique(np.asarray(mesh.vertices), axis=0, return_inverse=True)
+        merged_of = merged_of.reshape(-1)
+        if len(uniq) < len(mesh.vertices):   # seams to close
+            geo = trimesh.Trimesh(uniq, merged_of[mesh.faces], process=False, validate=False)
+        else:
+            merged_of = None
+    group = _face_groups(geo, angle_rad)
+    n_groups = int(group.max()) + 1
+    gkeys, ginv = np.unique(geo.faces * n_groups + group[:, None], return_inverse=True)
+    gnormals = trimesh.geometry.weighted_vertex_normals(len(gkeys), ginv.reshape(-1, 3), geo.face_normals,
+                                                        geo.face_angles)
+    if merged_of is None:
+        return gkeys // n_groups, ginv.reshape(-1, 3), gnormals
+    keys, inverse = np.unique(mesh.faces * n_groups + group[:, None], return_inverse=True)
+    # Each output vertex (original vertex, group) takes the normal of (merged vertex, group).
+    at = np.searchsorted(gkeys, merged_of[keys // n_groups] * n_groups + keys % n_groups)
+    return keys // n_groups, inverse.reshape(-1, 3), gnormals[at]
+
+
+def _face_groups(mesh, angle_rad: float) -> np.ndarray:
+    """(F,) int64 smoothing group of each face (see :func:`_smooth_geometry`)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     n_faces = len(mesh.faces)
@@ -119,12 +146,7 @@ def _smooth_geometry(mesh, angle_rad: float):
     _, comp = connected_components(graph, directed=False)                   # (F,)
     free = group < 0
     group[free] = len(facets) + comp[free]
-    n_groups = int(group.max()) + 1
-    keys, inverse = np.unique(mesh.faces * n_groups + group[:, None], return_inverse=True)
-    faces = inverse.reshape(-1, 3)
-    normals = trimesh.geometry.weighted_vertex_normals(len(keys), faces, mesh.face_normals,
-                                                       mesh.face_angles)
-    return keys // n_groups, faces, normals
+    return group
 
 
 def _shader_dir(pyrender) -> str:

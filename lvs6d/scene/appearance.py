@@ -92,3 +92,54 @@ def sample_lights(rng: np.random.Generator, environment: Environment) -> tuple[L
                  intensity=float(rng.uniform(2.0, 8.0)),
                  position_m=tuple(float(x) for x in fill_dir * rng.uniform(1.0, 2.0)))
     return (key, fill)
+
+
+def sample_hdri_environment(rng: np.random.Generator, library, split: str,
+                            strength_range: tuple[float, float]) -> Environment:
+    """An HDRI environment: a map of ``split`` drawn uniformly, a yaw in [0, 360) degrees and a
+    strength (``strength_range`` x the map's exposure, :mod:`lvs6d.hdri.lighting`).
+
+    library : :class:`lvs6d.hdri.library.HdriLibrary`. A map that does not decode is skipped
+    (reported once by the library) and another drawn from the same stream, so the choice is
+    still a function of the stream and the files. The procedural fields hold the map's
+    summary: band colours (zenith = upper band, ...) and ``sun_direction`` / ``sun_rgb`` =
+    the key light's direction (world, after the yaw) and colour, all sRGB at this strength.
+    """
+    from lvs6d.hdri.io import yaw_matrix
+    from lvs6d.render.color import linear_to_srgb
+
+    names = list(library.names_for(split))
+    while names:
+        name = names[int(rng.integers(len(names)))]
+        lighting = library.lighting(name)
+        if lighting is not None:
+            break
+        names.remove(name)
+    else:
+        raise ValueError(f"render.hdri_dir: no {split} HDRI of {library.root} decodes "
+                         f"({len(library.problems)} corrupt)")
+    yaw = float(rng.uniform(0.0, 360.0))
+    strength = float(rng.uniform(*strength_range)) * lighting.exposure
+    key = yaw_matrix(yaw) @ lighting.key_direction_map
+    key_rgb = np.asarray(lighting.key_irradiance_rgb)
+    sun_rgb = key_rgb / key_rgb.max() if key_rgb.max() > 0 else np.ones(3)
+
+    def srgb(c):
+        return tuple(float(x) for x in np.clip(linear_to_srgb(np.asarray(c, np.float32) * strength), 0, 1))
+
+    zen, hor, gnd = lighting.band_rgb
+    return Environment(kind="hdri", zenith_rgb=srgb(zen), horizon_rgb=srgb(hor), ground_rgb=srgb(gnd),
+                       sun_direction=tuple(float(x) for x in key / np.linalg.norm(key)),
+                       sun_rgb=tuple(float(x) for x in np.clip(linear_to_srgb(sun_rgb.astype(np.float32)), 0, 1)),
+                       strength=strength, yaw_deg=yaw, hdri_path=str(library.path_of(name)))
+
+
+def hdri_lights(environment: Environment, lighting) -> tuple[Light, ...]:
+    """The rasteriser's key light of an HDRI environment: one directional light along
+    ``environment.sun_direction`` with the key region's irradiance times the strength (none
+    when the map has no bright region). Path tracers light from the map and ignore it."""
+    e = np.asarray(lighting.key_irradiance_rgb) * environment.strength
+    if e.max() <= 0:
+        return ()
+    return (Light(kind="directional", color_rgb=environment.sun_rgb, intensity=float(e.max()),
+                  direction=tuple(float(-x) for x in environment.sun_direction)),)

@@ -200,6 +200,16 @@ class Environment:
     at the horizon, ``ground_rgb`` below, and a soft sun disc towards ``sun_direction`` (unit,
     world, from the scene towards the sun). ``kind == "hdri"``: an equirectangular image at
     ``hdri_path`` rotated by ``yaw_deg`` about world z.
+
+    HDRI convention (``docs/hdri.md``; Blender's Environment Texture mapping): at
+    ``yaw_deg = 0`` the centre column of the image (u = 0.5) faces world +x, the column at
+    u = 0.25 (left of centre) faces world +y, the top row is the zenith (+z). ``yaw_deg``
+    turns the map counter-clockwise about world +z seen from above, so the image centre faces
+    (cos yaw, sin yaw, 0): the world direction d shows the map's direction R_z(-yaw) d. The
+    map's linear radiance is multiplied by ``strength`` (which includes the map's exposure
+    normalisation, :mod:`lvs6d.hdri.lighting`). For an HDRI scene the other fields summarise
+    the map (band colours, ``sun_direction`` / ``sun_rgb`` = its key light, world frame) and
+    ``Scene.lights`` holds a rasteriser's key light; a path tracer lights from the map alone.
     """
 
     kind: str

@@ -1,5 +1,8 @@
 """Sampling one tabletop scene: table, objects at rest, environment, lights and rig poses.
 
+The environment is the procedural sky (default) or, with ``render.environment: hdri``, an HDRI
+of ``render.hdri_dir`` from the split's side of the HDRI split (``lvs6d/hdri/library.py``).
+
 The scene's random streams come from ``np.random.SeedSequence([run_seed, scene_index])``
 alone, split into one child stream per concern (table, objects, placement, environment,
 cameras). A scene is therefore the same whatever order or worker renders it, and changing,
@@ -89,8 +92,16 @@ def sample_scene(cfg, catalogue: Catalogue, run_seed: int, scene_index: int,
     dropped = sum(p is None for p in placements)
     t2 = time.perf_counter()
 
-    environment = sample_environment(rngs["environment"])
-    lights = sample_lights(rngs["environment"], environment)
+    if getattr(cfg.render, "environment", "procedural") == "hdri":
+        from lvs6d.hdri.library import build_hdri_library, lighting_of
+        from lvs6d.scene.appearance import hdri_lights, sample_hdri_environment
+        library = build_hdri_library(cfg.render, cfg.splits)
+        environment = sample_hdri_environment(rngs["environment"], library, cfg.output.split,
+                                              cfg.render.hdri_strength)
+        lights = hdri_lights(environment, lighting_of(environment.hdri_path))
+    else:
+        environment = sample_environment(rngs["environment"])
+        lights = sample_lights(rngs["environment"], environment)
 
     centres = np.array([o.T_world_from_obj[:3, 3] for o in objects]).reshape(-1, 3)
     target = centres.mean(axis=0) if len(centres) else np.zeros(3)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,6 +26,7 @@ def _look(direction, up=(0.0, 0.0, 1.0)):
 
 
 INTR = Intrinsics(64, 48, 40.0, 40.0, 31.5, 23.5)
+REAL_HDRI = Path(__file__).resolve().parents[2].parent / "shared" / "testdata" / "hdri" / "studio_small_03_1k.hdr"
 
 
 def test_shape_dtype_and_finite():
@@ -90,9 +92,80 @@ def test_ambient_is_a_mean_of_the_sky_colours_without_the_sun():
     assert np.allclose(ambient_rgb(uniform), srgb_to_linear((0.5,) * 3), atol=1e-6)
 
 
-def test_hdri_is_refused_clearly():
-    with pytest.raises(NotImplementedError, match="procedural"):
+def test_hdri_without_a_path_and_unknown_kinds_are_refused_clearly():
+    with pytest.raises(ValueError, match="hdri_path"):
         background_image(_env(kind="hdri"), _look((1, 0, 0)), INTR)
+    with pytest.raises(NotImplementedError, match="procedural"):
+        background_image(_env(kind="sky"), _look((1, 0, 0)), INTR)
+
+
+def _quadrant_map(tmp_path):
+    """A 2:1 map whose colour tells the longitude quadrant; the top rows are white."""
+    import cv2
+    h, w = 32, 64
+    img = np.zeros((h, w, 3), np.float32)
+    cols = {0: (0.2, 0.0, 0.0), 1: (0.0, 0.2, 0.0), 2: (0.0, 0.0, 0.2), 3: (0.2, 0.2, 0.0)}
+    for q, c in cols.items():
+        img[:, q * w // 4:(q + 1) * w // 4] = c
+    img[:3] = 1.0
+    path = tmp_path / "quadrants.hdr"
+    cv2.imwrite(str(path), img[:, :, ::-1].copy())
+    return path
+
+
+def _hdri_env(path, yaw=0.0, strength=1.0):
+    return Environment("hdri", ZEN, HOR, GND, (0.0, 0.0, 1.0), (1.0, 1.0, 1.0), strength=strength,
+                       yaw_deg=yaw, hdri_path=str(path))
+
+
+@pytest.mark.skipif(not REAL_HDRI.is_file(), reason="test HDRI not found")
+def test_fast_hdri_background_matches_the_exact_one_on_the_real_map():
+    env = _hdri_env(REAL_HDRI, yaw=123.0, strength=0.2)
+    intr = Intrinsics(480, 300, 1437.195 / 4, 1437.195 / 4, 238.9, 148.1)
+    for look in ((1.0, 0.2, 0.1), (0.1, 0.2, 0.9), (-0.5, -0.5, -0.3)):       # zenith, nadir too
+        T = _look(look)
+        exact = linear_to_srgb_uint8(background_image(env, T, intr)).astype(int)
+        fast = background_srgb_uint8(env, T, intr).astype(int)
+        err = np.abs(fast - exact)
+        # Interpolating sRGB codes instead of linear radiance differs only at the lamps' edges
+        # (measured: >= 98% within 1 code, 99th percentile <= 3 codes, mean <= 0.22).
+        assert np.mean(err <= 1) > 0.97 and np.percentile(err, 99) <= 4 and err.mean() < 0.4
+
+
+def test_hdri_radiance_follows_the_documented_yaw_convention(tmp_path):
+    path = _quadrant_map(tmp_path)
+    # Quadrant 2 (u in [0.5, 0.75)) holds the centre column's right side; probe just right of +x.
+    x_dir = np.array([np.cos(-0.3), np.sin(-0.3), 0.0])          # a little clockwise of +x
+    y_dir = np.array([np.cos(np.pi / 2 + 0.3), np.sin(np.pi / 2 + 0.3), 0.0])
+    env = _hdri_env(path)
+    assert np.allclose(radiance(env, x_dir), (0.0, 0.0, 0.2), atol=1e-3)      # u ~ 0.55
+    assert np.allclose(radiance(env, y_dir), (0.2, 0.0, 0.0), atol=1e-3)      # u ~ 0.2
+    assert np.allclose(radiance(env, np.array([0.0, 0.0, 1.0])), 1.0, atol=1e-3)
+    # Yaw 90: the map turns counter-clockwise, what faced +x now faces +y.
+    turned = _hdri_env(path, yaw=90.0, strength=2.0)
+    rot = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    assert np.allclose(radiance(turned, rot @ x_dir), 2.0 * radiance(env, x_dir), atol=1e-3)
+
+
+def test_hdri_background_is_the_map_seen_through_the_camera(tmp_path):
+    path = _quadrant_map(tmp_path)
+    env = _hdri_env(path, yaw=30.0)
+    T = _look((1.0, 0.3, 0.2))
+    img = background_image(env, T, INTR)
+    u, v = np.meshgrid(np.arange(INTR.width_px), np.arange(INTR.height_px))
+    d = np.stack([(u - INTR.cx) / INTR.fx, (v - INTR.cy) / INTR.fy, np.ones(u.shape)], -1) @ T[:3, :3].T
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    assert img.shape == (48, 64, 3) and np.allclose(img, radiance(env, d), atol=1e-5)
+    fast = background_srgb_uint8(env, T, INTR).astype(int)
+    assert fast.shape == (48, 64, 3)
+    # Interpolating the map's 8-bit codes: exact where the map is flat, within the code step
+    # of two neighbouring texels at edges.
+    err = np.abs(fast - linear_to_srgb_uint8(img).astype(int))
+    assert np.mean(err <= 1) > 0.9
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 2          # several quadrants in view
+    amb = ambient_rgb(env)
+    assert amb.shape == (3,) and (amb > 0).all()
+    assert np.allclose(ambient_rgb(_hdri_env(path, strength=3.0)), 3.0 * amb)
 
 
 def test_full_resolution_background_is_finite_and_in_range():

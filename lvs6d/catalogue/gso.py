@@ -1,0 +1,61 @@
+"""Google Scanned Objects: ``<model>/meshes/model.obj`` (+ ``model.mtl``), the texture in
+``<model>/materials/textures/``, optional ``metadata.pbtxt``.
+
+GSO's ``model.mtl`` names ``texture.png`` while the file lives in
+``../materials/textures/``: that folder is searched too. GSO has no categories: a model's
+category comes from the :class:`~lvs6d.catalogue.categories.CategoryTable` (model name,
+keywords, then the ``categories { first: ... }`` entry of its ``metadata.pbtxt``). GSO files
+are in metres.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Sequence
+
+from lvs6d.catalogue.base import ObjectKey
+from lvs6d.catalogue.categories import CategoryTable
+from lvs6d.catalogue.scanned import ScanEntry
+
+SOURCE = "gso"
+MESH_RELPATH = Path("meshes") / "model.obj"
+TEXTURE_RELDIR = Path("materials") / "textures"
+_PBTXT_CATEGORY = re.compile(r"categories\s*\{[^}]*?first:\s*\"([^\"]+)\"", re.S)
+
+
+def metadata_category(model_dir: Path) -> str | None:
+    """The first category of ``metadata.pbtxt`` ("Shoe"), or None."""
+    p = model_dir / "metadata.pbtxt"
+    try:
+        m = _PBTXT_CATEGORY.search(p.read_text(errors="replace"))
+    except OSError:
+        return None
+    return m.group(1) if m else None
+
+
+def discover_gso(root: str | Path, table: CategoryTable, categories: Sequence[str] = ()) -> list[ScanEntry]:
+    """One entry per ``<root>/<model>/meshes/model.obj``, sorted by model name.
+
+    categories : keep only these (empty: all). Raises FileNotFoundError for a missing root.
+    """
+    root = Path(root).expanduser()
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: objects.gso_dir is not a folder")
+    entries = []
+    for model_dir in sorted(p for p in root.iterdir() if p.is_dir()):
+        mesh = model_dir / MESH_RELPATH
+        if not mesh.is_file():
+            continue
+        cat = table.category_of(model_dir.name, metadata_category(model_dir))
+        if categories and cat not in categories:
+            continue
+        entries.append(ScanEntry(ObjectKey(SOURCE, cat, model_dir.name), mesh,
+                                 (model_dir / TEXTURE_RELDIR, model_dir / "materials")))
+    return entries
+
+
+def build_gso_catalogue(objects_cfg):
+    """Factory: the gso catalogue of an ``ObjectsConfig`` (``objects.gso_dir``)."""
+    from lvs6d.catalogue.scanned import build_scanned_catalogue
+    return build_scanned_catalogue(objects_cfg, SOURCE)

@@ -1,0 +1,229 @@
+"""A catalogue of scanned mesh files: the shared part of the GSO, OmniObject3D and folder sources.
+
+A source's layout module finds its files and names them (:class:`ScanEntry`: key, mesh file,
+texture folders). :class:`ScannedCatalogue` prepares every entry once, on first use
+(:mod:`lvs6d.catalogue.prepare`, through the on-disk :mod:`lvs6d.catalogue.cache`), keeps
+the usable ones and reports the rest: each bad asset is logged as a warning naming the file
+and the reason as it is met, then one summary lists every skip. Its keys are the usable
+entries sorted by (category, instance), which fixes their BOP obj_ids for a given set of
+files and options.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+from lvs6d.catalogue.base import Catalogue, Material, ObjectAsset, ObjectKey
+from lvs6d.catalogue.cache import AssetCache, content_key
+from lvs6d.catalogue.categories import CategoryTable
+from lvs6d.catalogue.prepare import (BadAssetError, PrepareOptions, find_texture, obj_texture_names,
+                                     prepare_mesh, read_source_mesh)
+
+log = logging.getLogger("lvs6d.catalogue")
+SCAN_MATERIAL = Material(base_color=(0.6, 0.6, 0.6), roughness=0.6, metallic=0.0, name="scan")
+
+
+@dataclass(frozen=True)
+class ScanEntry:
+    """One asset of a source: its key, mesh file and where its texture may be."""
+
+    key: ObjectKey
+    mesh_path: Path
+    texture_dirs: tuple[Path, ...] = ()
+
+
+@dataclass(frozen=True)
+class AssetProblem:
+    """A bad asset: ``action`` "skipped" (left out) or "untextured" (used without texture)."""
+
+    key: ObjectKey
+    path: str
+    reason: str
+    action: str
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.reason} ({self.action})"
+
+
+@dataclass
+class PrepareReport:
+    """What the preparation of a source did."""
+
+    prepared: int = 0                    # made this time
+    cached: int = 0                      # read from the cache
+    problems: list[AssetProblem] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def entry_files(entry: ScanEntry) -> list[Path]:
+    """The files an asset is made from (mesh, its MTL and texture when found): the cache key."""
+    files = [entry.mesh_path]
+    if entry.mesh_path.suffix.lower() == ".obj":
+        mtl, names = obj_texture_names(entry.mesh_path)
+        if mtl is not None:
+            files.append(mtl)
+            for name in names:
+                tex = find_texture(mtl.parent, name, entry.texture_dirs)
+                if tex is not None:
+                    files.append(tex)
+    return files
+
+
+class ScannedCatalogue(Catalogue):
+    """Objects from scanned mesh files (see the module docstring).
+
+    Parameters
+    ----------
+    source : str
+        The source name in the keys ("gso", "omni", "folder").
+    entries : Sequence[ScanEntry]
+        The assets found (any order; keys must be unique).
+    options : PrepareOptions
+        Unit, face budget, missing-texture policy; ``size_range_m`` is replaced per entry by
+        ``table.size_range_m(category)``.
+    table : CategoryTable
+        Plausible sizes per category.
+    cache : AssetCache
+        Where prepared assets are kept.
+    cache_size : int
+        Loaded assets kept in memory (LRU). Treat their meshes as read-only.
+    """
+
+    def __init__(self, *, source: str, entries: Sequence[ScanEntry], options: PrepareOptions,
+                 table: CategoryTable, cache: AssetCache, cache_size: int = 64):
+        keys = [e.key for e in entries]
+        if len(set(keys)) != len(keys):
+            raise ValueError(f"{source}: duplicate object keys among {len(keys)} entries")
+        self.source = source
+        self._entries = sorted(entries, key=lambda e: (e.key.category, e.key.instance))
+        self.options, self.table, self.cache = options, table, cache
+        self._good: dict[ObjectKey, tuple[ScanEntry, str, dict]] | None = None
+        self.report = PrepareReport()
+        self._cached_load = functools.lru_cache(maxsize=int(cache_size))(self._load)
+
+    def _options_for(self, category: str) -> PrepareOptions:
+        o = self.options
+        return PrepareOptions(unit=o.unit, size_range_m=self.table.size_range_m(category),
+                              max_faces=o.max_faces, missing_texture=o.missing_texture)
+
+    def _prepare_one(self, entry: ScanEntry) -> tuple[str, dict]:
+        opts = self._options_for(entry.key.category)
+        try:
+            files = entry_files(entry)
+            key = content_key(files, {"unit": opts.unit, "size_range_m": list(opts.size_range_m),
+                                      "max_faces": opts.max_faces, "missing_texture": opts.missing_texture})
+        except OSError as e:
+            return "", {"status": "bad", "reason": f"unreadable: {e.strerror}", "path": str(entry.mesh_path)}
+        meta = self.cache.get_meta(key)
+        if meta is not None:
+            self.report.cached += 1
+            return key, meta
+        try:
+            prepared = prepare_mesh(read_source_mesh(entry.mesh_path, entry.texture_dirs),
+                                    entry.mesh_path, opts)
+        except BadAssetError as e:
+            meta = {"status": "bad", "reason": e.reason, "path": str(entry.mesh_path)}
+            self.cache.put(key, meta)
+            self.report.prepared += 1
+            return key, meta
+        m = prepared.mesh
+        meta = {"status": "ok", "path": str(entry.mesh_path), "unit": prepared.unit,
+                "scale_to_m": prepared.scale_to_m, "watertight": prepared.watertight,
+                "n_faces": len(m.faces), "n_faces_source": prepared.n_faces_source,
+                "size_m": [float(x) for x in m.extents], "texture_path": prepared.texture_path,
+                "textured": getattr(m.visual, "kind", None) == "texture",
+                "warnings": list(prepared.warnings)}
+        self.cache.put(key, meta, m)
+        self.report.prepared += 1
+        return key, meta
+
+    def _prepare_all(self) -> dict[ObjectKey, tuple[ScanEntry, str, dict]]:
+        if self._good is not None:
+            return self._good
+        t0 = time.perf_counter()
+        good = {}
+        for entry in self._entries:
+            key, meta = self._prepare_one(entry)
+            path = meta.get("path", str(entry.mesh_path))
+            if meta["status"] != "ok":
+                problem = AssetProblem(entry.key, path, meta["reason"], "skipped")
+                log.warning("asset skipped: %s", problem)
+                self.report.problems.append(problem)
+                continue
+            for w in meta.get("warnings", []):
+                if w.startswith("missing texture") or w.startswith("unreadable texture"):
+                    problem = AssetProblem(entry.key, path, w.split("; rendered")[0], "untextured")
+                    log.warning("asset untextured: %s", problem)
+                    self.report.problems.append(problem)
+            good[entry.key] = (entry, key, meta)
+        self.report.seconds = time.perf_counter() - t0
+        skipped = [p for p in self.report.problems if p.action == "skipped"]
+        if self.report.problems:
+            log.warning("%s: %d of %d assets skipped, %d untextured:\n%s", self.source, len(skipped),
+                        len(self._entries), len(self.report.problems) - len(skipped),
+                        "\n".join(f"  {p}" for p in self.report.problems))
+        self._good = good
+        return good
+
+    # -- the Catalogue interface ---------------------------------------------------------------
+
+    def categories(self) -> list[str]:
+        return sorted({k.category for k in self._prepare_all()})
+
+    def keys(self) -> list[ObjectKey]:
+        return list(self._prepare_all())     # entries were sorted by (category, instance)
+
+    def load(self, key: ObjectKey) -> ObjectAsset:
+        if key not in self._prepare_all():
+            raise KeyError(f"{key} is not in this catalogue (or was skipped as a bad asset)")
+        return self._cached_load(key)
+
+    def _load(self, key: ObjectKey) -> ObjectAsset:
+        entry, cache_key, meta = self._good[key]
+        mesh = self.cache.load_mesh(cache_key)
+        return ObjectAsset(key=key, mesh=mesh, material=SCAN_MATERIAL, watertight=bool(meta["watertight"]),
+                           source_path=str(entry.mesh_path))
+
+    def problems(self) -> list[AssetProblem]:
+        """Every bad asset met (skipped or untextured), in key order."""
+        self._prepare_all()
+        return list(self.report.problems)
+
+    def asset_meta(self, key: ObjectKey) -> dict:
+        """The preparation record of a usable asset (unit, faces, size, texture, warnings)."""
+        return dict(self._prepare_all()[key][2])
+
+
+SCANNED_SOURCES = ("gso", "omni", "folder")
+
+
+def build_scanned_catalogue(objects_cfg, source: str, categories: Sequence[str] | None = None):
+    """Factory: the ``source`` ("gso" | "omni" | "folder") catalogue of an ``ObjectsConfig``."""
+    from lvs6d.catalogue.cache import build_asset_cache
+    from lvs6d.catalogue.categories import build_category_table
+    from lvs6d.catalogue.prepare import build_prepare_options
+
+    root = getattr(objects_cfg, f"{source}_dir")
+    if not root:
+        raise ValueError(f"objects.{source}_dir: empty; name the folder of the {source} source")
+    cats = tuple(objects_cfg.categories if categories is None else categories)
+    table = build_category_table(objects_cfg.category_table)
+    if source == "gso":
+        from lvs6d.catalogue.gso import discover_gso
+        entries = discover_gso(root, table, cats)
+    elif source == "omni":
+        from lvs6d.catalogue.omni import discover_omni
+        entries = discover_omni(root, cats)
+    elif source == "folder":
+        from lvs6d.catalogue.folder import discover_folder
+        entries = discover_folder(root, cats)
+    else:
+        raise ValueError(f"unknown scanned source {source!r}; known: {SCANNED_SOURCES}")
+    return ScannedCatalogue(source=source, entries=entries,
+                            options=build_prepare_options(objects_cfg, source, table.fallback_size_m),
+                            table=table, cache=build_asset_cache(objects_cfg))
