@@ -1,7 +1,8 @@
 """Fault injection: kill -9 at random moments, resume, and check the dataset is the same.
 
 Renders a reference run uninterrupted, then for each trial starts the same run in a fresh
-folder and, at a random moment (uniform over the reference run's duration), kills
+folder and, at a random moment (after a random number of scenes is done, plus a random part of
+one scene's time), kills
 
 - ``run``: the whole run, every process of it (``kill -9`` of its process group), then
   resumes it with the same command;
@@ -75,17 +76,31 @@ def victim(run_pid: int, kind: str) -> int | None:
     return found[0] if found else None
 
 
-def trial(kind: str, a, ref: str, ref_wall_s: float, rng: np.random.Generator, tmp: Path, k: int) -> dict:
+def _started(out: Path, after_done: int) -> bool:
+    """At least ``after_done`` scenes are done and one is being written."""
+    split = out / "train"
+    if not split.is_dir():
+        return False
+    done = sum(1 for d in split.glob("[0-9]*") if (d / "_DONE").is_file())
+    return done >= after_done and (done > after_done or any(split.glob(".*.tmp-*")))
+
+
+def trial(kind: str, a, ref: str, scene_s: float, rng: np.random.Generator, tmp: Path, k: int) -> dict:
     from lvs6d.dataset.validate import validate_dataset
     out = tmp / f"{kind}-{k}"
     executor = "ray" if kind == "ray-worker" else "local"
     cmd = render_cmd(out, a, executor)
-    delay = float(rng.uniform(0.1, 0.8) * ref_wall_s)
+    # The moment: once a random number of scenes is done (0 .. all but one) and scene work has
+    # begun, plus a random part of one scene's time, so kills land mid-render and mid-write
+    # rather than during start-up.
+    after_done = int(rng.integers(0, a.scenes - 1))
+    extra_s = float(rng.uniform(0.0, 0.8) * scene_s)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     t0 = time.perf_counter()
     killed, what = None, "-"
-    while proc.poll() is None and time.perf_counter() - t0 < delay:
-        time.sleep(0.02)
+    while proc.poll() is None and not _started(out, after_done):
+        time.sleep(0.01)
+    time.sleep(extra_s)
     if kind == "run":
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -113,7 +128,7 @@ def trial(kind: str, a, ref: str, ref_wall_s: float, rng: np.random.Generator, t
     valid = out.exists() and validate_dataset(out).ok
     leftovers = len(list((out / "train").glob(".*"))) if out.exists() else -1
     return {"kind": kind, "trial": k, "kill_at_s": None if killed is None else round(killed, 2),
-            "killed": what, "first_rc": first_rc, "first_error": stderr[-1] if stderr and first_rc else "",
+            "killed": what, "after_scenes_done": after_done, "first_rc": first_rc, "first_error": stderr[-1] if stderr and first_rc else "",
             "scenes_done_before_resume": done_before, "resume_rc": resumed.returncode,
             "identical": same, "valid": valid, "temp_left": leftovers,
             "pass": bool(killed is not None and resumed.returncode == 0 and same and valid and leftovers == 0
@@ -140,10 +155,13 @@ def main() -> int:
         subprocess.run(render_cmd(tmp / "reference", a, "local"), check=True, capture_output=True)
         ref_wall = time.perf_counter() - t0
         ref = digest(tmp / "reference")
+        # One scene's own time (sampling, rendering, writing), from the reference's scene_info.
+        scene_s = float(np.median([json.loads(p.read_text())["timings_s"]["total"]
+                                   for p in (tmp / "reference" / "train").glob("*/scene_info.json")]))
         assert digest(tmp / "warm-up") == ref, "two uninterrupted runs differ: not deterministic"
         for kind in a.kinds:
             for k in range(a.trials):
-                rows.append(trial(kind, a, ref, ref_wall, rng, tmp, k))
+                rows.append(trial(kind, a, ref, scene_s, rng, tmp, k))
                 r = rows[-1]
                 print(f"{kind:<11}{k:>3}  kill at {r['kill_at_s']} s ({r['killed']}): first rc {r['first_rc']}, "
                       f"{r['scenes_done_before_resume']} scenes done; resume rc {r['resume_rc']}, identical "
