@@ -13,3 +13,8 @@ scene:
   frames_per_scene: 2
 objects:
   instances_per_category: 3
+render:
+  # The rasteriser, also when bpy is installed (where "auto" would pick Cycles, minutes per
+  # pair): the tests and previews that use this preset exercise the pipeline, not the backend.
+  # --renderer blender (or --set render.renderer=blender) still overrides it.
+  renderer: pyrender

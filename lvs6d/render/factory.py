@@ -1,4 +1,10 @@
-"""Choosing the RGB backend from the configuration."""
+"""Choosing the RGB backend from the configuration.
+
+"auto" is Blender (Cycles, photoreal) when ``bpy`` is importable and pyrender (OpenGL
+rasteriser) otherwise; "blender" without bpy fails at once, naming the extra to install. Only
+``importlib.util.find_spec`` looks for bpy here: nothing in this process imports it (the Blender
+backend runs it in a worker subprocess).
+"""
 
 from __future__ import annotations
 
@@ -10,6 +16,7 @@ from lvs6d.render.base import Renderer
 log = logging.getLogger(__name__)
 
 RENDERERS: tuple[str, ...] = ("auto", "pyrender", "blender")
+BLENDER_EXTRA_HINT = "pip install 'lvs6d[blender]' (bpy==5.0.1, Python 3.11)"
 
 
 class BackendUnavailableError(NotImplementedError):
@@ -38,18 +45,28 @@ def resolve_renderer_name(name: str) -> str:
     return resolved
 
 
+def require_bpy() -> None:
+    """Raise :class:`BackendUnavailableError` naming the extra when ``bpy`` is not importable."""
+    if not _bpy_available():
+        raise BackendUnavailableError(
+            f"render.renderer = 'blender' needs Blender as a Python module, which is not installed: "
+            f"{BLENDER_EXTRA_HINT}. Or use --renderer pyrender (the OpenGL rasteriser; 'auto' picks "
+            f"it when bpy is absent).")
+
+
 def build_renderer(cfg, camera) -> Renderer:
     """The RGB backend for ``RenderConfig`` ``cfg`` and ``CameraConfig`` ``camera``.
 
     "pyrender" -> :class:`~lvs6d.render.pyrender_backend.PyrenderRenderer` on ``cfg.gl`` with
-    the camera's near/far clipping; "blender" -> :class:`BackendUnavailableError` (the Blender
-    backend is added by a later issue); "auto" -> Blender when ``bpy`` is importable, else
+    the camera's near/far clipping; "blender" -> :class:`~lvs6d.render.blender_backend.BlenderRenderer`
+    (its worker process starts at the first render), or :class:`BackendUnavailableError` naming
+    the ``blender`` extra when bpy is absent; "auto" -> Blender when ``bpy`` is importable, else
     pyrender.
     """
     name = resolve_renderer_name(cfg.renderer)
     if name == "blender":
-        raise BackendUnavailableError(
-            "the Blender (Cycles) renderer backend is not available yet: it is added by a later "
-            "issue. Use render.renderer = 'pyrender' (or 'auto', which falls back to pyrender).")
+        require_bpy()
+        from lvs6d.render.blender_backend import build_blender_renderer
+        return build_blender_renderer(cfg, camera)
     from lvs6d.render.pyrender_backend import PyrenderRenderer
     return PyrenderRenderer(gl=cfg.gl, near_m=camera.near_m, far_m=camera.far_m)
