@@ -1,0 +1,72 @@
+"""``lvs6d predict``: objects, meshes and an overlay from a stereo pair (or a dataset split)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from lvs6d.commands.train_vae import require_model_extra
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("predict", help="run a UniPR checkpoint on a stereo pair or a dataset split",
+                       description="One pair: --left L --right R --K fx,0,cx,0,fy,cy,0,0,1 --baseline B. "
+                                   "Writes OUT/predictions.json (lvs6d-predictions, for lvs6d eval), "
+                                   "OUT/meshes/*.obj (metres, left camera frame) and OUT/overlay.png. "
+                                   "With --dataset DIR: every frame of --split, one predictions file.")
+    p.add_argument("--checkpoint", required=True, help="checkpoint of lvs6d train")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--left", help="left image (PNG / JPEG)")
+    p.add_argument("--right", help="right image, rectified with the left")
+    p.add_argument("--K", help="left intrinsics of the given images, row-major: fx,0,cx,0,fy,cy,0,0,1")
+    p.add_argument("--baseline", type=float, help="stereo baseline, metres")
+    p.add_argument("--dataset", help="instead of a pair: predict every frame of DIR/SPLIT")
+    p.add_argument("--split", default="test", help="with --dataset (default test)")
+    p.add_argument("--max-frames", type=int, default=None, help="with --dataset: the first N frames")
+    p.add_argument("--score-threshold", type=float, default=None, help="minimum confidence (default: the model's)")
+    p.add_argument("--max-objects", type=int, default=100)
+    p.add_argument("--mesh-resolution", type=int, default=None, help="marching-cubes cells per axis")
+    p.add_argument("--clip-checkpoint", default=None, help="local open_clip weights: name objects with CLIP")
+    p.add_argument("--clip-model", default="ViT-B-32", help="open_clip architecture of --clip-checkpoint")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    require_model_extra("lvs6d predict", args.threads)
+    from lvs6d.model.checkpoint import load_unipr
+    from lvs6d.model.outputs import write_pair_outputs
+    from lvs6d.model.predict import clip_namer, load_rgb, parse_K, predict_pair
+
+    model, cfg, state = load_unipr(args.checkpoint)
+    model.to(args.device)
+    namer = None
+    if args.clip_checkpoint:
+        names = sorted(set((state["extra"].get("category_names") or {}).values()))
+        namer = clip_namer(args.clip_checkpoint, args.clip_model, names)
+    kw = dict(extra=state["extra"], score_threshold=args.score_threshold, max_objects=args.max_objects,
+              mesh_resolution=args.mesh_resolution, namer=namer, device=args.device)
+    if args.dataset:
+        from lvs6d.model.dataset_predict import predict_dataset
+
+        path, n_frames, n_obj = predict_dataset(model, cfg, args.dataset, args.split, args.out,
+                                                max_frames=args.max_frames, **kw)
+        print(f"predict: {n_frames} frames, {n_obj} objects -> {path}")
+        return 0
+    missing = [f"--{k}" for k in ("left", "right", "K", "baseline") if getattr(args, k) is None]
+    if missing:
+        raise ValueError(f"give {', '.join(missing)} (or --dataset DIR)")
+    import numpy as np
+
+    K = parse_K(args.K)
+    if not args.baseline > 0:
+        raise ValueError(f"--baseline {args.baseline}: must be > 0 metres")
+    left, right = load_rgb(args.left), load_rgb(args.right)
+    objects = predict_pair(model, cfg, left, right, K, float(args.baseline), **kw)
+    path = write_pair_outputs(args.out, objects, left, K, dataset=str(Path(args.left).parent))
+    for o in objects:
+        c = np.round(o.center_m, 3).tolist()
+        print(f"  {o.category:<16} score {o.score:.2f} center_m {c} scale_m {o.scale_m:.3f} faces {len(o.faces)}")
+    print(f"predict: {len(objects)} objects -> {path}, {Path(args.out) / 'overlay.png'}")
+    return 0

@@ -1,0 +1,75 @@
+"""``lvs6d train-vae DIR``: train the pose-aware shape VAE on a dataset's shape samples."""
+
+from __future__ import annotations
+
+import argparse
+
+TORCH_HINT = "pip install 'lvs6d[model]'"
+
+
+def require_model_extra(what: str, threads: int = 0):
+    """Import torch (and PyMCubes) or raise RuntimeError saying how to install them; ``threads`` > 0
+    sets torch's intra-op threads (1 is fastest on a CPU shared with other jobs)."""
+    try:
+        import torch
+        import mcubes  # noqa: F401
+    except ImportError as e:
+        raise RuntimeError(f"{what} needs the model extra ({e.name} is missing): {TORCH_HINT}") from None
+    if threads > 0:
+        torch.set_num_threads(threads)
+
+
+def add_model_args(p: argparse.ArgumentParser) -> None:
+    """Options shared by train-vae and train: preset, ablations, overrides, output, device."""
+    p.add_argument("--out", required=True, help="output folder (checkpoint.pt, log.csv)")
+    p.add_argument("--preset", default="tiny", help="model preset: tiny (CPU) or paper (default tiny)")
+    p.add_argument("--ablation", action="append", default=[], choices=("monocular", "canonical", "cube"),
+                   help="an ablation switch of the paper (repeatable)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a model config field, e.g. --set train.steps=500 --set detector.rotation_head=true")
+    p.add_argument("--steps", type=int, default=None, help="optimiser steps (overrides the preset)")
+    p.add_argument("--batch-size", type=int, default=None, help="items per step (overrides the preset)")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    p.add_argument("--device", default="cpu", help="torch device (cpu, cuda, cuda:1)")
+    p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
+    p.add_argument("--quiet", action="store_true")
+
+
+def model_config(args, section: str):
+    """The ModelConfig the arguments describe (``section``: "train_vae" or "train")."""
+    import yaml
+
+    from lvs6d.model.presets import build_preset
+
+    over = {}
+    for item in args.set:
+        if "=" not in item:
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
+        k, v = item.split("=", 1)
+        over[k.strip()] = yaml.safe_load(v)
+    if args.steps is not None:
+        over[f"{section}.steps"] = args.steps
+    if args.batch_size is not None:
+        over[f"{section}.batch_size"] = args.batch_size
+    return build_preset(args.preset, ablations=tuple(args.ablation), overrides=over)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train-vae", help="train the shape VAE (needs the model extra)",
+                       description="Train the pose-aware shape VAE on DIR/shapes (lvs6d shapes DIR first); "
+                                   "writes OUT/checkpoint.pt and OUT/log.csv.")
+    p.add_argument("dir", help="dataset folder with shapes/")
+    add_model_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    require_model_extra("lvs6d train-vae", args.threads)
+    from lvs6d.model.engine import train_vae
+
+    cfg = model_config(args, "train_vae")
+    res = train_vae(args.dir, args.out, cfg, resume=args.resume, device=args.device,
+                    progress=None if args.quiet else print)
+    print(f"train-vae: {res.steps} steps in {res.seconds:.1f} s, loss {res.last_losses.get('loss', float('nan')):.4f} "
+          f"-> {res.checkpoint}")
+    return 0

@@ -1,0 +1,94 @@
+"""Training losses of the detector (DETR's ``SetCriterion``), on every decoder layer.
+
+After Hungarian matching: ``loss_focal`` (sigmoid focal loss on the confidence of all
+queries), ``loss_uvd`` and ``loss_scale`` (L1 on normalised (u, v, d) and log scale),
+``loss_kl`` (KL from the predicted latent Gaussian to the ground-truth one, which the frozen
+VAE encoder gives from the object's surface points), ``loss_occ`` (BCE of the frozen VAE
+decoder's occupancy at the predicted latent against the object's stored labels) and, with a
+rotation head, ``loss_rot`` (L1 between rotation matrices). Sums are normalised by the number of
+ground-truth objects of the batch (at least 1). Layer i < last adds the same terms with suffix
+``_i``.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from lvs6d.model.heads import rotation_from_6d
+from lvs6d.model.matcher import HungarianMatcher
+from lvs6d.model.vae import ShapeVAE, gaussian_kl
+
+
+def sigmoid_focal_loss(logits: torch.Tensor, targets: torch.Tensor, alpha: float, gamma: float) -> torch.Tensor:
+    """Elementwise focal loss (Lin et al. 2017): logits, targets (...) -> (...)."""
+    p = logits.sigmoid()
+    ce = F.binary_cross_entropy_with_logits(logits, targets, reduction="none")
+    p_t = p * targets + (1 - p) * (1 - targets)
+    loss = ce * (1 - p_t) ** gamma
+    return (alpha * targets + (1 - alpha) * (1 - targets)) * loss
+
+
+class SetCriterion(nn.Module):
+    def __init__(self, *, matcher: HungarianMatcher, vae: ShapeVAE, weights: dict[str, float], focal_alpha: float,
+                 focal_gamma: float, aux_loss: bool) -> None:
+        super().__init__()
+        self.matcher = matcher
+        self.vae = vae  # frozen (UniPR freezes it); gradients flow through it to the latent only
+        self.weights = dict(weights)
+        self.alpha, self.gamma = focal_alpha, focal_gamma
+        self.aux_loss = aux_loss
+
+    def layer_losses(self, pred: dict, targets: list[dict], num: float,
+                     generator: torch.Generator | None) -> dict[str, torch.Tensor]:
+        indices = self.matcher(pred, targets)
+        B, Q = pred["logits"].shape
+        b_idx = torch.cat([torch.full_like(i, b) for b, (i, _) in enumerate(indices)])
+        q_idx = torch.cat([i for i, _ in indices])
+        cls_t = torch.zeros_like(pred["logits"])
+        cls_t[b_idx, q_idx] = 1.0
+        losses = {"loss_focal": sigmoid_focal_loss(pred["logits"], cls_t, self.alpha, self.gamma).sum() / num}
+        zero = pred["uvd"].sum() * 0.0
+        if len(q_idx) == 0:
+            for k in ("loss_uvd", "loss_scale", "loss_kl", "loss_occ") + (("loss_rot",) if "rot6d" in pred else ()):
+                losses[k] = zero
+            return losses
+
+        def tgt(key):
+            return torch.cat([t[key][j] for t, (_, j) in zip(targets, indices)])
+
+        losses["loss_uvd"] = F.l1_loss(pred["uvd"][b_idx, q_idx], tgt("uvd"), reduction="sum") / num
+        losses["loss_scale"] = F.l1_loss(pred["log_scale"][b_idx, q_idx], tgt("log_scale"), reduction="sum") / num
+        mean, logvar = pred["latent_mean"][b_idx, q_idx], pred["latent_logvar"][b_idx, q_idx]   # (M, C)
+        losses["loss_kl"] = gaussian_kl(mean, logvar, tgt("latent_mean"), tgt("latent_logvar")).sum() / num
+        z = ShapeVAE.sample(mean, logvar, generator)
+        logits = self.vae.decode(z, tgt("occ_points"))                                          # (M, Qo)
+        losses["loss_occ"] = F.binary_cross_entropy_with_logits(logits, tgt("occ_labels"), reduction="none").mean(1).sum() / num
+        if "rot6d" in pred:
+            R = rotation_from_6d(pred["rot6d"][b_idx, q_idx])
+            losses["loss_rot"] = (R - tgt("R_cam_from_obj")).abs().sum((-1, -2)).sum() / num
+        return losses
+
+    def forward(self, layers: list[dict], targets: list[dict], generator: torch.Generator | None = None) -> dict:
+        """layers: :meth:`UniPR.forward`'s list; targets: :func:`lvs6d.model.targets.build_targets`.
+
+        Returns every loss term and ``loss`` (the weighted total).
+        """
+        num = max(float(sum(len(t["uvd"]) for t in targets)), 1.0)
+        out = self.layer_losses(layers[-1], targets, num, generator)
+        if self.aux_loss:
+            for i, pred in enumerate(layers[:-1]):
+                out.update({f"{k}_{i}": v for k, v in self.layer_losses(pred, targets, num, generator).items()})
+        out["loss"] = sum(self.weights[k.split("_")[1]] * v for k, v in out.items())
+        return out
+
+
+def build_criterion(cfg, vae: ShapeVAE) -> SetCriterion:
+    """Factory from a :class:`~lvs6d.model.config.ModelConfig` and the frozen VAE."""
+    from lvs6d.model.matcher import build_matcher
+
+    L = cfg.loss
+    weights = {"focal": L.w_class, "uvd": L.w_uvd, "scale": L.w_scale, "kl": L.w_kl, "occ": L.w_occ, "rot": L.w_rot}
+    return SetCriterion(matcher=build_matcher(L), vae=vae, weights=weights, focal_alpha=L.focal_alpha,
+                        focal_gamma=L.focal_gamma, aux_loss=L.aux_loss)

@@ -1,0 +1,44 @@
+"""Predicting every frame of a dataset split into one ``lvs6d-predictions`` file for ``lvs6d eval``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lvs6d.data.records import iter_frames, load_dataset_meta
+from lvs6d.dataset.bop_io import load_png, save_png
+from lvs6d.eval.predictions import PredFrame, Predictions, save_predictions
+from lvs6d.model.outputs import frame_objects
+from lvs6d.model.predict import overlay, predict_pair
+
+# Overlays written for the first frames only (they are for looking at, not for eval).
+N_OVERLAYS = 8
+
+
+def predict_dataset(model, cfg, root: str | Path, split: str, out_dir: str | Path, *, max_frames: int | None = None,
+                    **kw) -> tuple[Path, int, int]:
+    """Predict ``root/split``; returns (predictions path, frames, objects)."""
+    root, out_dir = Path(root), Path(out_dir)
+    meta = load_dataset_meta(root)
+    frames, n_obj = [], 0
+    for ref, rec in iter_frames(root, split):
+        if max_frames is not None and len(frames) >= max_frames:
+            break
+        left = load_png(rec.rgb_path(ref.im_id, "left"))
+        right = load_png(rec.rgb_path(ref.im_id, "right"))
+        K = rec.camera(ref.im_id, "left").K
+        objects = predict_pair(model, cfg, left, right, K, meta.baseline_m, **kw)
+        frames.append(PredFrame(scene_id=ref.scene_id, im_id=ref.im_id,
+                                objects=tuple(frame_objects(out_dir, objects, ref.scene_id, ref.im_id))))
+        if len(frames) <= N_OVERLAYS:
+            save_png(out_dir / "overlays" / f"{ref.scene_id:06d}_{ref.im_id:06d}.png", overlay(left, objects, K))
+        n_obj += len(objects)
+    if not frames:
+        raise ValueError(f"{root}/{split}: no frames")
+    path = out_dir / "predictions.json"
+    save_predictions(path, Predictions(method="unipr", dataset=str(root), split=split, frames=tuple(frames)))
+    return path, len(frames), n_obj
+
+
+def build_dataset_predictor(model, cfg):
+    """Factory: ``f(root, split, out_dir, **kw)`` over a loaded model."""
+    return lambda root, split, out_dir, **kw: predict_dataset(model, cfg, root, split, out_dir, **kw)

@@ -1,0 +1,73 @@
+"""The DETR decoder: object queries with learned 3D reference points in UVD space.
+
+Each layer: self-attention among the queries, cross-attention to all triplane cells, the
+triplane features sampled at the query's reference point (added), a feed-forward block; the
+position head then refines the reference point (iterative refinement as in Deformable DETR,
+but additive, ``uvd = ref + delta``, rather than in logit space: a sigmoid saturates for a
+query far from every object, which then never recovers once matched; the next layer's reference
+is ``uvd`` detached and clamped to [0, 1]). Every layer's output goes to
+the shared prediction heads (:mod:`lvs6d.model.heads`), which gives the auxiliary losses.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from lvs6d.model.attention import CrossAttentionBlock, SelfAttentionBlock
+from lvs6d.model.embedding import sine_encoding
+from lvs6d.model.triplane import sample_planes
+from lvs6d.model.uvd import inverse_sigmoid
+
+
+class DecoderLayer(nn.Module):
+    def __init__(self, *, dim: int, heads: int, ffn_dim: int, dropout: float) -> None:
+        super().__init__()
+        self.self_attn = SelfAttentionBlock(dim=dim, heads=heads, ffn_dim=ffn_dim, dropout=dropout)
+        self.point = nn.Linear(dim, dim)
+        self.cross = CrossAttentionBlock(dim=dim, heads=heads, ffn_dim=ffn_dim, dropout=dropout)
+
+    def forward(self, q, query_pos, tokens, token_pos, planes, ref):
+        """q (B, Q, C), query_pos (B, Q, C), tokens (B, N, C), token_pos (1, N, C), ref (B, Q, 3)."""
+        q = self.self_attn(q, query_pos)
+        q = q + self.point(sample_planes(planes, ref))                              # (B, Q, C)
+        return self.cross(q, tokens, query_pos=query_pos, context_pos=token_pos)
+
+
+class UVDDecoder(nn.Module):
+    """Object queries -> per-layer query features and reference points."""
+
+    def __init__(self, *, dim: int, heads: int, ffn_dim: int, layers: int, n_queries: int, dropout: float) -> None:
+        super().__init__()
+        self.query = nn.Parameter(torch.randn(1, n_queries, dim) * 0.02)
+        # Learned reference points, spread over the image and the disparity range at start.
+        self.ref_logit = nn.Parameter(inverse_sigmoid(torch.rand(n_queries, 3, generator=torch.Generator().manual_seed(0))
+                                                      * 0.8 + 0.1))
+        self.pos_mlp = nn.Sequential(nn.Linear(dim, dim), nn.GELU(), nn.Linear(dim, dim))
+        self.layers = nn.ModuleList(DecoderLayer(dim=dim, heads=heads, ffn_dim=ffn_dim, dropout=dropout)
+                                    for _ in range(layers))
+        self.norm = nn.LayerNorm(dim)
+        self.dim = dim
+
+    def forward(self, tokens: torch.Tensor, token_pos: torch.Tensor, planes: list[torch.Tensor], refine) -> list[dict]:
+        """tokens (B, N, C), token_pos (1, N, C), planes (UV, UD, VD); ``refine(h) -> delta (B, Q, 3)``,
+        the position head. Returns per layer ``{"hidden": (B, Q, C), "ref": (B, Q, 3) before,
+        "uvd": (B, Q, 3) refined}``."""
+        B = tokens.shape[0]
+        q = self.query.expand(B, -1, -1)
+        ref = self.ref_logit.sigmoid()[None].expand(B, -1, -1)                     # (B, Q, 3)
+        out = []
+        for layer in self.layers:
+            query_pos = self.pos_mlp(sine_encoding(ref, self.dim))                  # (B, Q, C)
+            q = layer(q, query_pos, tokens, token_pos, planes, ref)
+            h = self.norm(q)
+            uvd = ref + refine(h)                                                   # (B, Q, 3)
+            out.append({"hidden": h, "ref": ref, "uvd": uvd})
+            ref = uvd.detach().clamp(0.0, 1.0)
+        return out
+
+
+def build_decoder(cfg) -> UVDDecoder:
+    """Factory from a :class:`~lvs6d.model.config.DetectorConfig`."""
+    return UVDDecoder(dim=cfg.dim, heads=cfg.heads, ffn_dim=cfg.ffn_dim, layers=cfg.decoder_layers,
+                      n_queries=cfg.n_queries, dropout=cfg.dropout)

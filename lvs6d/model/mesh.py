@@ -1,0 +1,78 @@
+"""Mesh extraction from the VAE's occupancy field: marching cubes over a grid in the unit ball.
+
+The occupancy logits of one latent are evaluated on a regular grid over [-1, 1]^3 (cells
+outside the unit ball are set outside: the spherical voxel space holds every shape inside it),
+then PyMCubes (``pymcubes``, in the ``model`` extra) extracts the 0-logit iso-surface, i.e. the
+occupancy-0.5 surface. Vertices come back in the unit-ball frame of the latent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+
+def _mcubes():
+    try:
+        import mcubes
+    except ImportError as e:
+        raise ImportError("mesh extraction needs PyMCubes: pip install 'lvs6d[model]' "
+                          "(or pip install pymcubes)") from e
+    return mcubes
+
+
+@dataclass(frozen=True)
+class UnitMesh:
+    """A triangle mesh in the unit-ball frame.
+
+    vertices : (V, 3) float64, unit-ball frame; faces : (F, 3) int64, outward (counter-clockwise).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+
+    @property
+    def empty(self) -> bool:
+        return len(self.faces) == 0
+
+
+def grid_points(resolution: int) -> np.ndarray:
+    """(R, R, R, 3) float32 cell corners of a regular grid over [-1, 1]^3, index order (x, y, z)."""
+    t = np.linspace(-1.0, 1.0, resolution, dtype=np.float32)
+    return np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1)
+
+
+@torch.no_grad()
+def occupancy_grid(vae, latent: torch.Tensor, resolution: int, chunk: int = 32768) -> np.ndarray:
+    """Occupancy logits (R, R, R) float32 of ``latent`` (C,) on :func:`grid_points`; outside the ball -20."""
+    pts = torch.from_numpy(grid_points(resolution).reshape(-1, 3)).to(latent.device)   # (R^3, 3)
+    tokens = vae.decode_tokens(latent[None])                                            # (1, L, W)
+    inside = pts.norm(dim=-1) <= 1.0
+    logits = torch.full((len(pts),), -20.0, device=latent.device)
+    idx = torch.nonzero(inside)[:, 0]
+    for s in range(0, len(idx), chunk):
+        i = idx[s:s + chunk]
+        logits[i] = vae.query_tokens(tokens, pts[i][None])[0]
+    return logits.view(resolution, resolution, resolution).cpu().numpy()
+
+
+def extract_mesh(vae, latent: torch.Tensor, resolution: int = 64) -> UnitMesh:
+    """Marching cubes of ``latent`` (C,) at the 0 logit; an empty mesh if nothing is inside."""
+    grid = occupancy_grid(vae, latent, resolution)
+    if grid.max() <= 0.0 or grid.min() >= 0.0:
+        return UnitMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64))
+    # Pad with "outside" so that shapes touching the grid border still close.
+    padded = np.pad(grid, 1, constant_values=-20.0)
+    v, f = _mcubes().marching_cubes(padded.astype(np.float64), 0.0)
+    step = 2.0 / (resolution - 1)
+    vertices = (v - 1.0) * step - 1.0                                       # grid index -> [-1, 1]
+    faces = np.asarray(f, np.int64)  # PyMCubes winds outward for "inside = positive" (tested)
+    return UnitMesh(vertices.astype(np.float64), np.ascontiguousarray(faces))
+
+
+def build_mesh_extractor(cfg):
+    """Factory: ``f(vae, latent) -> UnitMesh`` at the config's ``mesh_resolution``."""
+    res = int(cfg.mesh_resolution)
+    return lambda vae, latent: extract_mesh(vae, latent, res)

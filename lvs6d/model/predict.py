@@ -1,0 +1,213 @@
+"""Prediction with a trained UniPR checkpoint: objects, meshes in the left camera, an overlay.
+
+A stereo pair of any size (e.g. a 1920 x 1200 JPEG pair) is resized to the model's input size
+with its K (:mod:`lvs6d.data.resize`, consistent pixel centres); the detections are turned into
+metres in the left camera frame; each kept object's latent is decoded by the frozen VAE into a
+unit-ball mesh (marching cubes) and placed with ``center + scale * p`` (pose-aware latents need
+no rotation; canonical ones use the predicted rotation when there is one). Categories: the
+category of the nearest latent of the training set (the checkpoint's latent bank), or CLIP on
+the projected box when a local open_clip checkpoint is given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lvs6d.data.resize import resize_image, resize_K
+from lvs6d.model.mesh import extract_mesh
+
+# A detection whose centre lies within this fraction of the smaller of the two radii of a
+# higher-scoring one is taken for a duplicate (DETR rarely needs it; cheap insurance).
+DUPLICATE_CENTRE_FRACTION = 0.5
+
+
+@dataclass(frozen=True)
+class PredictedObject:
+    """One detected object, left camera frame (OpenCV), metres.
+
+    score float in [0, 1]; category str; center_m (3,) float64; scale_m float (bounding-sphere
+    radius); R_cam_from_obj (3, 3) float64 or None; latent (C,) float32; vertices_m (V, 3)
+    float64 and faces (F, 3) int64: the mesh, empty when the occupancy has no surface.
+    """
+
+    score: float
+    category: str
+    center_m: np.ndarray
+    scale_m: float
+    R_cam_from_obj: np.ndarray | None
+    latent: np.ndarray
+    vertices_m: np.ndarray
+    faces: np.ndarray
+
+
+def load_rgb(path: str | Path) -> np.ndarray:
+    """(H, W, 3) uint8 RGB from a PNG / JPEG file; ValueError naming the file otherwise."""
+    import cv2
+
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise ValueError(f"{path}: missing or not a readable image")
+    return img[:, :, ::-1].copy()
+
+
+def parse_K(text: str) -> np.ndarray:
+    """"fx,0,cx,0,fy,cy,0,0,1" -> (3, 3) float64; ValueError on anything else."""
+    try:
+        vals = [float(x) for x in text.replace(" ", "").split(",")]
+    except ValueError:
+        raise ValueError(f"--K {text!r}: expected 9 comma-separated numbers fx,0,cx,0,fy,cy,0,0,1") from None
+    if len(vals) != 9:
+        raise ValueError(f"--K {text!r}: expected 9 numbers, got {len(vals)}")
+    K = np.asarray(vals).reshape(3, 3)
+    if K[0, 0] <= 0 or K[1, 1] <= 0 or not np.allclose(K[2], [0, 0, 1]):
+        raise ValueError(f"--K {text!r}: needs fx, fy > 0 and a last row 0,0,1")
+    return K
+
+
+class CategoryNamer:
+    """Names a latent by the category of its nearest training latent (Euclidean)."""
+
+    def __init__(self, extra: dict) -> None:
+        bank = extra.get("latent_bank")
+        self.names = {int(k): str(v) for k, v in (extra.get("category_names") or {}).items()}
+        self.latent = None if bank is None else torch.as_tensor(np.asarray(bank["latent"]), dtype=torch.float32)
+        self.category = None if bank is None else np.asarray(bank["category_id"])
+
+    def __call__(self, latent: torch.Tensor) -> str:
+        if self.latent is None or len(self.latent) == 0:
+            return "object"
+        i = int(torch.cdist(latent[None].float().cpu(), self.latent)[0].argmin())
+        return self.names.get(int(self.category[i]), str(int(self.category[i])))
+
+
+def clip_namer(checkpoint: str, model_name: str, categories: list[str]):
+    """``f(crop_rgb) -> category`` with an open_clip model from a local checkpoint (zero-shot)."""
+    try:
+        import open_clip
+    except ImportError as e:
+        raise ImportError("--clip-checkpoint needs open_clip: pip install open_clip_torch") from e
+    from PIL import Image
+
+    model, _, preprocess = open_clip.create_model_and_transforms(model_name, pretrained=checkpoint)
+    tok = open_clip.get_tokenizer(model_name)
+    with torch.no_grad():
+        text = model.encode_text(tok([f"a photo of a {c.replace('_', ' ')}" for c in categories]))
+        text = text / text.norm(dim=-1, keepdim=True)
+
+    def f(crop: np.ndarray) -> str:
+        with torch.no_grad():
+            im = model.encode_image(preprocess(Image.fromarray(crop))[None])
+            im = im / im.norm(dim=-1, keepdim=True)
+        return categories[int((im @ text.T).argmax())]
+    return f
+
+
+def project(points_m: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """(N, 3) metres, camera frame -> (N, 2) pixels (OpenCV centres)."""
+    z = np.clip(points_m[:, 2:3], 1e-6, None)
+    return (points_m[:, :2] / z) @ K[:2, :2].T + K[:2, 2]
+
+
+@torch.no_grad()
+def predict_pair(model, cfg, left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.ndarray, baseline_m: float, *,
+                 extra: dict | None = None, score_threshold: float | None = None, max_objects: int = 100,
+                 mesh_resolution: int | None = None, with_meshes: bool = True, namer=None,
+                 device: str = "cpu") -> list[PredictedObject]:
+    """Detect and reconstruct the objects of one rectified pair.
+
+    left_rgb, right_rgb (H, W, 3) uint8 of the same size; K (3, 3) of those images (pixels,
+    OpenCV centres); baseline metres (the right camera at +baseline along the left x axis).
+    Objects come sorted by descending score.
+    """
+    if left_rgb.shape != right_rgb.shape:
+        raise ValueError(f"left {left_rgb.shape[:2]} and right {right_rgb.shape[:2]} images differ in size")
+    H, W = left_rgb.shape[:2]
+    h, w = model.input_hw
+    Kr = resize_K(K, (H, W), (h, w))
+
+    def tensor(img):
+        return torch.from_numpy(resize_image(img, (h, w))).permute(2, 0, 1).float().div(255.0)[None].to(device)
+
+    Kt = torch.as_tensor(Kr, dtype=torch.float32, device=device)[None]
+    bt = torch.tensor([baseline_m], dtype=torch.float32, device=device)
+    model.eval()
+    det = model.postprocess(model(tensor(left_rgb), tensor(right_rgb), Kt, bt)[-1], Kt, bt)
+    thr = cfg.score_threshold if score_threshold is None else score_threshold
+    scores = det.scores[0].cpu()
+    order = [int(i) for i in torch.argsort(scores, descending=True) if scores[i] >= thr]
+    kept: list[int] = []
+    centres, scales = det.center_m[0].cpu().numpy().astype(np.float64), det.scale_m[0].cpu().numpy().astype(np.float64)
+    for i in order:
+        if all(np.linalg.norm(centres[i] - centres[j]) > DUPLICATE_CENTRE_FRACTION * min(scales[i], scales[j])
+               for j in kept):
+            kept.append(i)
+        if len(kept) >= max_objects:
+            break
+    namer = namer or CategoryNamer(extra or {})
+    pose_aware, cube = cfg.vae.pose_aware, cfg.vae.normalisation == "cube"
+    res = mesh_resolution or cfg.mesh_resolution
+    out = []
+    for i in kept:
+        R = None if det.R_cam_from_obj is None else det.R_cam_from_obj[0, i].cpu().numpy().astype(np.float64)
+        c, s = centres[i], float(scales[i])
+        if with_meshes:
+            m = extract_mesh(model.vae, det.latent[0, i], res)
+            Rc = np.eye(3) if pose_aware or R is None else R
+            verts = c + s * (m.vertices @ Rc.T)
+            faces = m.faces
+        else:
+            verts, faces = np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+        radius = float(np.linalg.norm(verts - c, axis=1).max()) if cube and len(verts) else s
+        category = namer(det.latent[0, i]) if isinstance(namer, CategoryNamer) else namer(_crop(left_rgb, verts, c, s, K))
+        out.append(PredictedObject(score=float(scores[i]), category=category, center_m=c, scale_m=radius,
+                                   R_cam_from_obj=R, latent=det.latent[0, i].cpu().numpy(), vertices_m=verts,
+                                   faces=faces))
+    return out
+
+
+def _crop(rgb: np.ndarray, verts: np.ndarray, c: np.ndarray, s: float, K: np.ndarray) -> np.ndarray:
+    """The projected 2D box of an object (its mesh, or its sphere), clipped to the image."""
+    pts = verts if len(verts) else c + s * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    uv = project(pts, K)
+    H, W = rgb.shape[:2]
+    x0, y0 = np.clip(np.floor(uv.min(0)).astype(int), 0, [W - 1, H - 1])
+    x1, y1 = np.clip(np.ceil(uv.max(0)).astype(int) + 1, 1, [W, H])
+    return rgb[y0:max(y1, y0 + 1), x0:max(x1, x0 + 1)]
+
+
+def overlay(left_rgb: np.ndarray, objects: list[PredictedObject], K: np.ndarray, alpha: float = 0.5) -> np.ndarray:
+    """(H, W, 3) uint8: the meshes projected over the left image (far to near), outlined, scored."""
+    import cv2
+
+    img = left_rgb.copy()
+    rng = np.random.default_rng(0)  # fixed colours, not a sampler
+    colours = rng.integers(60, 255, (max(len(objects), 1), 3))
+    for k in sorted(range(len(objects)), key=lambda k: -objects[k].center_m[2]):
+        o = objects[k]
+        if len(o.faces) == 0 or np.any(o.vertices_m[:, 2] <= 1e-3):
+            continue
+        uv = np.round(project(o.vertices_m, K) * 4).astype(np.int32)  # 2 bits of sub-pixel precision
+        mask = np.zeros(img.shape[:2], np.uint8)
+        cv2.fillPoly(mask, list(uv[o.faces]), 1, lineType=cv2.LINE_8, shift=2)
+        col = colours[k].astype(np.float64)
+        sel = mask.astype(bool)
+        img[sel] = ((1 - alpha) * img[sel] + alpha * col).astype(np.uint8)
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        cv2.drawContours(img, contours, -1, tuple(int(x) for x in col), 2)
+        u, v = project(o.center_m[None], K)[0]
+        cv2.putText(img, f"{o.category} {o.score:.2f}", (int(u), int(v)), cv2.FONT_HERSHEY_SIMPLEX,
+                    max(0.4, img.shape[1] / 1600), (255, 255, 255), 1, cv2.LINE_AA)
+    return img
+
+
+def build_predictor(checkpoint: str | Path, device: str = "cpu"):
+    """Factory: ``f(left, right, K, baseline, **kw) -> [PredictedObject]`` from a UniPR checkpoint."""
+    from lvs6d.model.checkpoint import load_unipr
+
+    model, cfg, state = load_unipr(checkpoint)
+    model.to(device)
+    return lambda l, r, K, b, **kw: predict_pair(model, cfg, l, r, K, b, extra=state["extra"], device=device, **kw)

@@ -1,0 +1,75 @@
+"""Named model configurations: ``paper`` (the authors' sizes) and ``tiny`` (CPU-trainable).
+
+An explicit dict from name to :class:`~lvs6d.model.config.ModelConfig`, and the switches for
+the paper's ablations (monocular input, canonical latents, cubic normalisation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any, Mapping
+
+from lvs6d.model.config import (DetectorConfig, LossConfig, ModelConfig, ShapeVAEConfig, TrainConfig,
+                                with_overrides)
+
+# The authors' configuration: 150 queries, 3 + 3 layers, dim 256, TPV 48 x 32 x 64, 560 x 896
+# input; the VAE at C = 256 with a C_kl = 64 latent.
+PAPER = ModelConfig(
+    name="paper",
+    vae=ShapeVAEConfig(width=256, heads=8, n_latent_tokens=512, decoder_depth=8),
+    detector=DetectorConfig(input_hw=(560, 896), dim=256, heads=8, tpv_u=48, tpv_v=32, tpv_d=64,
+                            encoder_layers=3, decoder_layers=3, n_queries=150, ffn_dim=1024,
+                            vit_dim=384, vit_depth=12, vit_heads=6),
+    loss=LossConfig(),
+    train_vae=TrainConfig(steps=200000, batch_size=64, lr=1e-4, warmup_steps=2000),
+    train=TrainConfig(steps=60000, batch_size=8, lr=2e-4, warmup_steps=1000),
+    mesh_resolution=64,
+)
+
+# Small enough to train on a 2-core CPU: 210 x 336 input (15 x 24 patches), a 4-block ViT of
+# width 96, a 24 x 16 x 24 triplane of width 64, 2 + 2 layers, 20 queries.
+TINY = ModelConfig(
+    name="tiny",
+    vae=ShapeVAEConfig(width=64, heads=4, n_surface=2048, n_subsample=256, n_latent_tokens=32,
+                       decoder_depth=2),
+    detector=DetectorConfig(input_hw=(210, 336), dim=64, heads=4, tpv_u=24, tpv_v=16, tpv_d=24,
+                            pillar_points=4, sample_points=2, encoder_layers=2, decoder_layers=2,
+                            n_queries=20, ffn_dim=128, vit_dim=96, vit_depth=4, vit_heads=3),
+    loss=LossConfig(n_occ_queries=256),
+    train_vae=TrainConfig(steps=3000, batch_size=8, lr=1e-3, warmup_steps=100, checkpoint_every=500,
+                          log_every=50),
+    train=TrainConfig(steps=3000, batch_size=2, lr=5e-4, warmup_steps=100, checkpoint_every=500,
+                      log_every=20),
+    mesh_resolution=40,
+)
+
+PRESETS: dict[str, ModelConfig] = {"paper": PAPER, "tiny": TINY}
+
+# The paper's ablations, as switches over any preset.
+ABLATIONS = ("monocular", "canonical", "cube")
+
+
+def apply_ablation(cfg: ModelConfig, ablation: str) -> ModelConfig:
+    """``cfg`` with one ablation switched on.
+
+    "monocular": the left view only; "canonical": canonical (not pose-aware) shape latents;
+    "cube": cubic instead of spherical normalisation of the shapes.
+    """
+    if ablation == "monocular":
+        return replace(cfg, detector=replace(cfg.detector, monocular=True))
+    if ablation == "canonical":
+        return replace(cfg, vae=replace(cfg.vae, pose_aware=False))
+    if ablation == "cube":
+        return replace(cfg, vae=replace(cfg.vae, normalisation="cube"))
+    raise ValueError(f"unknown ablation {ablation!r} (choose from {', '.join(ABLATIONS)})")
+
+
+def build_preset(name: str, *, ablations: tuple[str, ...] = (),
+                 overrides: Mapping[str, Any] | None = None) -> ModelConfig:
+    """Factory: the preset ``name`` with ablations and dotted overrides applied."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown model preset {name!r} (choose from {', '.join(PRESETS)})")
+    cfg = PRESETS[name]
+    for a in ablations:
+        cfg = apply_ablation(cfg, a)
+    return with_overrides(cfg, overrides or {})

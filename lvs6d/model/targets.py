@@ -1,0 +1,127 @@
+"""Per-object training targets of the detector, from a :func:`lvs6d.data.collate_stereo` batch.
+
+For each object: normalised (u, v, d) of its centre and its log scale (what the matcher and the
+L1 losses compare), the ground-truth latent Gaussian (the frozen VAE encoder on its surface
+points in the *shape frame*) and occupancy queries with their stored labels in that frame.
+
+The shape frame is the one the VAE was trained in:
+
+- pose-aware (UniPR): the spherical voxel space rotated by ``R_cam_from_obj`` (the dataset's
+  ``shape_points`` as they come); canonical (ablation): not rotated;
+- "sphere": unit bounding sphere; "cube" (ablation): the frame's AABB into the unit cube,
+  ``p_item = s (p - offset)``.
+
+A shape-frame point p maps to the left camera as ``center + scale * Rc p``, with Rc = I
+(pose-aware) or ``R_cam_from_obj`` (canonical); for "cube" the target centre and scale absorb
+the similarity: ``center_t = center_m + r Rc offset``, ``scale_t = r / s``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lvs6d.dataset.layout import SHAPE_TPL
+from lvs6d.model.uvd import SCALE_REF_M, camera_to_uvd
+from lvs6d.shapes.inout import load_shape_samples
+from lvs6d.shapes.normalise import cube_similarity
+
+
+class ShapeQueryBank:
+    """The stored occupancy queries of a dataset's models (``shapes/obj_OBJID.npz``), per process."""
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray, int]] = {}
+
+    def _load(self, obj_id: int):
+        if obj_id not in self._cache:
+            s = load_shape_samples(self.root / SHAPE_TPL.format(obj_id=obj_id))
+            self._cache[obj_id] = (s.query_points.astype(np.float32), s.occupancy.astype(np.float32), int(s.n_uniform))
+        return self._cache[obj_id]
+
+    def draw(self, obj_id: int, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """(n, 3) float32 canonical query points (half uniform, half near-surface) and (n,) labels."""
+        q, occ, n_uni = self._load(obj_id)
+        i_u = rng.integers(0, n_uni, n // 2)
+        i_n = rng.integers(n_uni, len(q), n - n // 2) if len(q) > n_uni else rng.integers(0, n_uni, n - n // 2)
+        i = np.concatenate([i_u, i_n])
+        return q[i], occ[i]
+
+
+def shape_frame(points_posed: np.ndarray, R: np.ndarray, *, pose_aware: bool, normalisation: str):
+    """Posed unit-sphere points (P, 3) -> (rotation into the frame (3, 3), offset (3,), scale s).
+
+    The frame point of a canonical point p is ``s (Rf p - offset)``, Rf = R (pose-aware) or I.
+    """
+    Rf = R if pose_aware else np.eye(3)
+    if normalisation == "cube":
+        canon = points_posed @ R  # R^T p per row: canonical points
+        offset, s = cube_similarity(canon @ Rf.T)
+    else:
+        offset, s = np.zeros(3), 1.0
+    return Rf, np.asarray(offset, np.float64), float(s)
+
+
+@torch.no_grad()
+def build_targets(batch: dict, *, vae, bank: ShapeQueryBank | None, image_hw: tuple[int, int], z_min_m: float,
+                  z_max_m: float, pose_aware: bool, normalisation: str, n_occ_queries: int,
+                  rng: np.random.Generator) -> list[dict]:
+    """One dict per image: ``uvd`` (N, 3), ``log_scale`` (N,), ``center_m`` (N, 3) and ``scale_m``
+    (N,) (the shape-frame targets, metres, left camera), ``latent_mean`` / ``latent_logvar``
+    (N, C_kl), ``occ_points`` (N, n_occ, 3) shape frame, ``occ_labels`` (N, n_occ) float,
+    ``R_cam_from_obj`` (N, 3, 3), ``category_id`` (N,). Needs ``shape_points`` in the batch;
+    ``bank`` None gives no occupancy queries (zero-size tensors)."""
+    device = batch["K"].device
+    out = []
+    for b, obj in enumerate(batch["objects"]):
+        n = len(obj["obj_id"])
+        pts = obj["shape_points"].cpu().numpy().astype(np.float64)            # (N, P, 3) posed unit sphere
+        Rs = obj["R_cam_from_obj"].cpu().numpy().astype(np.float64)
+        center = obj["center_m"].cpu().numpy().astype(np.float64)
+        radius = obj["scale_m"].cpu().numpy().astype(np.float64)
+        frame_pts = np.zeros_like(pts)
+        c_t, s_t = center.copy(), radius.copy()
+        occ_p = np.zeros((n, n_occ_queries if bank else 0, 3), np.float32)
+        occ_l = np.zeros((n, n_occ_queries if bank else 0), np.float32)
+        for k in range(n):
+            Rf, off, s = shape_frame(pts[k], Rs[k], pose_aware=pose_aware, normalisation=normalisation)
+            canon = pts[k] @ Rs[k]
+            frame_pts[k] = s * (canon @ Rf.T - off)
+            Rc = np.eye(3) if pose_aware else Rs[k]
+            c_t[k] = center[k] + radius[k] * (Rc @ off)
+            s_t[k] = radius[k] / s
+            if bank is not None:
+                q, lab = bank.draw(int(obj["obj_id"][k]), n_occ_queries, rng)
+                occ_p[k] = s * (q.astype(np.float64) @ Rf.T - off)
+                occ_l[k] = lab
+        t = {"center_m": torch.as_tensor(c_t, dtype=torch.float32, device=device),
+             "scale_m": torch.as_tensor(s_t, dtype=torch.float32, device=device),
+             "occ_points": torch.as_tensor(occ_p, device=device), "occ_labels": torch.as_tensor(occ_l, device=device),
+             "R_cam_from_obj": obj["R_cam_from_obj"].to(device).float(), "category_id": obj["category_id"].to(device),
+             "obj_id": obj["obj_id"].to(device)}
+        t["uvd"] = camera_to_uvd(t["center_m"][None], batch["K"][b:b + 1].float(), batch["baseline_m"][b:b + 1].float(),
+                                 image_hw, z_min_m, z_max_m)[0]
+        t["log_scale"] = torch.log(t["scale_m"] / SCALE_REF_M)
+        if n:
+            mean, logvar = vae.encode(torch.as_tensor(frame_pts, dtype=torch.float32, device=device))
+        else:
+            mean = logvar = torch.zeros(0, vae.latent_dim, device=device)
+        t["latent_mean"], t["latent_logvar"] = mean, logvar
+        out.append(t)
+    return out
+
+
+def build_target_builder(cfg, vae, bank: ShapeQueryBank | None):
+    """Factory: ``f(batch, rng) -> targets`` for a :class:`~lvs6d.model.config.ModelConfig`."""
+    d = cfg.detector
+
+    def f(batch, rng):
+        return build_targets(batch, vae=vae, bank=bank, image_hw=d.input_hw, z_min_m=d.z_min_m, z_max_m=d.z_max_m,
+                             pose_aware=cfg.vae.pose_aware, normalisation=cfg.vae.normalisation,
+                             n_occ_queries=cfg.loss.n_occ_queries, rng=rng)
+    return f
+
+

@@ -1,0 +1,162 @@
+"""The pose-aware shape VAE (3DShape2VecSet style, one latent per object).
+
+Encoder: the object's surface points (unit ball, spherical voxel space, in its pose) are
+Fourier-embedded; a subsample of them (farthest-point or random) cross-attends to all of them;
+one learned object token attends to that set; two heads give the mean and log-variance of a
+``latent_dim`` Gaussian. Decoder: the latent is expanded into ``n_latent_tokens`` point latents,
+refined by self-attention, and embedded query points cross-attend to them; an MLP gives
+occupancy logits. Loss: BCE on uniform queries + ``near_weight`` x BCE on near-surface ones +
+``kl_weight`` x KL to N(0, I).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from lvs6d.model.attention import CrossAttentionBlock, SelfAttentionBlock
+from lvs6d.model.embedding import PointEmbedding
+
+
+def farthest_point_indices(points: torch.Tensor, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
+    """Farthest-point sampling: points (B, N, 3) -> (B, n) int64 indices.
+
+    Starts from a random point per row (``generator``; index 0 when None), then repeatedly takes
+    the point farthest from those chosen.
+    """
+    B, N, _ = points.shape
+    n = min(n, N)
+    idx = torch.zeros(B, n, dtype=torch.long, device=points.device)
+    if generator is not None:
+        idx[:, 0] = torch.randint(0, N, (B,), generator=generator, device="cpu").to(points.device)
+    dist = torch.full((B, N), float("inf"), device=points.device, dtype=points.dtype)
+    rows = torch.arange(B, device=points.device)
+    for i in range(1, n):
+        last = points[rows, idx[:, i - 1]]                                   # (B, 3)
+        dist = torch.minimum(dist, ((points - last[:, None]) ** 2).sum(-1))  # (B, N)
+        idx[:, i] = dist.argmax(dim=1)
+    return idx
+
+
+def gaussian_kl(mean: torch.Tensor, logvar: torch.Tensor, mean_ref: torch.Tensor | None = None,
+                logvar_ref: torch.Tensor | None = None) -> torch.Tensor:
+    """KL(N(mean, e^logvar) || N(mean_ref, e^logvar_ref)) per row, summed over the last axis.
+
+    (..., C) -> (...). Without a reference, the standard normal.
+    """
+    if mean_ref is None:
+        return 0.5 * (mean ** 2 + logvar.exp() - 1.0 - logvar).sum(-1)
+    return 0.5 * (logvar_ref - logvar + (logvar.exp() + (mean - mean_ref) ** 2) / logvar_ref.exp() - 1.0).sum(-1)
+
+
+@dataclass(frozen=True)
+class VAELosses:
+    """Scalar losses of one VAE step (``total`` is what is minimised)."""
+
+    total: torch.Tensor
+    bce_uniform: torch.Tensor
+    bce_near: torch.Tensor
+    kl: torch.Tensor
+
+
+class ShapeVAE(nn.Module):
+    """Shape VAE with one latent per object; see the module docstring."""
+
+    def __init__(self, *, width: int, heads: int, n_fourier: int, n_subsample: int, subsample: str,
+                 latent_dim: int, n_latent_tokens: int, decoder_depth: int, kl_weight: float,
+                 near_weight: float) -> None:
+        super().__init__()
+        if subsample not in ("fps", "random"):
+            raise ValueError(f"subsample must be 'fps' or 'random', got {subsample!r}")
+        self.n_subsample = n_subsample
+        self.subsample = subsample
+        self.latent_dim = latent_dim
+        self.kl_weight = kl_weight
+        self.near_weight = near_weight
+        self.embed = PointEmbedding(width=width, n_fourier=n_fourier)
+        self.encode_points = CrossAttentionBlock(dim=width, heads=heads, ffn_dim=4 * width)
+        self.object_token = nn.Parameter(torch.randn(1, 1, width) * 0.02)
+        self.encode_object = CrossAttentionBlock(dim=width, heads=heads, ffn_dim=4 * width)
+        self.norm_latent = nn.LayerNorm(width)
+        self.to_mean = nn.Linear(width, latent_dim)
+        self.to_logvar = nn.Linear(width, latent_dim)
+        self.n_latent_tokens = n_latent_tokens
+        self.expand = nn.Linear(latent_dim, n_latent_tokens * width)
+        self.token_pos = nn.Parameter(torch.randn(1, n_latent_tokens, width) * 0.02)
+        self.blocks = nn.ModuleList(SelfAttentionBlock(dim=width, heads=heads, ffn_dim=4 * width)
+                                    for _ in range(decoder_depth))
+        self.decode_queries = CrossAttentionBlock(dim=width, heads=heads, ffn_dim=4 * width)
+        self.to_logit = nn.Sequential(nn.LayerNorm(width), nn.Linear(width, width), nn.GELU(), nn.Linear(width, 1))
+
+    # -- encoder -----------------------------------------------------------------------------
+
+    def encode(self, surface_points: torch.Tensor,
+               generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """surface_points (B, N, 3), unit ball -> (mean, logvar), each (B, latent_dim).
+
+        The subsample is farthest-point (deterministic without ``generator``) or random.
+        """
+        B, N, _ = surface_points.shape
+        m = min(self.n_subsample, N)
+        if self.subsample == "fps":
+            idx = farthest_point_indices(surface_points.detach(), m, generator)       # (B, m)
+        else:
+            idx = torch.stack([torch.randperm(N, generator=generator)[:m] for _ in range(B)]).to(surface_points.device)
+        sub = torch.gather(surface_points, 1, idx[..., None].expand(B, m, 3))         # (B, m, 3)
+        tokens = self.encode_points(self.embed(sub), self.embed(surface_points))      # (B, m, W)
+        obj = self.encode_object(self.object_token.expand(B, -1, -1), tokens)         # (B, 1, W)
+        h = self.norm_latent(obj[:, 0])                                               # (B, W)
+        return self.to_mean(h), self.to_logvar(h).clamp(-12.0, 6.0)
+
+    @staticmethod
+    def sample(mean: torch.Tensor, logvar: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Reparameterised draw (B, C) from N(mean, e^logvar)."""
+        eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device="cpu").to(mean.device)
+        return mean + (0.5 * logvar).exp() * eps
+
+    # -- decoder -----------------------------------------------------------------------------
+
+    def decode_tokens(self, latent: torch.Tensor) -> torch.Tensor:
+        """latent (B, C) -> point latents (B, L, W), to reuse over many query chunks."""
+        x = self.expand(latent).view(latent.shape[0], self.n_latent_tokens, -1) + self.token_pos  # (B, L, W)
+        for blk in self.blocks:
+            x = blk(x)
+        return x
+
+    def query_tokens(self, tokens: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+        """tokens (B, L, W) from :meth:`decode_tokens`, points (B, Q, 3) -> logits (B, Q)."""
+        q = self.decode_queries(self.embed(points), tokens)                          # (B, Q, W)
+        return self.to_logit(q)[..., 0]
+
+    def decode(self, latent: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+        """latent (B, C), query points (B, Q, 3) in the unit-ball frame -> occupancy logits (B, Q)."""
+        return self.query_tokens(self.decode_tokens(latent), points)
+
+    # -- training ----------------------------------------------------------------------------
+
+    def forward(self, surface_points: torch.Tensor, query_points: torch.Tensor,
+                generator: torch.Generator | None = None) -> dict:
+        """surface (B, N, 3), queries (B, Q, 3) -> dict of ``mean``, ``logvar`` (B, C), ``logits`` (B, Q)."""
+        mean, logvar = self.encode(surface_points, generator)
+        z = self.sample(mean, logvar, generator) if self.training else mean
+        return {"mean": mean, "logvar": logvar, "logits": self.decode(z, query_points)}
+
+    def loss(self, out: dict, occupancy: torch.Tensor, n_uniform: int) -> VAELosses:
+        """Losses of :meth:`forward`'s output; occupancy (B, Q) in {0, 1}, the first ``n_uniform``
+        queries of each row uniform in the ball, the rest near the surface."""
+        bce = F.binary_cross_entropy_with_logits(out["logits"], occupancy.float(), reduction="none")  # (B, Q)
+        bce_u = bce[:, :n_uniform].mean()
+        bce_n = bce[:, n_uniform:].mean() if bce.shape[1] > n_uniform else bce.new_zeros(())
+        kl = gaussian_kl(out["mean"], out["logvar"]).mean()
+        total = bce_u + self.near_weight * bce_n + self.kl_weight * kl
+        return VAELosses(total=total, bce_uniform=bce_u, bce_near=bce_n, kl=kl)
+
+
+def build_shape_vae(cfg) -> ShapeVAE:
+    """Factory from a :class:`~lvs6d.model.config.ShapeVAEConfig`."""
+    return ShapeVAE(width=cfg.width, heads=cfg.heads, n_fourier=cfg.n_fourier, n_subsample=cfg.n_subsample,
+                    subsample=cfg.subsample, latent_dim=cfg.latent_dim, n_latent_tokens=cfg.n_latent_tokens,
+                    decoder_depth=cfg.decoder_depth, kl_weight=cfg.kl_weight, near_weight=cfg.near_weight)

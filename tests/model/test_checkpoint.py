@@ -1,0 +1,59 @@
+"""Checkpoints: a round trip reproduces the outputs; resume continues the step count and the log."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+import torch
+
+from lvs6d.model.checkpoint import load_checkpoint, load_unipr, load_vae, save_checkpoint
+from lvs6d.model.engine import train_vae, warmup_cosine
+from lvs6d.model.unipr import build_unipr
+
+
+def test_unipr_round_trip(tmp_path, test_cfg):
+    torch.manual_seed(0)
+    model = build_unipr(test_cfg).eval()
+    H, W = test_cfg.detector.input_hw
+    x = torch.rand(1, 3, H, W)
+    K = torch.tensor([[[120.0, 0, W / 2], [0, 120.0, H / 2], [0, 0, 1]]])
+    b = torch.tensor([0.13])
+    path = save_checkpoint(tmp_path / "c.pt", kind="unipr", cfg=test_cfg, model=model, step=7,
+                           extra={"category_names": {1: "mug"}})
+    back, cfg, state = load_unipr(path)
+    assert cfg == test_cfg and state["step"] == 7 and state["extra"]["category_names"] == {1: "mug"}
+    with torch.no_grad():
+        a, c = model(x, x, K, b)[-1], back(x, x, K, b)[-1]
+    assert all(torch.equal(a[k], c[k]) for k in a)
+    vae, _, _ = load_vae(path)  # the VAE out of a detector checkpoint
+    assert all(torch.equal(p, q) for p, q in zip(vae.parameters(), model.vae.parameters()))
+    with pytest.raises(ValueError, match="a unipr checkpoint, expected a vae"):
+        load_checkpoint(path, kind="vae")
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="bad.pt: not a readable checkpoint"):
+        load_checkpoint(tmp_path / "bad.pt")
+
+
+def test_vae_training_resumes(tmp_path, tiny_dataset, test_cfg):
+    from dataclasses import replace
+
+    cfg = replace(test_cfg, train_vae=replace(test_cfg.train_vae, steps=2, batch_size=2, log_every=1, checkpoint_every=1))
+    out = tmp_path / "vae"
+    r = train_vae(tiny_dataset, out, cfg, progress=None)
+    assert r.steps == 2 and load_checkpoint(r.checkpoint)["step"] == 2
+    w2 = load_checkpoint(r.checkpoint)["model"]
+    r = train_vae(tiny_dataset, out, replace(cfg, train_vae=replace(cfg.train_vae, steps=4)), resume=True, progress=None)
+    state = load_checkpoint(r.checkpoint)
+    assert r.steps == 4 and state["step"] == 4 and state["scheduler"]["last_epoch"] == 4
+    assert any(not torch.equal(w2[k], state["model"][k]) for k in w2)
+    rows = list(csv.DictReader(open(out / "log.csv")))
+    assert [int(r["step"]) for r in rows] == [1, 2, 3, 4]
+    assert all(float(r["loss"]) > 0 for r in rows)
+
+
+def test_warmup_cosine():
+    f = [warmup_cosine(s, warmup=10, total=110, min_ratio=0.1) for s in range(120)]
+    assert f[0] == pytest.approx(0.1) and f[9] == pytest.approx(1.0) and f[10] == pytest.approx(1.0)
+    assert f[60] == pytest.approx(0.55) and f[110] == pytest.approx(0.1) and f[119] == pytest.approx(0.1)
+    assert all(a >= b for a, b in zip(f[10:], f[11:]))

@@ -1,0 +1,106 @@
+"""End to end through the CLI: train-vae, train, predict on a pair (and a 1920 x 1200 JPEG pair),
+predict on a dataset split, and lvs6d eval reading the predictions."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+import pytest
+
+from lvs6d.cli import main
+
+from .conftest import TEST_OVERRIDES
+
+pytest.importorskip("mcubes")  # the model extra's marching cubes
+
+
+def _sets(section_steps: str, steps: int) -> list[str]:
+    out = []
+    for k, v in TEST_OVERRIDES.items():
+        out += ["--set", f"{k}={json.dumps(v)}"]
+    return out + ["--set", f"{section_steps}={steps}"]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, tiny_dataset):
+    root = tiny_dataset
+    out = tmp_path_factory.mktemp("model")
+    assert main(["train-vae", str(root), "--out", str(out / "vae"), "--quiet", "--batch-size", "2"]
+                + _sets("train_vae.steps", 3)) == 0
+    assert main(["train", str(root), "--vae", str(out / "vae" / "checkpoint.pt"), "--out", str(out / "det"),
+                 "--quiet", "--max-frames", "2"] + _sets("train.steps", 3)) == 0
+    return root, out
+
+
+def test_cli_lists_commands(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    assert "train-vae" in text and "predict" in text and " train " in text
+
+
+def test_missing_torch_names_the_extra(monkeypatch):
+    from lvs6d.commands.train_vae import require_model_extra
+
+    monkeypatch.setitem(sys.modules, "torch", None)  # import torch -> ImportError
+    with pytest.raises(RuntimeError, match=r"pip install 'lvs6d\[model\]'"):
+        require_model_extra("lvs6d train")
+
+
+def test_predict_pair_and_full_size_jpeg(trained, tmp_path):
+    import cv2
+
+    from lvs6d.eval.predictions import load_predictions
+
+    root, out = trained
+    ck = str(out / "det" / "checkpoint.pt")
+    log = (out / "det" / "log.csv").read_text().splitlines()
+    assert log[0].startswith("step,lr,grad_norm,loss_focal") and len(log) == 4
+    scene = root / "train" / "000000"
+    left, right = sorted((scene / "rgb").glob("*.png"))[0], sorted((scene / "rgb_right").glob("*.png"))[0]
+    cam = json.loads((scene / "scene_camera.json").read_text())
+    K = np.asarray(next(iter(cam.values()))["cam_K"], float).reshape(3, 3)
+    k_arg = ",".join(f"{v:.6f}" for v in K.ravel())
+    assert main(["predict", "--left", str(left), "--right", str(right), "--K", k_arg, "--baseline", "0.13",
+                 "--checkpoint", ck, "--out", str(tmp_path / "p"), "--score-threshold", "0", "--max-objects", "3"]) == 0
+    preds = load_predictions(tmp_path / "p" / "predictions.json")
+    objs = preds.frames[0].objects
+    assert len(objs) == 3 and all(0 <= o.score <= 1 and o.scale_m > 0 and len(o.center_m) == 3 for o in objs)
+    assert cv2.imread(str(tmp_path / "p" / "overlay.png")).shape[:2] == cv2.imread(str(left)).shape[:2]
+    # the same pair as 1920 x 1200 JPEGs with the matching K
+    L, R = cv2.imread(str(left)), cv2.imread(str(right))
+    h, w = L.shape[:2]
+    for name, img in (("l.jpg", L), ("r.jpg", R)):
+        cv2.imwrite(str(tmp_path / name), cv2.resize(img, (1920, 1200), interpolation=cv2.INTER_LINEAR))
+    sx, sy = 1920 / w, 1200 / h
+    K_big = np.array([[K[0, 0] * sx, 0, (K[0, 2] + 0.5) * sx - 0.5], [0, K[1, 1] * sy, (K[1, 2] + 0.5) * sy - 0.5], [0, 0, 1]])
+    assert main(["predict", "--left", str(tmp_path / "l.jpg"), "--right", str(tmp_path / "r.jpg"),
+                 "--K", ",".join(f"{v:.6f}" for v in K_big.ravel()), "--baseline", "0.13", "--checkpoint", ck,
+                 "--out", str(tmp_path / "big"), "--score-threshold", "0", "--max-objects", "3"]) == 0
+    big = load_predictions(tmp_path / "big" / "predictions.json").frames[0].objects
+    assert cv2.imread(str(tmp_path / "big" / "overlay.png")).shape[:2] == (1200, 1920)
+    # resizing with K is consistent: the same objects at (nearly) the same places
+    small = np.array(sorted(o.center_m for o in objs))
+    assert np.abs(np.array(sorted(o.center_m for o in big)) - small).max() < 0.05
+
+
+def test_predict_dataset_then_eval(trained, tmp_path, capsys):
+    root, out = trained
+    ck = str(out / "det" / "checkpoint.pt")
+    assert main(["predict", "--dataset", str(root), "--split", "train", "--checkpoint", ck, "--out",
+                 str(tmp_path / "d"), "--score-threshold", "0", "--max-objects", "2", "--mesh-resolution", "16"]) == 0
+    data = json.loads((tmp_path / "d" / "predictions.json").read_text())
+    assert data["format"] == "lvs6d-predictions" and len(data["frames"]) == 2
+    assert main(["eval", str(root), "--predictions", str(tmp_path / "d" / "predictions.json"), "--split", "train"]) == 0
+
+
+def test_predict_bad_input(trained, tmp_path):
+    _, out = trained
+    ck = str(out / "det" / "checkpoint.pt")
+    assert main(["predict", "--left", str(tmp_path / "none.png"), "--right", str(tmp_path / "none.png"),
+                 "--K", "1,0,0,0,1,0,0,0,1", "--baseline", "0.1", "--checkpoint", ck, "--out", str(tmp_path / "x")]) == 2
+    assert main(["predict", "--left", "a", "--right", "b", "--K", "1,2,3", "--baseline", "0.1", "--checkpoint", ck,
+                 "--out", str(tmp_path / "x")]) == 2
+    assert not (tmp_path / "x").exists()
