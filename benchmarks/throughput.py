@@ -1,13 +1,14 @@
 """Throughput of a render run: local pools of 1 and 2 workers and Ray with 2; pairs/s, speed-up.
 
-A fixed workload (default 12 scenes x 2 pairs at 640 x 400, scenes/small.yaml otherwise, one
+A fixed workload (default 100 scenes x 2 pairs at 960 x 600, scenes/small.yaml otherwise, one
 instance per category) is rendered into a fresh folder once per row, timed from the first
 scene handed out to the last one written (the dataset-level files and worker start-up are
 inside the timing: that is what a user pays). A warm-up run first fills the stable-pose disk
 cache, so no row pays that analysis and the rows compare rendering alone.
 
 Rows: ``local 1`` is a pool of one worker process pinned to one core (the baseline: the same
-per-worker set-up as the others), ``local 2`` two pinned workers, ``ray 2`` two Ray tasks at
+per-worker share of the machine as in the other rows), ``local 2`` two workers pinned to a core
+each, ``ray 2`` two Ray tasks at
 a time on a local Ray instance (its start-up inside the timing), ``inline`` the default
 ``--workers 1`` (in this process, not pinned: its rasteriser and PNG threads use every core).
 Each row checks that its dataset equals the first one, byte for byte (timings and dates aside).
@@ -15,7 +16,7 @@ Each row checks that its dataset equals the first one, byte for byte (timings an
 Speed-up = rate / rate(local 1); efficiency = speed-up / workers. Prints a table and writes
 benchmarks/results/throughput.json with the load average, since other jobs take cores away.
 
-    python benchmarks/throughput.py [--scenes 12] [--frames 2] [--resolution 640x400] [--rows local1 local2 ray2 inline]
+    python benchmarks/throughput.py [--scenes 100] [--frames 2] [--resolution 960x600] [--rows local1 local2 ray2 inline]
 """
 
 from __future__ import annotations
@@ -63,16 +64,18 @@ def _executor(kind: str, workers: int):
     if kind == "inline":
         return InlineExecutor()
     if kind == "local":
-        return LocalExecutor(workers=workers)   # a pool even for 1 worker: pinned like the rest
+        # A pool even for 1 worker, on ``workers`` cores: each worker gets one core in every
+        # row, so the rows differ only in how many workers there are (strong scaling).
+        return LocalExecutor(workers=workers, cores=sorted(os.sched_getaffinity(0))[:workers])
     return build_executor("ray", workers=workers)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenes", type=int, default=12)
+    ap.add_argument("--scenes", type=int, default=100)
     ap.add_argument("--frames", type=int, default=2)
-    ap.add_argument("--resolution", default="640x400")
-    ap.add_argument("--rows", nargs="+", default=list(ROWS), choices=list(ROWS))
+    ap.add_argument("--resolution", default="960x600")
+    ap.add_argument("--rows", nargs="+", default=["local1", "local2", "ray2"], choices=list(ROWS))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "throughput.json"))
     a = ap.parse_args()

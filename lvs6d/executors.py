@@ -120,10 +120,12 @@ class LocalExecutor:
     OpenGL context; forking a process that already holds one is unsafe.
 
     ``pin_cores`` (default): when there are at least as many cores as workers, each worker is
-    confined to its own share of them (:func:`core_groups`, :func:`_pin_to`).
+    confined to its own share of them (:func:`core_groups`, :func:`_pin_to`). ``cores`` limits
+    the pool to those cores (default: every core this process may use).
     """
 
-    def __init__(self, *, workers: int, start_method: str = "spawn", pin_cores: bool = True) -> None:
+    def __init__(self, *, workers: int, start_method: str = "spawn", pin_cores: bool = True,
+                 cores: list[int] | None = None) -> None:
         if workers < 1:
             raise ValueError(f"--workers: must be at least 1, got {workers}")
         if start_method not in ("spawn", "forkserver"):
@@ -131,11 +133,12 @@ class LocalExecutor:
         self.workers = workers
         self.start_method = start_method
         self.pin_cores = pin_cores
+        self.cores = None if cores is None else sorted(set(cores))
 
     def map_scenes(self, fn, indices, on_pair=None):
         ctx = mp.get_context(self.start_method)
         ticks = ctx.Queue()
-        groups = core_groups(self.workers) if self.pin_cores else None
+        groups = core_groups(self.workers, self.cores) if self.pin_cores else None
         slots = None
         if groups is not None:
             slots = ctx.Queue()  # each worker takes one group as it starts

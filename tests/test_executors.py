@@ -113,3 +113,27 @@ def test_ray_without_retries_names_the_dead_worker(ray_local, tmp_path):
     fn = functools.partial(_die_once, str(tmp_path))
     with pytest.raises(SceneFailed, match=r"scene 000001: .*worker died"):
         list(RayExecutor(workers=2, max_retries=0).map_scenes(fn, range(4)))
+
+
+def test_core_groups_split_the_cores_disjointly():
+    from lvs6d.executors import core_groups
+    assert core_groups(2, [0, 1]) == [(0,), (1,)]
+    assert core_groups(1, [0, 1]) == [(0, 1)]
+    assert core_groups(2, [0, 1, 2, 3, 4]) == [(0, 1, 2), (3, 4)]
+    assert core_groups(3, [0, 1]) is None  # more workers than cores: no pinning
+
+
+def _affinity(i: int) -> tuple:
+    import os
+    return tuple(sorted(os.sched_getaffinity(0))), os.environ.get("LP_NUM_THREADS")
+
+
+def test_pool_workers_are_pinned_to_their_share():
+    import os
+    cores = sorted(os.sched_getaffinity(0))
+    got = dict(LocalExecutor(workers=1, cores=cores[:1]).map_scenes(_affinity, [0, 1]))
+    assert set(got.values()) == {((cores[0],), "1")}
+    if len(cores) >= 2:
+        got = dict(LocalExecutor(workers=2, cores=cores[:2]).map_scenes(_affinity, range(6)))
+        assert {a for a, _ in got.values()} <= {(cores[0],), (cores[1],)}
+        assert all(n == "1" for _, n in got.values())
