@@ -21,7 +21,6 @@ writes benchmarks/results/faults.json and exits 1 if any trial fails.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import signal
@@ -41,21 +40,8 @@ KINDS = ("run", "worker", "ray-worker")
 
 
 def digest(root: Path) -> str:
-    from lvs6d.dataset import layout as L
-    h = hashlib.sha256()
-    for p in sorted(root.rglob("*")):
-        if not p.is_file():
-            continue
-        rel = str(p.relative_to(root))
-        if p.name == L.SCENE_INFO or rel == L.DATASET_FILES["dataset_info"]:
-            d = json.loads(p.read_text())
-            d.pop("timings_s", None)
-            d.pop("created", None)
-            data = json.dumps(d, sort_keys=True).encode()
-        else:
-            data = p.read_bytes()
-        h.update(rel.encode() + hashlib.sha256(data).digest())
-    return h.hexdigest()
+    from lvs6d.dataset.digest import dataset_digest
+    return dataset_digest(root)
 
 
 def render_cmd(out: Path, a, executor: str) -> list[str]:

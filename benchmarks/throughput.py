@@ -22,7 +22,6 @@ benchmarks/results/throughput.json with the load average, since other jobs take 
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import platform
@@ -32,28 +31,11 @@ from pathlib import Path
 
 from lvs6d.commands.render import resolution_overrides
 from lvs6d.config import build_config
-from lvs6d.dataset import layout as L
+from lvs6d.dataset.digest import dataset_digest
 from lvs6d.executors import build_executor
 from lvs6d.pipeline import render_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _digest(root: Path) -> str:
-    h = hashlib.sha256()
-    for p in sorted(root.rglob("*")):
-        if not p.is_file():
-            continue
-        rel = str(p.relative_to(root))
-        if p.name == L.SCENE_INFO or rel == L.DATASET_FILES["dataset_info"]:
-            d = json.loads(p.read_text())
-            d.pop("timings_s", None)
-            d.pop("created", None)
-            data = json.dumps(d, sort_keys=True).encode()
-        else:
-            data = p.read_bytes()
-        h.update(rel.encode() + hashlib.sha256(data).digest())
-    return h.hexdigest()
 
 
 ROWS = {"local1": ("local", 1), "local2": ("local", 2), "ray2": ("ray", 2), "inline": ("inline", 1)}
@@ -95,7 +77,7 @@ def main() -> int:
             t0 = time.perf_counter()
             rep = render_dataset(out, cfg, a.seed, a.scenes, executor=_executor(kind, n))
             wall = time.perf_counter() - t0
-            d = _digest(out)
+            d = dataset_digest(out)
             ref = ref or d
             rows.append({"row": name, "executor": kind, "workers": n, "pairs": rep.pairs,
                          "wall_s": round(wall, 3), "pairs_per_s": round(rep.pairs / wall, 4),

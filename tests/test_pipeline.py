@@ -1,6 +1,5 @@
 """End to end: `lvs6d render` on a small preset, validated; resume after a kill; shards; refusals."""
 
-import hashlib
 import json
 import os
 import signal
@@ -14,6 +13,7 @@ import pytest
 
 from lvs6d.cli import main
 from lvs6d.dataset import layout as L
+from lvs6d.dataset.digest import file_digests
 from lvs6d.dataset.validate import validate_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -27,22 +27,7 @@ def _render(out, *extra):
 
 def digest(root: Path) -> dict[str, str]:
     """sha256 of every file, ignoring what legitimately differs between runs (timings, date)."""
-    out = {}
-    for p in sorted(root.rglob("*")):
-        if not p.is_file():
-            continue
-        rel = str(p.relative_to(root))
-        if p.name == L.SCENE_INFO:
-            d = json.loads(p.read_text())
-            d.pop("timings_s")
-            out[rel] = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
-        elif rel == L.DATASET_FILES["dataset_info"]:
-            d = json.loads(p.read_text())
-            d.pop("created")
-            out[rel] = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
-        else:
-            out[rel] = hashlib.sha256(p.read_bytes()).hexdigest()
-    return out
+    return file_digests(root)
 
 
 @pytest.fixture(scope="module")
