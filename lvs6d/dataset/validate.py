@@ -27,6 +27,10 @@ VISIBLE_DEPTH_TOL_M = 0.003
 # Share of re-projected points that must agree with the masks (edge pixels may differ by the
 # rasteriser's coverage rule: points are tested against masks dilated by one pixel).
 MIN_REPROJECTION_AGREEMENT = 0.99
+# Objects whose amodal mask is smaller than this are left out of the point test: at that size
+# their thin parts (a fork's tines seen from 1.2 m at 320 x 200) are narrower than a pixel and
+# fall between pixel centres, so the mask is right and still misses many surface points.
+MIN_TESTED_MASK_PX = 64
 POINTS_PER_OBJECT = 300
 
 
@@ -230,6 +234,8 @@ def check_image(sdir, im_id, view, cam, gts, infos, depth_scale, models, rep) ->
             rep.error(f"{where}: bbox_visib {gi['bbox_visib']} differs from the visible mask's {_bbox(mv)}")
         if np.any(mv & (depth <= 0)):
             rep.error(f"{where}: visible mask {gt_id} covers pixels without depth")
+        if int(m.sum()) < MIN_TESTED_MASK_PX:
+            continue
         # Re-project model points with the annotated pose.
         R = np.asarray(g["cam_R_m2c"], float).reshape(3, 3)
         t = np.asarray(g["cam_t_m2c"], float) / 1000.0
