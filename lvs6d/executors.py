@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-import queue as queue_mod
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, Callable, Iterable, Iterator, Protocol
 
@@ -137,7 +136,9 @@ class LocalExecutor:
 
     def map_scenes(self, fn, indices, on_pair=None):
         ctx = mp.get_context(self.start_method)
-        ticks = ctx.Queue()
+        # A SimpleQueue writes each tick to its pipe inside report_pair(), before the scene's
+        # result goes back; a Queue's feeder thread could still hold the last ticks then.
+        ticks = ctx.SimpleQueue()
         groups = core_groups(self.workers, self.cores) if self.pin_cores else None
         slots = None
         if groups is not None:
@@ -179,11 +180,8 @@ class LocalExecutor:
 
 
 def _drain(ticks, on_pair) -> None:
-    while True:
-        try:
-            ticks.get_nowait()
-        except queue_mod.Empty:
-            return
+    while not ticks.empty():
+        ticks.get()
         if on_pair:
             on_pair()
 
