@@ -40,7 +40,7 @@ class MeshPayload:
     """One object's render mesh, model frame (origin at the AABB centre), metres.
 
     vertices : (V, 3) float32, metres, model frame
-        Split at creases sharper than the pyrender backend's ``SMOOTH_ANGLE_DEG``: every face is
+        Split at creases sharper than ``lvs6d.render.shading.SMOOTH_ANGLE_DEG``: every face is
         shaded smooth and Blender's angle-weighted vertex normals equal pyrender's.
     faces : (F, 3) int32
         Counter-clockwise seen from outside.
@@ -129,12 +129,12 @@ class ViewResult:
 
 def build_mesh_payload(asset: ObjectAsset) -> MeshPayload:
     """The :class:`MeshPayload` of ``asset`` (vertex colours, or its UV texture when it has one)."""
-    from lvs6d.render.pyrender_backend import SMOOTH_ANGLE_DEG, _smooth_geometry
+    from lvs6d.render.shading import SMOOTH_ANGLE_DEG, smooth_geometry
 
     m, mat = asset.mesh, asset.material
     if len(m.faces) == 0:
         raise ValueError(f"asset {asset.key}: its mesh has no faces")
-    src, faces, _ = _smooth_geometry(m, np.deg2rad(SMOOTH_ANGLE_DEG))
+    src, faces, _ = smooth_geometry(m, np.deg2rad(SMOOTH_ANGLE_DEG))
     # Faces repeating a vertex cover nothing (the ground-truth pass draws no pixel of them) and
     # make an invalid Blender polygon: left out.
     faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]

@@ -336,14 +336,14 @@ class BlenderScene:
 
     def _lights(self, lights: tuple[Light, ...]) -> None:
         from lvs6d.render.environment import SUN_RADIUS_DEG
-        from lvs6d.render.pyrender_backend import _light_pose
+        from lvs6d.render.shading import light_pose
         for n, light in enumerate(lights):
             color = tuple(float(c) for c in srgb_to_linear(light.color_rgb))
             if light.kind == "directional":
                 lamp = self.bpy.data.lights.new(f"light_{n}", "SUN")
                 lamp.energy = float(light.intensity) * SUN_GAIN
                 lamp.angle = float(np.deg2rad(2.0 * SUN_RADIUS_DEG))
-                T = _light_pose(light.direction)          # its -z axis along the direction
+                T = light_pose(light.direction)          # its -z axis along the direction
             elif light.kind == "point":
                 lamp = self.bpy.data.lights.new(f"light_{n}", "POINT")
                 lamp.energy = float(light.intensity) * POINT_GAIN

@@ -4,8 +4,8 @@ What it draws:
 
 - objects with their per-vertex colours (sRGB, decoded to linear) or UV texture, roughness and
   metalness through pyrender's ``MetallicRoughnessMaterial``; normals are smoothed within
-  :data:`SMOOTH_ANGLE_DEG` and split at sharper creases (the grouping of
-  ``trimesh.graph.smooth_shade``, vectorised);
+  :data:`~lvs6d.render.shading.SMOOTH_ANGLE_DEG` and split at sharper creases
+  (:func:`lvs6d.render.shading.smooth_geometry`, shared with the Blender backend);
 - the table as a textured box (:mod:`lvs6d.render.table`), top face at world z = 0;
 - the scene's lights: "directional" as ``DirectionalLight`` (intensity = irradiance in W/m^2,
   casting shadow maps when ``shadows``) and "point" as ``PointLight`` (power P in W becomes the
@@ -49,12 +49,11 @@ from lvs6d.catalogue.base import ObjectAsset
 from lvs6d.render.base import Renderer
 from lvs6d.render.color import linear_to_srgb, linear_to_srgb_uint8, srgb_to_linear, to_uint8
 from lvs6d.render.environment import ambient_rgb, background_srgb_uint8
+from lvs6d.render.shading import SMOOTH_ANGLE_DEG, light_pose, smooth_geometry
 from lvs6d.render.table import table_mesh, table_texture, table_uv
 from lvs6d.scene.data import Intrinsics, Light, Scene, Table
 
 
-SMOOTH_ANGLE_DEG = 30.0     # creases sharper than this keep hard (split) normals
-FACET_MIN_AREA_FRACTION = 0.1   # planar facets larger than this share of the area stay flat
 PYRENDER_GAMMA = 2.2        # pyrender's mesh.frag encodes with pow(c, 1 / 2.2)
 MAX_CACHED_MESHES = 256     # pyrender meshes kept per viewport size (least recently used go)
 TABLE_NODE = "table"        # pyrender node name of the table, drawn last
@@ -81,72 +80,6 @@ _LEAN_PCF = """float PCF(sampler2D depths, vec2 size, vec2 uv, float compare){
     return result / 9.0;
 }
 """
-
-
-def _light_pose(direction) -> np.ndarray:
-    """(4, 4) pose whose -z axis points along ``direction`` (world, from the light outwards)."""
-    z = -np.asarray(direction, dtype=np.float64)
-    z /= np.linalg.norm(z)
-    helper = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
-    return T
-
-
-def _smooth_geometry(mesh, angle_rad: float):
-    """Split ``mesh`` at creases as ``trimesh.graph.smooth_shade`` does (up to ~10x faster, on
-    meshes of many parts): faces form groups (large planar facets alone, the rest joined across edges
-    flatter than ``angle_rad``) and each (vertex, group) pair becomes one output vertex.
-
-    A textured mesh (``TextureVisuals``) is split at its texture seams: its faces are grouped
-    and its normals averaged on the surface with coincident vertices merged, so a seam shades
-    smoothly, while the output keeps one vertex per (original vertex, group) for its UV.
-
-    Returns (src (V',) int64: original vertex of each output vertex; faces (F, 3) int64, in
-    ``mesh``'s face order; normals (V', 3) float64: angle-weighted within each group, unit).
-    """
-    import trimesh
-    geo, merged_of = mesh, None
-    if getattr(mesh.visual, "kind", None) == "texture":
-        uniq, merged_of = np.unique(np.asarray(mesh.vertices), axis=0, return_inverse=True)
-        merged_of = merged_of.reshape(-1)
-        if len(uniq) < len(mesh.vertices):   # seams to close
-            geo = trimesh.Trimesh(uniq, merged_of[mesh.faces], process=False, validate=False)
-        else:
-            merged_of = None
-    group = _face_groups(geo, angle_rad)
-    n_groups = int(group.max()) + 1
-    gkeys, ginv = np.unique(geo.faces * n_groups + group[:, None], return_inverse=True)
-    gnormals = trimesh.geometry.weighted_vertex_normals(len(gkeys), ginv.reshape(-1, 3), geo.face_normals,
-                                                        geo.face_angles)
-    if merged_of is None:
-        return gkeys // n_groups, ginv.reshape(-1, 3), gnormals
-    keys, inverse = np.unique(mesh.faces * n_groups + group[:, None], return_inverse=True)
-    # Each output vertex (original vertex, group) takes the normal of (merged vertex, group).
-    at = np.searchsorted(gkeys, merged_of[keys // n_groups] * n_groups + keys % n_groups)
-    return keys // n_groups, inverse.reshape(-1, 3), gnormals[at]
-
-
-def _face_groups(mesh, angle_rad: float) -> np.ndarray:
-    """(F,) int64 smoothing group of each face (see :func:`_smooth_geometry`)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-    n_faces = len(mesh.faces)
-    group = np.full(n_faces, -1, dtype=np.int64)
-    areas = mesh.area_faces
-    min_area = FACET_MIN_AREA_FRACTION * mesh.area     # once: trimesh re-hashes on every access
-    facets = [f for f in mesh.facets if areas[f].sum() > min_area]
-    for k, f in enumerate(facets):
-        group[f] = k
-    adj = mesh.face_adjacency[mesh.face_adjacency_angles < angle_rad]       # (E, 2) faces
-    adj = adj[(group[adj] < 0).all(axis=1)]
-    graph = coo_matrix((np.ones(len(adj)), (adj[:, 0], adj[:, 1])), shape=(n_faces, n_faces))
-    _, comp = connected_components(graph, directed=False)                   # (F,)
-    free = group < 0
-    group[free] = len(facets) + comp[free]
-    return group
 
 
 def _shader_dir(pyrender) -> str:
@@ -293,7 +226,7 @@ class PyrenderRenderer(Renderer):
             vp.meshes.move_to_end(key)
             return hit[1]
         pr, m, mat = self._pr, asset.mesh, asset.material
-        src, faces, normals = _smooth_geometry(m, np.deg2rad(SMOOTH_ANGLE_DEG))
+        src, faces, normals = smooth_geometry(m, np.deg2rad(SMOOTH_ANGLE_DEG))
         kind = getattr(m.visual, "kind", None)
         colors, texcoords, texture = None, None, None
         base = (*mat.base_color, 1.0)
@@ -340,7 +273,7 @@ class PyrenderRenderer(Renderer):
         color = srgb_to_linear(light.color_rgb).astype(np.float64)
         if light.kind == "directional":
             return pr.Node(light=pr.DirectionalLight(color=color, intensity=float(light.intensity)),
-                           matrix=_light_pose(light.direction))
+                           matrix=light_pose(light.direction))
         if light.kind == "point":
             T = np.eye(4)
             T[:3, 3] = light.position_m

@@ -175,7 +175,7 @@ def test_reused_scene_and_shadow_maps_give_the_images_of_a_fresh_renderer(gl_pla
 
 
 def test_crease_split_equals_trimesh_smooth_shade():
-    from lvs6d.render.pyrender_backend import SMOOTH_ANGLE_DEG, _smooth_geometry
+    from lvs6d.render.shading import SMOOTH_ANGLE_DEG, smooth_geometry
     parts = [trimesh.creation.box((0.02, 0.03, 0.01)).apply_translation((0.03 * i, 0.0, 0.0))
              for i in range(6)]
     meshes = [trimesh.creation.box((0.1, 0.2, 0.3)), trimesh.creation.cylinder(0.05, 0.1, sections=48),
@@ -184,7 +184,7 @@ def test_crease_split_equals_trimesh_smooth_shade():
     angle = np.deg2rad(SMOOTH_ANGLE_DEG)
     for m in meshes:
         ref = trimesh.graph.smooth_shade(m, angle=angle)
-        src, faces, normals = _smooth_geometry(m, angle)
+        src, faces, normals = smooth_geometry(m, angle)
         assert len(src) == len(ref.vertices) and len(faces) == len(m.faces)
         # Same corners (position, normal) per face, whatever the vertex and face order.
         def corners(v, n, f):
