@@ -226,13 +226,12 @@ class RayExecutor:
                 ray.init(address=self.address, **kwargs)
             except ConnectionError as e:
                 raise RuntimeError(f"--address {self.address}: cannot join the Ray cluster ({e})") from None
-        if self.workers is None:
-            self.workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
         return ray
 
     def map_scenes(self, fn, indices, on_pair=None):
         ray = self._connect()
-        counter = _PairCounter.options(num_cpus=0).remote() if on_pair else None
+        in_flight = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        counter = ray.remote(_PairCounter).options(num_cpus=0).remote() if on_pair else None
         task = ray.remote(num_cpus=1)(_ray_scene).options(max_retries=self.max_retries,
                                                          retry_exceptions=False)
         fn_ref = ray.put(fn)  # serialised once, not once per scene
@@ -241,7 +240,7 @@ class RayExecutor:
         failed: str | None = None
         try:
             while running or (todo and failed is None):
-                while todo and failed is None and len(running) < self.workers:
+                while todo and failed is None and len(running) < in_flight:
                     i = todo.pop()
                     running[task.remote(fn_ref, i, counter)] = i
                 ready, _ = ray.wait(list(running), num_returns=1, timeout=0.2)
@@ -284,7 +283,7 @@ def _ray_scene(fn, i: int, counter) -> Any:
         _PAIR_CALLBACK = None
 
 
-class _PairCounterImpl:
+class _PairCounter:
     """Counts report_pair() ticks from every task; the driver takes them every 0.2 s."""
 
     def __init__(self) -> None:
@@ -296,21 +295,6 @@ class _PairCounterImpl:
     def take(self) -> int:
         n, self.n = self.n, 0
         return n
-
-
-class _LazyActor:
-    """``ray.remote(cls)`` made at first use, so importing this module never imports Ray."""
-
-    def __init__(self, cls) -> None:
-        self.cls, self.actor = cls, None
-
-    def options(self, **kw):
-        if self.actor is None:
-            self.actor = _import_ray().remote(self.cls)
-        return self.actor.options(**kw)
-
-
-_PairCounter = _LazyActor(_PairCounterImpl)
 
 
 def _drain_counter(ray, counter, on_pair) -> None:
