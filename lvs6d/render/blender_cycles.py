@@ -1,0 +1,126 @@
+"""Cycles' side of the Blender worker: render settings, the compute device, and reading back
+the EXR files Cycles writes.
+
+Runs only inside :mod:`lvs6d.render.blender_worker` (it imports ``bpy``); used by
+:class:`lvs6d.render.blender_scene.BlenderScene`.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+
+from lvs6d.render.blender_payload import CyclesSettings
+
+
+def _oiio():
+    """OpenImageIO's Python module from inside the bpy wheel (bpy does not put it on sys.path)."""
+    try:
+        import OpenImageIO
+        return OpenImageIO
+    except ImportError:
+        pass
+    import bpy
+    site = os.path.join(bpy.utils.resource_path("LOCAL"), "python", "lib",
+                        f"python{sys.version_info.major}.{sys.version_info.minor}", "site-packages")
+    if site not in sys.path:
+        sys.path.append(site)
+    try:
+        import OpenImageIO
+    except ImportError as e:
+        raise RuntimeError(f"the bpy wheel has no OpenImageIO module under {site} ({e}): "
+                           f"pip install 'lvs6d[blender]' (bpy==5.0.1)") from None
+    return OpenImageIO
+
+
+def read_exr(path: str) -> dict[str, np.ndarray]:
+    """The layers of an EXR written by Blender: {layer name: (H, W, C) float32}, rows top-down.
+
+    A single-layer file gives {"Combined": RGBA}; a multilayer one its passes by name
+    ("Combined", "Depth", "Object Index", ...), the view-layer prefix dropped.
+    """
+    oiio = _oiio()
+    inp = oiio.ImageInput.open(path)
+    if inp is None:
+        raise RuntimeError(f"{path}: cannot read the EXR Blender wrote ({oiio.geterror()})")
+    try:
+        out, sub = {}, 0
+        while inp.seek_subimage(sub, 0):
+            spec = inp.spec()
+            parts = spec.channelnames[0].split(".")     # "ViewLayer.Depth.Z" or "R"
+            layer = ".".join(parts[1:-1]) if len(parts) >= 3 else "Combined"
+            out[layer] = np.asarray(inp.read_image(sub, 0, 0, spec.nchannels, "float"), dtype=np.float32)
+            sub += 1
+        return out
+    finally:
+        inp.close()
+
+
+def select_device(device: str) -> str:
+    """Enable Cycles' compute device for ``device`` ("auto" | "cpu" | "cuda" | "optix").
+
+    "auto" takes OptiX, else CUDA, whichever finds a GPU first, else the CPU. Returns the one
+    in use: "CPU", "OPTIX" or "CUDA". An explicit GPU kind that finds no GPU raises.
+    """
+    import bpy
+    scene = bpy.context.scene
+    if device == "cpu":
+        scene.cycles.device = "CPU"
+        return "CPU"
+    prefs = bpy.context.preferences.addons["cycles"].preferences
+    kinds = ("OPTIX", "CUDA") if device == "auto" else (device.upper(),)
+    seen = []
+    for kind in kinds:
+        try:
+            devices = list(prefs.get_devices_for_type(kind))
+        except (TypeError, ValueError):   # a kind this build does not know
+            devices = []
+        gpus = [d for d in devices if d.type == kind]
+        seen += [f"{d.type}:{d.name}" for d in devices]
+        if gpus:
+            prefs.compute_device_type = kind
+            for d in devices:
+                d.use = d.type == kind
+            scene.cycles.device = "GPU"
+            return kind
+    if device != "auto":
+        raise RuntimeError(f"render.device={device}: Cycles finds no {device.upper()} device "
+                           f"(devices: {', '.join(seen) or 'none'}); use render.device=auto or cpu")
+    scene.cycles.device = "CPU"
+    return "CPU"
+
+
+def configure_render(scene, s: CyclesSettings, device: str) -> None:
+    """Render settings of ``scene`` from ``s`` (engine, sampling, light paths, film, output)."""
+    r, c = scene.render, scene.cycles
+    r.engine = "CYCLES"
+    c.samples = int(s.samples)
+    c.use_adaptive_sampling = s.adaptive_threshold > 0
+    if s.adaptive_threshold > 0:
+        c.adaptive_threshold = float(s.adaptive_threshold)
+    c.use_denoising = bool(s.denoise)
+    if s.denoise:
+        c.denoiser = "OPENIMAGEDENOISE"
+        c.denoising_input_passes = "RGB_ALBEDO_NORMAL"
+        # FAST: the albedo and normal guides are used as rendered, not denoised first.
+        # Measured (docs/blender.md): ACCURATE costs ~6x more for an error 0.08 codes lower.
+        c.denoising_prefilter = "FAST"
+        c.denoising_quality = "HIGH"
+        c.denoising_use_gpu = device != "CPU"
+    c.max_bounces = int(s.max_bounces)
+    for name in ("diffuse_bounces", "glossy_bounces", "transmission_bounces", "transparent_max_bounces"):
+        setattr(c, name, int(s.max_bounces))
+    c.volume_bounces = 0
+    c.caustics_reflective = c.caustics_refractive = False   # noise for no visible gain here
+    c.pixel_filter_type = "BLACKMAN_HARRIS"
+    c.filter_width = float(s.filter_px)
+    r.threads_mode = "FIXED" if s.threads > 0 else "AUTO"
+    if s.threads > 0:
+        r.threads = int(s.threads)
+    r.use_persistent_data = True      # keep the synced scene (BVH, images) between views
+    r.use_compositing = r.use_sequencer = False
+    r.resolution_percentage = 100
+    r.dither_intensity = 0.0
+    r.use_file_extension = False
