@@ -35,13 +35,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from proc_tree import children, cmdline  # noqa: E402
 
+from lvs6d.dataset.digest import dataset_digest as digest  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 KINDS = ("run", "worker", "ray-worker")
-
-
-def digest(root: Path) -> str:
-    from lvs6d.dataset.digest import dataset_digest
-    return dataset_digest(root)
 
 
 def render_cmd(out: Path, a, executor: str) -> list[str]:

@@ -138,12 +138,9 @@ def render_scene_job(job: SceneJob, scene_index: int) -> dict:
 def _problems(catalogue: Catalogue) -> list[str]:
     """The bad assets and HDRIs this process met, for the end-of-run summary."""
     from lvs6d.catalogue import catalogue_problems
-    out = [str(p) for p in catalogue_problems(catalogue)]
-    try:
-        from lvs6d.hdri.library import known_hdri_problems
-    except ImportError:
-        return out
-    return out + [f"{path}: {reason} (skipped)" for path, reason in sorted(known_hdri_problems().items())]
+    from lvs6d.hdri.library import known_hdri_problems
+    return ([str(p) for p in catalogue_problems(catalogue)]
+            + [f"{path}: {reason} (skipped)" for path, reason in sorted(known_hdri_problems().items())])
 
 
 def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[int, int] = (0, 1),
