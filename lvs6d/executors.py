@@ -276,11 +276,18 @@ def _import_ray():
 def _ray_scene(fn, i: int, counter) -> Any:
     """The body of one Ray task: run scene ``i``, forwarding report_pair() to ``counter``."""
     global _PAIR_CALLBACK
-    _PAIR_CALLBACK = (lambda: counter.add.remote()) if counter is not None else None
+    sent: list = []   # the ticks' ObjectRefs: waited for before the result goes back
+    _PAIR_CALLBACK = (lambda: sent.append(counter.add.remote())) if counter is not None else None
     try:
-        return _call_scene(fn, i)
+        result = _call_scene(fn, i)
     finally:
         _PAIR_CALLBACK = None
+    if sent:
+        # The driver's take() is another caller's call, unordered with ours: without this wait
+        # the last ticks could still be queued at the actor when the driver's final take runs.
+        import ray
+        ray.get(sent)
+    return result
 
 
 class _PairCounter:
