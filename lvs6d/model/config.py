@@ -38,7 +38,9 @@ class ShapeVAEConfig:
     decoder_depth: int = 8
     """Self-attention blocks of the decoder."""
     kl_weight: float = 1e-3
-    """Weight of the KL term."""
+    """Weight of the KL term (KL to N(0, I) per latent dimension: the mean over the C_kl dims)."""
+    logvar_init: float = -4.0
+    """Initial output of the log-variance head (its weights start at zero): a narrow posterior."""
     near_weight: float = 0.1
     """Weight of the BCE on near-surface queries (uniform queries weigh 1)."""
     normalisation: str = "sphere"
@@ -87,6 +89,9 @@ class DetectorConfig:
     """DETR decoder layers."""
     n_queries: int = 150
     """Object queries."""
+    query_init: str = "learned"
+    """"learned" reference points and queries (the paper), or "proposals": the best cells of a
+    dense UV-plane heatmap head initialise them (two-stage; lvs6d.model.proposals)."""
     ffn_dim: int = 1024
     """Hidden width of the feed-forward blocks."""
     dropout: float = 0.0
@@ -125,6 +130,12 @@ class LossConfig:
     """Weight of the occupancy BCE through the frozen VAE decoder."""
     w_rot: float = 1.0
     """Weight of the rotation loss (rotation_head only)."""
+    w_heat: float = 1.0
+    """Weight of the proposal heatmap focal loss (query_init "proposals" only)."""
+    w_offset: float = 1.0
+    """Weight of the L1 on the proposals' sub-cell offsets (cells)."""
+    w_disp: float = 5.0
+    """Weight of the L1 on the proposals' normalised disparity."""
     n_occ_queries: int = 512
     """Occupancy query points per matched object."""
     aux_loss: bool = True

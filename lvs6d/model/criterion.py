@@ -7,7 +7,8 @@ VAE encoder gives from the object's surface points), ``loss_occ`` (BCE of the fr
 decoder's occupancy at the predicted latent against the object's stored labels) and, with a
 rotation head, ``loss_rot`` (L1 between rotation matrices). Sums are normalised by the number of
 ground-truth objects of the batch (at least 1). Layer i < last adds the same terms with suffix
-``_i``.
+``_i``. With proposals (``detector.query_init = "proposals"``), ``loss_heat``, ``loss_offset`` and
+``loss_disp`` train the dense UV head once per step (:mod:`lvs6d.model.proposals`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from torch import nn
 
 from lvs6d.model.heads import rotation_from_6d
 from lvs6d.model.matcher import HungarianMatcher
+from lvs6d.model.proposals import proposal_losses, proposal_targets
 from lvs6d.model.vae import ShapeVAE, gaussian_kl
 
 
@@ -32,8 +34,9 @@ def sigmoid_focal_loss(logits: torch.Tensor, targets: torch.Tensor, alpha: float
 
 class SetCriterion(nn.Module):
     def __init__(self, *, matcher: HungarianMatcher, vae: ShapeVAE, weights: dict[str, float], focal_alpha: float,
-                 focal_gamma: float, aux_loss: bool) -> None:
+                 focal_gamma: float, aux_loss: bool, image_hw: tuple[int, int] = (0, 0)) -> None:
         super().__init__()
+        self.image_hw = tuple(image_hw)  # the model input (H, W): proposal targets need it
         self.matcher = matcher
         self.vae = vae  # frozen (UniPR freezes it); gradients flow through it to the latent only
         self.weights = dict(weights)
@@ -61,7 +64,8 @@ class SetCriterion(nn.Module):
         losses["loss_uvd"] = F.l1_loss(pred["uvd"][b_idx, q_idx], tgt("uvd"), reduction="sum") / num
         losses["loss_scale"] = F.l1_loss(pred["log_scale"][b_idx, q_idx], tgt("log_scale"), reduction="sum") / num
         mean, logvar = pred["latent_mean"][b_idx, q_idx], pred["latent_logvar"][b_idx, q_idx]   # (M, C)
-        losses["loss_kl"] = gaussian_kl(mean, logvar, tgt("latent_mean"), tgt("latent_logvar")).sum() / num
+        # Per latent dimension, as in the VAE's own KL term.
+        losses["loss_kl"] = gaussian_kl(mean, logvar, tgt("latent_mean"), tgt("latent_logvar")).sum() / num / mean.shape[-1]
         z = ShapeVAE.sample(mean, logvar, generator)
         logits = self.vae.decode(z, tgt("occ_points"))                                          # (M, Qo)
         losses["loss_occ"] = F.binary_cross_entropy_with_logits(logits, tgt("occ_labels"), reduction="none").mean(1).sum() / num
@@ -80,6 +84,11 @@ class SetCriterion(nn.Module):
         if self.aux_loss:
             for i, pred in enumerate(layers[:-1]):
                 out.update({f"{k}_{i}": v for k, v in self.layer_losses(pred, targets, num, generator).items()})
+        if "dense" in layers[-1]:
+            dense = layers[-1]["dense"]
+            nv, nu = dense["heat_logits"].shape[-2:]
+            K = torch.stack([t["K"] for t in targets])
+            out.update(proposal_losses(dense, proposal_targets(targets, K, self.image_hw, nv, nu), num))
         out["loss"] = sum(self.weights[k.split("_")[1]] * v for k, v in out.items())
         return out
 
@@ -89,6 +98,7 @@ def build_criterion(cfg, vae: ShapeVAE) -> SetCriterion:
     from lvs6d.model.matcher import build_matcher
 
     L = cfg.loss
-    weights = {"focal": L.w_class, "uvd": L.w_uvd, "scale": L.w_scale, "kl": L.w_kl, "occ": L.w_occ, "rot": L.w_rot}
+    weights = {"focal": L.w_class, "uvd": L.w_uvd, "scale": L.w_scale, "kl": L.w_kl, "occ": L.w_occ, "rot": L.w_rot,
+               "heat": L.w_heat, "offset": L.w_offset, "disp": L.w_disp}
     return SetCriterion(matcher=build_matcher(L), vae=vae, weights=weights, focal_alpha=L.focal_alpha,
-                        focal_gamma=L.focal_gamma, aux_loss=L.aux_loss)
+                        focal_gamma=L.focal_gamma, aux_loss=L.aux_loss, image_hw=cfg.detector.input_hw)

@@ -72,7 +72,7 @@ def build_targets(batch: dict, *, vae, bank: ShapeQueryBank | None, image_hw: tu
     """One dict per image: ``uvd`` (N, 3), ``log_scale`` (N,), ``center_m`` (N, 3) and ``scale_m``
     (N,) (the shape-frame targets, metres, left camera), ``latent_mean`` / ``latent_logvar``
     (N, C_kl), ``occ_points`` (N, n_occ, 3) shape frame, ``occ_labels`` (N, n_occ) float,
-    ``R_cam_from_obj`` (N, 3, 3), ``category_id`` (N,). Needs ``shape_points`` in the batch;
+    ``R_cam_from_obj`` (N, 3, 3), ``category_id`` (N,), ``K`` (3, 3) of the image. Needs ``shape_points`` in the batch;
     ``bank`` None gives no occupancy queries (zero-size tensors)."""
     device = batch["K"].device
     out = []
@@ -101,7 +101,7 @@ def build_targets(batch: dict, *, vae, bank: ShapeQueryBank | None, image_hw: tu
              "scale_m": torch.as_tensor(s_t, dtype=torch.float32, device=device),
              "occ_points": torch.as_tensor(occ_p, device=device), "occ_labels": torch.as_tensor(occ_l, device=device),
              "R_cam_from_obj": obj["R_cam_from_obj"].to(device).float(), "category_id": obj["category_id"].to(device),
-             "obj_id": obj["obj_id"].to(device)}
+             "obj_id": obj["obj_id"].to(device), "K": batch["K"][b].float()}
         t["uvd"] = camera_to_uvd(t["center_m"][None], batch["K"][b:b + 1].float(), batch["baseline_m"][b:b + 1].float(),
                                  image_hw, z_min_m, z_max_m)[0]
         t["log_scale"] = torch.log(t["scale_m"] / SCALE_REF_M)

@@ -20,6 +20,7 @@ from torch import nn
 from lvs6d.model.backbone import build_backbone, build_neck
 from lvs6d.model.decoder import build_decoder
 from lvs6d.model.heads import build_heads, rotation_from_6d
+from lvs6d.model.proposals import build_proposals
 from lvs6d.model.triplane import build_triplane_encoder
 from lvs6d.model.uvd import SCALE_REF_M, uvd_to_camera
 from lvs6d.model.vae import ShapeVAE, build_shape_vae
@@ -47,8 +48,9 @@ class UniPR(nn.Module):
 
     def __init__(self, *, backbone: nn.Module, neck: nn.Module, triplane: nn.Module, decoder: nn.Module,
                  heads: nn.Module, vae: ShapeVAE, input_hw: tuple[int, int], z_min_m: float, z_max_m: float,
-                 monocular: bool) -> None:
+                 monocular: bool, proposals: nn.Module | None = None) -> None:
         super().__init__()
+        self.proposals = proposals
         self.backbone, self.neck, self.triplane, self.decoder, self.heads = backbone, neck, triplane, decoder, heads
         self.vae = vae
         self.input_hw = tuple(input_hw)
@@ -76,7 +78,8 @@ class UniPR(nn.Module):
 
         Returns one dict per decoder layer (the last is the prediction): ``logits`` (B, Q),
         ``uvd`` (B, Q, 3) normalised, ``ref`` (B, Q, 3) the layer's reference points,
-        ``log_scale`` (B, Q), ``latent_mean`` / ``latent_logvar`` (B, Q, C_kl), ``rot6d`` (B, Q, 6).
+        ``log_scale`` (B, Q), ``latent_mean`` / ``latent_logvar`` (B, Q, C_kl), ``rot6d`` (B, Q, 6);
+        with proposals, the last dict also has ``dense`` (:meth:`UVProposals.forward`'s outputs).
         """
         B, _, H, W = image_left.shape
         if (H, W) != self.input_hw:
@@ -89,8 +92,15 @@ class UniPR(nn.Module):
             feat_l, feat_r = feats[:B], feats[B:]
         tokens, pos = self.triplane(feat_l, feat_r, K, baseline_m, (H, W))             # (B, N, C)
         planes = self.triplane.planes(tokens)
-        layers = self.decoder(tokens, pos, planes, self.heads.delta_uvd)
-        return [{**self.heads(l["hidden"]), "uvd": l["uvd"], "ref": l["ref"]} for l in layers]
+        dense = init = None
+        if self.proposals is not None:
+            dense = self.proposals(planes[0])
+            init = self.proposals.select(dense, planes[0])
+        layers = self.decoder(tokens, pos, planes, self.heads.delta_uvd, init)
+        out = [{**self.heads(l["hidden"]), "uvd": l["uvd"], "ref": l["ref"]} for l in layers]
+        if dense is not None:
+            out[-1]["dense"] = dense
+        return out
 
     @torch.no_grad()
     def postprocess(self, pred: dict, K: torch.Tensor, baseline_m: torch.Tensor) -> Detections:
@@ -109,4 +119,5 @@ def build_unipr(cfg, vae: ShapeVAE | None = None) -> UniPR:
     backbone = build_backbone(d)
     return UniPR(backbone=backbone, neck=build_neck(d, backbone.out_dim), triplane=build_triplane_encoder(d),
                  decoder=build_decoder(d), heads=build_heads(cfg), vae=vae if vae is not None else build_shape_vae(cfg.vae),
-                 input_hw=d.input_hw, z_min_m=d.z_min_m, z_max_m=d.z_max_m, monocular=d.monocular)
+                 input_hw=d.input_hw, z_min_m=d.z_min_m, z_max_m=d.z_max_m, monocular=d.monocular,
+                 proposals=build_proposals(d))

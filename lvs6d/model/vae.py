@@ -6,7 +6,11 @@ one learned object token attends to that set; two heads give the mean and log-va
 ``latent_dim`` Gaussian. Decoder: the latent is expanded into ``n_latent_tokens`` point latents,
 refined by self-attention, and embedded query points cross-attend to them; an MLP gives
 occupancy logits. Loss: BCE on uniform queries + ``near_weight`` x BCE on near-surface ones +
-``kl_weight`` x KL to N(0, I).
+``kl_weight`` x KL to N(0, I), the KL taken per latent dimension (the mean over the ``latent_dim``
+dimensions, the convention of 3DShape2VecSet's KL term; summed over them, 1e-3 x KL outweighed
+what the latent bought the reconstruction early on and the posterior collapsed to the prior).
+The log-variance head starts at ``logvar_init`` (a narrow posterior), so the sampled latent
+carries the encoder's signal from the first step instead of unit noise.
 """
 
 from __future__ import annotations
@@ -67,7 +71,7 @@ class ShapeVAE(nn.Module):
 
     def __init__(self, *, width: int, heads: int, n_fourier: int, n_subsample: int, subsample: str,
                  latent_dim: int, n_latent_tokens: int, decoder_depth: int, kl_weight: float,
-                 near_weight: float) -> None:
+                 near_weight: float, logvar_init: float = -4.0) -> None:
         super().__init__()
         if subsample not in ("fps", "random"):
             raise ValueError(f"subsample must be 'fps' or 'random', got {subsample!r}")
@@ -83,6 +87,8 @@ class ShapeVAE(nn.Module):
         self.norm_latent = nn.LayerNorm(width)
         self.to_mean = nn.Linear(width, latent_dim)
         self.to_logvar = nn.Linear(width, latent_dim)
+        nn.init.zeros_(self.to_logvar.weight)
+        nn.init.constant_(self.to_logvar.bias, logvar_init)
         self.n_latent_tokens = n_latent_tokens
         self.expand = nn.Linear(latent_dim, n_latent_tokens * width)
         self.token_pos = nn.Parameter(torch.randn(1, n_latent_tokens, width) * 0.02)
@@ -150,7 +156,7 @@ class ShapeVAE(nn.Module):
         bce = F.binary_cross_entropy_with_logits(out["logits"], occupancy.float(), reduction="none")  # (B, Q)
         bce_u = bce[:, :n_uniform].mean()
         bce_n = bce[:, n_uniform:].mean() if bce.shape[1] > n_uniform else bce.new_zeros(())
-        kl = gaussian_kl(out["mean"], out["logvar"]).mean()
+        kl = gaussian_kl(out["mean"], out["logvar"]).mean() / self.latent_dim   # per dimension
         total = bce_u + self.near_weight * bce_n + self.kl_weight * kl
         return VAELosses(total=total, bce_uniform=bce_u, bce_near=bce_n, kl=kl)
 
@@ -159,4 +165,5 @@ def build_shape_vae(cfg) -> ShapeVAE:
     """Factory from a :class:`~lvs6d.model.config.ShapeVAEConfig`."""
     return ShapeVAE(width=cfg.width, heads=cfg.heads, n_fourier=cfg.n_fourier, n_subsample=cfg.n_subsample,
                     subsample=cfg.subsample, latent_dim=cfg.latent_dim, n_latent_tokens=cfg.n_latent_tokens,
-                    decoder_depth=cfg.decoder_depth, kl_weight=cfg.kl_weight, near_weight=cfg.near_weight)
+                    decoder_depth=cfg.decoder_depth, kl_weight=cfg.kl_weight, near_weight=cfg.near_weight,
+                    logvar_init=cfg.logvar_init)

@@ -25,7 +25,8 @@ def test_unipr_round_trip(tmp_path, test_cfg):
     assert cfg == test_cfg and state["step"] == 7 and state["extra"]["category_names"] == {1: "mug"}
     with torch.no_grad():
         a, c = model(x, x, K, b)[-1], back(x, x, K, b)[-1]
-    assert all(torch.equal(a[k], c[k]) for k in a)
+    dense_a, dense_c = a.pop("dense", {}), c.pop("dense", {})
+    assert all(torch.equal(a[k], c[k]) for k in a) and all(torch.equal(dense_a[k], dense_c[k]) for k in dense_a)
     vae, _, _ = load_vae(path)  # the VAE out of a detector checkpoint
     assert all(torch.equal(p, q) for p, q in zip(vae.parameters(), model.vae.parameters()))
     with pytest.raises(ValueError, match="a unipr checkpoint, expected a vae"):

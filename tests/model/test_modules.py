@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 import torch
 
@@ -27,6 +26,7 @@ def test_presets_are_the_papers_and_round_trip():
     assert (p.n_queries, p.decoder_layers, p.encoder_layers, p.dim) == (150, 3, 3, 256)
     assert (p.tpv_u, p.tpv_v, p.tpv_d, p.input_hw) == (48, 32, 64, (560, 896))
     assert PRESETS["paper"].vae.latent_dim == 64 and PRESETS["paper"].vae.width == 256
+    assert p.query_init == "learned" and PRESETS["tiny"].detector.query_init == "proposals"
     for cfg in PRESETS.values():
         assert config_from_dict(config_to_dict(cfg)) == cfg
         assert all(s % 14 == 0 for s in cfg.detector.input_hw)
@@ -104,11 +104,12 @@ def test_rotation_6d_is_a_rotation():
     assert torch.allclose(torch.linalg.det(R), torch.ones(10), atol=1e-5)
 
 
-@pytest.mark.parametrize("monocular", [False, True])
-def test_unipr_forward_shapes_and_monocular(test_cfg, monocular):
+@pytest.mark.parametrize("monocular,query_init", [(False, "learned"), (False, "proposals"), (True, "proposals")])
+def test_unipr_forward_shapes_and_monocular(test_cfg, monocular, query_init):
     from dataclasses import replace
 
-    cfg = replace(test_cfg, detector=replace(test_cfg.detector, monocular=monocular, rotation_head=True))
+    cfg = replace(test_cfg, detector=replace(test_cfg.detector, monocular=monocular, rotation_head=True,
+                                             query_init=query_init))
     model = build_unipr(cfg).eval()
     H, W = cfg.detector.input_hw
     B, Q = 2, cfg.detector.n_queries
@@ -120,6 +121,15 @@ def test_unipr_forward_shapes_and_monocular(test_cfg, monocular):
     last = layers[-1]
     assert last["logits"].shape == (B, Q) and last["uvd"].shape == (B, Q, 3) and last["log_scale"].shape == (B, Q)
     assert last["latent_mean"].shape == (B, Q, cfg.vae.latent_dim) and last["rot6d"].shape == (B, Q, 6)
+    d = cfg.detector
+    if query_init == "proposals":
+        assert last["dense"]["heat_logits"].shape == (B, d.tpv_v, d.tpv_u)
+        assert last["dense"]["offset"].shape == (B, 2, d.tpv_v, d.tpv_u)
+        # the first layer starts from the proposals' cells, not from the learned reference points
+        assert not torch.allclose(layers[0]["ref"][0], model.decoder.ref_logit.sigmoid())
+    else:
+        assert "dense" not in last
+        assert torch.allclose(layers[0]["ref"][0], model.decoder.ref_logit.sigmoid())
     det = model.postprocess(last, K, base)
     assert det.center_m.shape == (B, Q, 3) and det.R_cam_from_obj.shape == (B, Q, 3, 3)
     assert ((det.scores >= 0) & (det.scores <= 1)).all() and (det.scale_m > 0).all()

@@ -27,7 +27,7 @@ def test_vae_overfits_one_shape(tiny_dataset, test_cfg):
     ds = build_shape_dataset(tiny_dataset, seed=0, n_query=2048)  # pose-aware: a rotated item
     item = ds[3]
     vae = build_shape_vae(replace(test_cfg.vae, n_subsample=128))
-    opt = torch.optim.AdamW(vae.parameters(), lr=3e-3)
+    opt = torch.optim.AdamW(vae.parameters(), lr=1e-3)
     s, q, occ = item["surface_points"][None], item["query_points"][None], item["occupancy"][None]
     gen = torch.Generator().manual_seed(0)
     for _ in range(450):
