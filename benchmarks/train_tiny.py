@@ -5,8 +5,8 @@ for testing, pyrender, shape samples), then times ``lvs6d train-vae`` and ``lvs6
 the ``tiny`` preset (the issue's budget: under 30 minutes of training on a 2-core CPU), and
 measures what came out:
 
-- the VAE: IoU of the occupancy at 4,096 uniform queries per shape in fresh random poses, over
-  all training shapes, and separately for solid shapes (more than 10 % of the ball occupied)
+- the VAE (trained on the seen instances' shapes): IoU of the occupancy at 4,096 uniform queries
+  per shape in fresh random poses, over the seen (train) and the unseen (test) instances, and for solid shapes (more than 10 % of the ball occupied)
   and thin ones (cups, bowls, plates: less);
 - the detector, on the train and test frames: each ground-truth object (>= 200 visible pixels)
   matched one-to-one to a query (Hungarian on the distance between centres): median centre
@@ -23,6 +23,7 @@ rendered dataset (with ``train`` and ``test`` splits and ``shapes/``).
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import platform
@@ -42,14 +43,15 @@ def _run(cmd: list[str]) -> float:
     return time.time() - t0
 
 
-def vae_iou(ckpt: Path, dataset: Path) -> dict:
+def vae_iou(ckpt: Path, dataset: Path, objects: str) -> dict:
     from lvs6d.model.checkpoint import load_vae
-    from lvs6d.shapes.dataset import build_shape_dataset
+    from lvs6d.model.engine import shape_paths
+    from lvs6d.shapes.dataset import ShapeSampleDataset
 
     vae, cfg, _ = load_vae(ckpt)
     v = cfg.vae
-    ds = build_shape_dataset(dataset, seed=123, n_surface=v.n_surface, n_query=8192, pose_aware=v.pose_aware,
-                             normalisation=v.normalisation, samples_per_model=2)
+    ds = ShapeSampleDataset(shape_paths(dataset, objects), seed=123, n_surface=v.n_surface, n_query=8192,
+                            pose_aware=v.pose_aware, normalisation=v.normalisation, samples_per_model=2)
     ious, occ = [], []
     with torch.no_grad():
         for i in range(len(ds)):
@@ -60,9 +62,10 @@ def vae_iou(ckpt: Path, dataset: Path) -> dict:
             occ.append(float(o.float().mean()))
     ious, occ = np.asarray(ious), np.asarray(occ)
     solid = occ > 0.1
-    return {"vae_iou": float(ious.mean()), "vae_iou_solid": float(ious[solid].mean()) if solid.any() else None,
-            "vae_iou_thin": float(ious[~solid].mean()) if (~solid).any() else None,
-            "vae_shapes": int(len(ious) // 2), "vae_solid_fraction": float(solid.mean())}
+    o = f"vae_{objects}"
+    return {f"{o}_iou": float(ious.mean()), f"{o}_iou_solid": float(ious[solid].mean()) if solid.any() else None,
+            f"{o}_iou_thin": float(ious[~solid].mean()) if (~solid).any() else None,
+            f"{o}_shapes": int(len(ious) // 2), f"{o}_solid_fraction": float(solid.mean())}
 
 
 def detector_errors(ckpt: Path, dataset: Path, split: str, max_frames: int = 64) -> dict:
@@ -121,6 +124,8 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--vae-steps", type=int, default=None, help="default: the preset's")
     p.add_argument("--steps", type=int, default=None, help="detector steps (default: the preset's)")
+    p.add_argument("--measure-only", action="store_true",
+                   help="skip rendering and training: measure the checkpoints already in --work")
     p.add_argument("--out", default=str(Path(__file__).parent / "results" / "train_tiny.json"))
     a = p.parse_args()
     work = Path(a.work)
@@ -128,26 +133,39 @@ def main() -> None:
     lv = [sys.executable, "-m", "lvs6d"]
     row: dict = {}
     data = Path(a.dataset) if a.dataset else work / "data"
-    if not a.dataset:
+    if a.measure_only:
+        row = json.loads(Path(a.out).read_text())["row"] if Path(a.out).is_file() else {}
+    elif not a.dataset:
         common = ["--resolution", "480x300", "--frames-per-scene", "4", "--renderer", "pyrender", "--shapes",
                   "--out", str(data), "--quiet"]
         row["render_s"] = _run(lv + ["render", "--scenes", str(a.train_scenes), "--split", "train"] + common) + \
-            _run(lv + ["render", "--scenes", str(a.test_scenes), "--split", "test", "--seed", "1"] + common)
-    threads = ["--threads", str(a.threads), "--quiet"]
+            _run(lv + ["render", "--scenes", str(a.test_scenes), "--split", "test"] + common)
+    threads = ["--threads", str(a.threads)]
     vae_steps = ["--steps", str(a.vae_steps)] if a.vae_steps else []
     det_steps = ["--steps", str(a.steps)] if a.steps else []
-    row["train_vae_s"] = _run(lv + ["train-vae", str(data), "--out", str(work / "vae"), "--preset", "tiny"]
-                              + vae_steps + threads)
-    row["train_s"] = _run(lv + ["train", str(data), "--vae", str(work / "vae" / "checkpoint.pt"), "--out",
-                                str(work / "det"), "--preset", "tiny"] + det_steps + threads)
+    if not a.measure_only:
+        row["train_vae_s"] = _run(lv + ["train-vae", str(data), "--out", str(work / "vae"), "--preset", "tiny"]
+                                  + vae_steps + threads + ["--quiet"])
+        row["train_s"] = _run(lv + ["train", str(data), "--vae", str(work / "vae" / "checkpoint.pt"), "--out",
+                                    str(work / "det"), "--preset", "tiny"] + det_steps + threads + ["--quiet"])
+    else:  # the training loops' own clocks (their last log row), without process start-up
+        for key, run in (("train_vae_s", "vae"), ("train_s", "det")):
+            if key not in row:
+                with open(work / run / "log.csv") as f:
+                    row[key] = float(list(csv.DictReader(f))[-1]["seconds"])
     row["training_min"] = (row["train_vae_s"] + row["train_s"]) / 60
     torch.set_num_threads(a.threads)
-    row.update(vae_iou(work / "vae" / "checkpoint.pt", data))
+    for objects in ("train", "test"):
+        row.update(vae_iou(work / "vae" / "checkpoint.pt", data, objects))
     for split in ("train", "test"):
         row.update(detector_errors(work / "det" / "checkpoint.pt", data, split))
     pred = work / "pred_test"
-    _run(lv + ["predict", "--dataset", str(data), "--split", "test", "--checkpoint",
-               str(work / "det" / "checkpoint.pt"), "--out", str(pred)] + threads)
+    ckpt = str(work / "det" / "checkpoint.pt")
+    # AP wants the low-confidence detections too; the overlays (OUT/overlays_test) show score > 0.3.
+    _run(lv + ["predict", "--dataset", str(data), "--split", "test", "--checkpoint", ckpt, "--out", str(pred),
+               "--score-threshold", "0.05"] + threads)
+    _run(lv + ["predict", "--dataset", str(data), "--split", "test", "--checkpoint", ckpt, "--out",
+               str(work / "overlays_test"), "--score-threshold", "0.3", "--max-frames", "8"] + threads)
     _run(lv + ["eval", str(data), "--predictions", str(pred / "predictions.json"), "--split", "test",
                "--out", str(work / "eval_test")])
     overall = json.loads((work / "eval_test.json").read_text())["methods"][0]["overall"]

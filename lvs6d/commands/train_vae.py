@@ -59,6 +59,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Train the pose-aware shape VAE on DIR/shapes (lvs6d shapes DIR first); "
                                    "writes OUT/checkpoint.pt and OUT/log.csv.")
     p.add_argument("dir", help="dataset folder with shapes/")
+    p.add_argument("--objects", default="train", choices=("train", "test", "all"),
+                   help="whose shapes to train on: the seen (train) instances of objects.json (default), "
+                        "the unseen (test) ones, or every file in shapes/")
     add_model_args(p)
     p.set_defaults(func=run)
 
@@ -69,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = model_config(args, "train_vae")
     res = train_vae(args.dir, args.out, cfg, resume=args.resume, device=args.device,
-                    progress=None if args.quiet else print)
+                    progress=None if args.quiet else print, objects=args.objects)
     print(f"train-vae: {res.steps} steps in {res.seconds:.1f} s, loss {res.last_losses.get('loss', float('nan')):.4f} "
           f"-> {res.checkpoint}")
     return 0

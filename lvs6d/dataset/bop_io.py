@@ -20,7 +20,9 @@ class WriteError(OSError):
     """A dataset file could not be written (the message names the file and the reason)."""
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary sibling and a rename: readers see the old
+    file or the whole new one, never part of it. Raises :class:`WriteError` naming the file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.part{os.getpid()}")
@@ -55,7 +57,7 @@ def dumps_json(content, compact_lists: bool = True) -> str:
 
 
 def save_json(path: str | Path, content) -> None:
-    _atomic_write_bytes(Path(path), dumps_json(content).encode())
+    atomic_write_bytes(Path(path), dumps_json(content).encode())
 
 
 def load_json(path: str | Path, keys_to_int: bool = False):
@@ -76,7 +78,7 @@ def save_png(path: str | Path, image: np.ndarray, compression: int = 1) -> None:
     """Write (H, W, 3) uint8 RGB, (H, W) uint8 or (H, W) uint16 as PNG."""
     if image.dtype not in (np.uint8, np.uint16):
         raise ValueError(f"{path}: PNG needs uint8 or uint16, got {image.dtype}")
-    _atomic_write_bytes(Path(path), encode_png(image, compression))
+    atomic_write_bytes(Path(path), encode_png(image, compression))
 
 
 def load_png(path: str | Path) -> np.ndarray:
@@ -121,7 +123,7 @@ def save_ply_mm(path: str | Path, vertices_mm: np.ndarray, faces: np.ndarray,
     if vertex_colors is not None:
         m.visual = trimesh.visual.ColorVisuals(m, vertex_colors=np.asarray(vertex_colors, np.uint8))
     data = trimesh.exchange.ply.export_ply(m, encoding="binary", include_attributes=False)
-    _atomic_write_bytes(Path(path), data)
+    atomic_write_bytes(Path(path), data)
 
 
 def load_ply(path: str | Path):

@@ -1,7 +1,11 @@
 """Image backbone shared by both views: a small ViT with 14-pixel patches, or DINOv2.
 
 The from-scratch ViT learns its own position embedding at a base grid and interpolates it
-(bicubic) to other grids, so any image size that is a multiple of 14 works. DINOv2 ViT-S/B
+(bicubic) to other grids, so any image size that is a multiple of 14 works. Its 14-pixel tokens
+come from one linear patch projection (``stem="patch"``, the plain ViT) or from a small
+convolutional stem (``stem="conv"``: 3 x 3 stride-2 and 3 x 3 convolutions, then a 7 x 7
+stride-7 projection; the same tokens, with the locality prior that Xiao et al. 2021, "Early
+convolutions help transformers see better", found to make ViTs train faster and more stably). DINOv2 ViT-S/B
 is built from a *local* checkpoint only (no download at run time): through ``torch.hub`` with a
 local clone of facebookresearch/dinov2 when ``hub_dir`` is given, else through ``timm``.
 """
@@ -20,13 +24,33 @@ MEAN = (0.485, 0.456, 0.406)
 STD = (0.229, 0.224, 0.225)
 
 
+class ChannelNorm(nn.Module):
+    """LayerNorm over the channels of each pixel: (B, C, H, W) -> (B, C, H, W)."""
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.norm = nn.LayerNorm(channels)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.norm(x.permute(0, 2, 3, 1)).permute(0, 3, 1, 2)
+
+
 class ViTBackbone(nn.Module):
     """Plain ViT, patch 14: images (B, 3, H, W) in [0, 1] -> features (B, dim, H/14, W/14)."""
 
-    def __init__(self, *, dim: int, depth: int, heads: int, base_grid_hw: tuple[int, int]) -> None:
+    def __init__(self, *, dim: int, depth: int, heads: int, base_grid_hw: tuple[int, int], stem: str = "patch") -> None:
         super().__init__()
         self.out_dim = dim
-        self.patch = nn.Conv2d(3, dim, kernel_size=PATCH, stride=PATCH)
+        if stem == "patch":
+            self.patch = nn.Conv2d(3, dim, kernel_size=PATCH, stride=PATCH)
+        elif stem == "conv":
+            c1, c2 = max(dim // 4, 8), max(dim // 2, 8)
+            self.patch = nn.Sequential(
+                nn.Conv2d(3, c1, 3, stride=2, padding=1), ChannelNorm(c1), nn.GELU(),            # /2
+                nn.Conv2d(c1, c2, 3, padding=1), ChannelNorm(c2), nn.GELU(),
+                nn.Conv2d(c2, dim, kernel_size=PATCH // 2, stride=PATCH // 2))                 # /14
+        else:
+            raise ValueError(f"detector.vit_stem must be 'patch' or 'conv', got {stem!r}")
         self.base_grid_hw = tuple(base_grid_hw)
         self.pos = nn.Parameter(torch.randn(1, dim, *base_grid_hw) * 0.02)
         self.blocks = nn.ModuleList(SelfAttentionBlock(dim=dim, heads=heads, ffn_dim=4 * dim) for _ in range(depth))
@@ -70,8 +94,11 @@ class DINOv2Backbone(nn.Module):
                                   "detector.backbone_hub_dir (a local dinov2 clone)") from e
             name = {"vits14": "vit_small_patch14_dinov2", "vitb14": "vit_base_patch14_dinov2"}[arch]
             self.net = timm.create_model(name, pretrained=False, num_classes=0, dynamic_img_size=True)
+        matched = set(state) & set(self.net.state_dict())
         missing, unexpected = self.net.load_state_dict(state, strict=False)
-        if len(missing) > 4:
+        # A few keys may differ between the hub and timm layouts (e.g. mask_token); a file with
+        # none of the model's keys, or lacking more than a few, is some other network.
+        if not matched or len(missing) > 4:
             raise ValueError(f"{checkpoint}: does not fit dinov2_{arch} ({len(missing)} missing keys, "
                              f"e.g. {missing[0]})")
         self.out_dim = int(self.net.embed_dim)
@@ -106,7 +133,7 @@ def build_backbone(cfg) -> nn.Module:
     if cfg.backbone == "vit":
         h, w = cfg.input_hw
         return ViTBackbone(dim=cfg.vit_dim, depth=cfg.vit_depth, heads=cfg.vit_heads,
-                           base_grid_hw=(h // PATCH, w // PATCH))
+                           base_grid_hw=(h // PATCH, w // PATCH), stem=cfg.vit_stem)
     if cfg.backbone == "dinov2":
         return DINOv2Backbone(arch=cfg.dinov2_arch, checkpoint=cfg.backbone_checkpoint, hub_dir=cfg.backbone_hub_dir)
     raise ValueError(f"detector.backbone must be 'vit' or 'dinov2', got {cfg.backbone!r}")

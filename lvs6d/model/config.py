@@ -67,6 +67,9 @@ class DetectorConfig:
     """Blocks of the from-scratch ViT."""
     vit_heads: int = 6
     """Heads of the from-scratch ViT."""
+    vit_stem: str = "patch"
+    """Tokens of the from-scratch ViT: "patch" (one 14 x 14 projection) or "conv" (a small
+    convolutional stem down to the same 14-pixel tokens)."""
     input_hw: tuple[int, int] = (560, 896)
     """(height_px, width_px) the images are resized to (multiples of 14)."""
     dim: int = 256

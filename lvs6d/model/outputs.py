@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.dataset.bop_io import _atomic_write_bytes, save_png
+from lvs6d.dataset.bop_io import atomic_write_bytes, save_png
 from lvs6d.eval.predictions import PredFrame, PredObject, Predictions, save_predictions
 from lvs6d.model.predict import PredictedObject, overlay
 
@@ -32,7 +32,7 @@ def frame_objects(out_dir: Path, objects: list[PredictedObject], scene_id: int, 
         mesh_path = None
         if len(o.faces):
             rel = f"meshes/{scene_id:06d}_{im_id:06d}_{k:03d}.obj"
-            _atomic_write_bytes(out_dir / rel, obj_text(o.vertices_m, o.faces))
+            atomic_write_bytes(out_dir / rel, obj_text(o.vertices_m, o.faces))
             mesh_path = rel
         recs.append(PredObject(score=min(max(o.score, 0.0), 1.0), category=o.category,
                                center_m=tuple(float(x) for x in o.center_m), scale_m=float(o.scale_m),

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from lvs6d.model.checkpoint import load_checkpoint, load_unipr, load_vae, save_checkpoint
-from lvs6d.model.engine import train_vae, warmup_cosine
+from lvs6d.model.engine import shape_paths, train_vae, warmup_cosine
 from lvs6d.model.unipr import build_unipr
 
 
@@ -58,3 +58,24 @@ def test_warmup_cosine():
     assert f[0] == pytest.approx(0.1) and f[9] == pytest.approx(1.0) and f[10] == pytest.approx(1.0)
     assert f[60] == pytest.approx(0.55) and f[110] == pytest.approx(0.1) and f[119] == pytest.approx(0.1)
     assert all(a >= b for a, b in zip(f[10:], f[11:]))
+
+
+def test_vae_trains_on_the_seen_instances_only(tmp_path, tiny_dataset):
+    import json
+    import shutil
+
+    files = sorted((tiny_dataset / "shapes").glob("obj_*.npz"))[:3]
+    (tmp_path / "shapes").mkdir()
+    for f in files:
+        shutil.copy(f, tmp_path / "shapes" / f.name)
+    ids = [int(f.stem.split("_")[1]) for f in files]
+    with pytest.raises(ValueError, match="objects.json: cannot read the objects' splits"):
+        shape_paths(tmp_path)
+    table = {str(i): {"split": "test" if i == ids[1] else "train"} for i in ids}
+    (tmp_path / "objects.json").write_text(json.dumps(table))
+    assert [p.name for p in shape_paths(tmp_path)] == [files[0].name, files[2].name]
+    assert [p.name for p in shape_paths(tmp_path, "test")] == [files[1].name]
+    assert len(shape_paths(tmp_path, "all")) == 3
+    (tmp_path / "objects.json").write_text(json.dumps({str(i): {"split": "train"} for i in ids}))
+    with pytest.raises(ValueError, match="no shape samples of test objects"):
+        shape_paths(tmp_path, "test")

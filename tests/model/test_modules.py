@@ -147,3 +147,24 @@ def test_frozen_vae_stays_in_eval(test_cfg):
     assert model.training and not model.vae.training
     assert not any(p.requires_grad for p in model.vae.parameters())
     assert len(model.detector_parameters()) == sum(1 for n, _ in model.named_parameters() if not n.startswith("vae."))
+
+
+@pytest.mark.parametrize("stem", ["patch", "conv"])
+def test_vit_stems_give_14_pixel_tokens_that_see_only_their_neighbourhood(stem):
+    from lvs6d.model.backbone import ViTBackbone
+
+    torch.manual_seed(0)
+    vit = ViTBackbone(dim=32, depth=0, heads=2, base_grid_hw=(4, 6), stem=stem).eval()
+    x = torch.rand(2, 3, 56, 84)
+    y = vit(x)
+    assert y.shape == (2, 32, 4, 6)
+    # with no transformer blocks, a token sees its own 14 x 14 patch (the conv stem: a few pixels
+    # of the neighbouring patches too), nothing farther
+    x2 = x.clone()
+    x2[:, :, 14:28, 14:28] = torch.rand(2, 3, 14, 14)
+    changed = (vit(x2) - y).abs().amax(dim=(0, 1)) > 1e-6
+    assert changed[1, 1] and not changed[3:].any() and not changed[:, 3:].any()
+    if stem == "patch":
+        assert int(changed.sum()) == 1
+    with pytest.raises(ValueError, match="vit_stem"):
+        ViTBackbone(dim=32, depth=0, heads=2, base_grid_hw=(4, 6), stem="nope")

@@ -29,8 +29,11 @@ def trained(tmp_path_factory, tiny_dataset):
     out = tmp_path_factory.mktemp("model")
     assert main(["train-vae", str(root), "--out", str(out / "vae"), "--quiet", "--batch-size", "2"]
                 + _sets("train_vae.steps", 3)) == 0
+    # Learned queries: after 3 steps the proposal heatmap is nearly flat, and its discrete top-k
+    # choice of cells can flip under the JPEG round trip below, which is not what that checks.
     assert main(["train", str(root), "--vae", str(out / "vae" / "checkpoint.pt"), "--out", str(out / "det"),
-                 "--quiet", "--max-frames", "2"] + _sets("train.steps", 3)) == 0
+                 "--quiet", "--max-frames", "2", "--set", "detector.query_init=learned"]
+                + _sets("train.steps", 3)) == 0
     return root, out
 
 
