@@ -27,7 +27,9 @@ PAPER = ModelConfig(
 )
 
 # Small enough to train on a 2-core CPU: 210 x 336 input (15 x 24 patches), a 4-block ViT of
-# width 96, a 24 x 16 x 24 triplane of width 64, 2 + 2 layers, 20 queries.
+# width 96 with a convolutional stem, a 24 x 16 x 24 triplane of width 64, 2 + 2 layers, 20
+# queries initialised from dense UV proposals; 2,500 VAE and 2,500 detector steps (about 7 and
+# 19 minutes on 2 cores: benchmarks/train_tiny.py).
 TINY = ModelConfig(
     name="tiny",
     vae=ShapeVAEConfig(width=64, heads=4, n_surface=2048, n_subsample=256, n_latent_tokens=32,
@@ -36,7 +38,10 @@ TINY = ModelConfig(
                             pillar_points=4, sample_points=2, encoder_layers=2, decoder_layers=2,
                             n_queries=20, ffn_dim=128, vit_dim=96, vit_depth=4, vit_heads=3,
                             query_init="proposals", vit_stem="conv"),
-    loss=LossConfig(n_occ_queries=256),
+    # KL weight 0.01, not 0.1: the ground-truth posteriors of a trained VAE are narrow (std ~0.13),
+    # so the KL's gradient (error / variance) swamped the shared features' localisation; without
+    # the latent losses the centres were 11.5 cm off after 800 steps, with them at 0.1, 14.9 cm.
+    loss=LossConfig(n_occ_queries=256, w_kl=0.01),
     train_vae=TrainConfig(steps=2500, batch_size=8, lr=1e-3, warmup_steps=100, checkpoint_every=500,
                           log_every=50),
     train=TrainConfig(steps=2500, batch_size=2, lr=5e-4, warmup_steps=100, checkpoint_every=500,

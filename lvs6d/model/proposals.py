@@ -10,9 +10,9 @@ local maxima (3 x 3 peaks first, then the other cells by score) become the first
 layer's reference points ``(u, v, d)`` (detached, as in Deformable DETR's two-stage variant),
 and the query content is a learned per-rank embedding plus a projection of the cell's feature.
 
-Why: with learned reference points, the queries of the ``tiny`` preset still localised objects
-11 px off (in a 336-pixel-wide input) after 30 minutes of CPU training; a dense head learns
-where the objects are within minutes and the decoder then only refines.
+Why: learned reference points learn slowly (DETR's known weakness); with them, the ``tiny``
+preset still placed objects 11 px off in its 336-pixel-wide input after 28 minutes of CPU
+training. Proposals start every query at a likely object instead of a fixed image point.
 """
 
 from __future__ import annotations
