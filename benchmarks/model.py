@@ -52,6 +52,8 @@ def _timed(f, repeats, device):
 
 def _targets(cfg, B, n_obj, g, device):
     C = cfg.vae.latent_dim
+    H, W = cfg.detector.input_hw
+    K_in = torch.tensor(K_FULL, dtype=torch.float32) * torch.tensor([[W / 1920], [H / 1200], [1.0]])
     n = cfg.loss.n_occ_queries
     return [{"uvd": torch.rand(n_obj, 3, generator=g).to(device) * 0.8 + 0.1,
              "log_scale": torch.randn(n_obj, generator=g).to(device) * 0.3,
@@ -59,7 +61,12 @@ def _targets(cfg, B, n_obj, g, device):
              "latent_logvar": torch.zeros(n_obj, C, device=device),
              "occ_points": (torch.rand(n_obj, n, 3, generator=g) * 2 - 1).to(device),
              "occ_labels": (torch.rand(n_obj, n, generator=g) > 0.7).float().to(device),
-             "R_cam_from_obj": torch.eye(3, device=device).expand(n_obj, 3, 3)} for _ in range(B)]
+             "R_cam_from_obj": torch.eye(3, device=device).expand(n_obj, 3, 3),
+             # what the proposal targets read: centres in front of the camera, radii, the input's K
+             "center_m": torch.cat([torch.rand(n_obj, 2, generator=g) * 0.4 - 0.2,
+                                    torch.rand(n_obj, 1, generator=g) * 0.7 + 0.5], 1).to(device),
+             "scale_m": (torch.rand(n_obj, generator=g) * 0.1 + 0.05).to(device),
+             "K": K_in.to(device)} for _ in range(B)]
 
 
 def bench(name, device, repeats, n_objects, train_batch, train_steps):
