@@ -47,6 +47,9 @@ TINY = ModelConfig(
     train=TrainConfig(steps=2500, batch_size=2, lr=5e-4, warmup_steps=100, checkpoint_every=500,
                       log_every=20),
     mesh_resolution=40,
+    # After 25 minutes the matched queries score 0.35-0.45 (focal loss, short training): at the
+    # default 0.5, `lvs6d predict` would show nothing.
+    score_threshold=0.3,
 )
 
 PRESETS: dict[str, ModelConfig] = {"paper": PAPER, "tiny": TINY}
