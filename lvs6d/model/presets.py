@@ -38,10 +38,11 @@ TINY = ModelConfig(
                             pillar_points=4, sample_points=2, encoder_layers=2, decoder_layers=2,
                             n_queries=20, ffn_dim=128, vit_dim=96, vit_depth=4, vit_heads=3,
                             query_init="proposals", vit_stem="conv"),
-    # KL weight 0.01, not 0.1: the ground-truth posteriors of a trained VAE are narrow (std ~0.13),
-    # so the KL's gradient (error / variance) swamped the shared features' localisation; without
-    # the latent losses the centres were 11.5 cm off after 800 steps, with them at 0.1, 14.9 cm.
-    loss=LossConfig(n_occ_queries=256, w_kl=0.01),
+    # Latent losses down (KL 0.1 -> 0.01, occupancy 1 -> 0.3): the ground-truth posteriors of a
+    # trained VAE are narrow (std ~0.13), so the KL's gradient (error / variance) swamped the
+    # shared features' localisation. Centres after the 25-minute run (benchmarks/train_tiny.py):
+    # 14.5 cm at (0.1, 1), 10.7 cm at (0.01, 1), 9.1 cm at (0.01, 0.3).
+    loss=LossConfig(n_occ_queries=256, w_kl=0.01, w_occ=0.3),
     train_vae=TrainConfig(steps=2500, batch_size=8, lr=1e-3, warmup_steps=100, checkpoint_every=500,
                           log_every=50),
     train=TrainConfig(steps=2500, batch_size=2, lr=5e-4, warmup_steps=100, checkpoint_every=500,
