@@ -65,7 +65,7 @@ class SetCriterion(nn.Module):
         losses["loss_scale"] = F.l1_loss(pred["log_scale"][b_idx, q_idx], tgt("log_scale"), reduction="sum") / num
         mean, logvar = pred["latent_mean"][b_idx, q_idx], pred["latent_logvar"][b_idx, q_idx]   # (M, C)
         # Per latent dimension, as in the VAE's own KL term.
-        losses["loss_kl"] = gaussian_kl(mean, logvar, tgt("latent_mean"), tgt("latent_logvar")).sum() / num / mean.shape[-1]
+        losses["loss_kl"] = gaussian_kl(mean, logvar, tgt("latent_mean"), tgt("latent_logvar"), reduce="mean").sum() / num
         z = ShapeVAE.sample(mean, logvar, generator)
         logits = self.vae.decode(z, tgt("occ_points"))                                          # (M, Qo)
         losses["loss_occ"] = F.binary_cross_entropy_with_logits(logits, tgt("occ_labels"), reduction="none").mean(1).sum() / num

@@ -46,14 +46,19 @@ def farthest_point_indices(points: torch.Tensor, n: int, generator: torch.Genera
 
 
 def gaussian_kl(mean: torch.Tensor, logvar: torch.Tensor, mean_ref: torch.Tensor | None = None,
-                logvar_ref: torch.Tensor | None = None) -> torch.Tensor:
-    """KL(N(mean, e^logvar) || N(mean_ref, e^logvar_ref)) per row, summed over the last axis.
+                logvar_ref: torch.Tensor | None = None, reduce: str = "sum") -> torch.Tensor:
+    """KL(N(mean, e^logvar) || N(mean_ref, e^logvar_ref)) per row, over the last axis.
 
-    (..., C) -> (...). Without a reference, the standard normal.
+    (..., C) -> (...). Without a reference, the standard normal. ``reduce``: "sum" (the KL of
+    the diagonal Gaussians) or "mean" (per dimension, what the losses here use).
     """
+    if reduce not in ("sum", "mean"):
+        raise ValueError(f"reduce must be 'sum' or 'mean', got {reduce!r}")
     if mean_ref is None:
-        return 0.5 * (mean ** 2 + logvar.exp() - 1.0 - logvar).sum(-1)
-    return 0.5 * (logvar_ref - logvar + (logvar.exp() + (mean - mean_ref) ** 2) / logvar_ref.exp() - 1.0).sum(-1)
+        kl = 0.5 * (mean ** 2 + logvar.exp() - 1.0 - logvar)
+    else:
+        kl = 0.5 * (logvar_ref - logvar + (logvar.exp() + (mean - mean_ref) ** 2) / logvar_ref.exp() - 1.0)
+    return kl.sum(-1) if reduce == "sum" else kl.mean(-1)
 
 
 @dataclass(frozen=True)
@@ -156,7 +161,7 @@ class ShapeVAE(nn.Module):
         bce = F.binary_cross_entropy_with_logits(out["logits"], occupancy.float(), reduction="none")  # (B, Q)
         bce_u = bce[:, :n_uniform].mean()
         bce_n = bce[:, n_uniform:].mean() if bce.shape[1] > n_uniform else bce.new_zeros(())
-        kl = gaussian_kl(out["mean"], out["logvar"]).mean() / self.latent_dim   # per dimension
+        kl = gaussian_kl(out["mean"], out["logvar"], reduce="mean").mean()
         total = bce_u + self.near_weight * bce_n + self.kl_weight * kl
         return VAELosses(total=total, bce_uniform=bce_u, bce_near=bce_n, kl=kl)
 

@@ -57,6 +57,7 @@ def test_farthest_points_spread_and_kl():
     m, lv = torch.randn(3, 8), torch.randn(3, 8) * 0.3
     assert torch.allclose(gaussian_kl(m, lv, m, lv), torch.zeros(3), atol=1e-6)
     assert torch.allclose(gaussian_kl(m, lv), gaussian_kl(m, lv, torch.zeros(3, 8), torch.zeros(3, 8)), atol=1e-5)
+    assert torch.allclose(gaussian_kl(m, lv, reduce="mean"), gaussian_kl(m, lv) / 8, atol=1e-6)
 
 
 def test_vae_shapes(test_cfg):
