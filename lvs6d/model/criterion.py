@@ -34,7 +34,7 @@ def sigmoid_focal_loss(logits: torch.Tensor, targets: torch.Tensor, alpha: float
 
 class SetCriterion(nn.Module):
     def __init__(self, *, matcher: HungarianMatcher, vae: ShapeVAE, weights: dict[str, float], focal_alpha: float,
-                 focal_gamma: float, aux_loss: bool, image_hw: tuple[int, int] = (0, 0)) -> None:
+                 focal_gamma: float, aux_loss: bool, image_hw: tuple[int, int]) -> None:
         super().__init__()
         self.image_hw = tuple(image_hw)  # the model input (H, W): proposal targets need it
         self.matcher = matcher
@@ -87,8 +87,7 @@ class SetCriterion(nn.Module):
         if "dense" in layers[-1]:
             dense = layers[-1]["dense"]
             nv, nu = dense["heat_logits"].shape[-2:]
-            K = torch.stack([t["K"] for t in targets])
-            out.update(proposal_losses(dense, proposal_targets(targets, K, self.image_hw, nv, nu), num))
+            out.update(proposal_losses(dense, proposal_targets(targets, self.image_hw, nv, nu), num))
         out["loss"] = sum(self.weights[k.split("_")[1]] * v for k, v in out.items())
         return out
 

@@ -71,8 +71,9 @@ class UVProposals(nn.Module):
         return self.query + self.content(feat), ref
 
 
-def proposal_targets(targets: list[dict], K: torch.Tensor, image_hw: tuple[int, int], nv: int, nu: int) -> dict:
-    """Dense targets on the (nv, nu) UV grid from :func:`lvs6d.model.targets.build_targets`.
+def proposal_targets(targets: list[dict], image_hw: tuple[int, int], nv: int, nu: int) -> dict:
+    """Dense targets on the (nv, nu) UV grid from :func:`lvs6d.model.targets.build_targets`
+    (``uvd``, ``center_m``, ``scale_m`` and ``K`` of each image, at the model input ``image_hw``).
 
     Returns ``heat`` (B, nv, nu) in [0, 1] (1 exactly at each centre's cell), ``mask`` (B, nv, nu)
     bool centre cells, ``offset`` (B, 2, nv, nu) sub-cell offsets and ``disp`` (B, nv, nu)
@@ -81,7 +82,7 @@ def proposal_targets(targets: list[dict], K: torch.Tensor, image_hw: tuple[int, 
     """
     B = len(targets)
     H, W = image_hw
-    device = K.device
+    device = targets[0]["uvd"].device
     heat = torch.zeros(B, nv, nu, device=device)
     mask = torch.zeros(B, nv, nu, dtype=torch.bool, device=device)
     offset = torch.zeros(B, 2, nv, nu, device=device)
@@ -91,7 +92,7 @@ def proposal_targets(targets: list[dict], K: torch.Tensor, image_hw: tuple[int, 
         for k in range(len(t["uvd"])):
             cu, cv = t["uvd"][k, 0] * nu - 0.5, t["uvd"][k, 1] * nv - 0.5        # cell coordinates
             z = t["center_m"][k, 2].clamp(min=1e-3)
-            r_cells = K[b, 0, 0] * t["scale_m"][k] / z * nu / W
+            r_cells = t["K"][0, 0] * t["scale_m"][k] / z * nu / W
             sigma = torch.clamp(r_cells / 3.0, min=0.5)
             g = torch.exp(-((xs - cu) ** 2 + (ys - cv) ** 2) / (2 * sigma ** 2))
             heat[b] = torch.maximum(heat[b], g)

@@ -15,12 +15,12 @@ def _targets():
     one = {"uvd": uvd, "center_m": torch.tensor([[0.0, 0.0, 0.8]] * 3), "scale_m": torch.tensor([0.05, 0.1, 0.02]),
            "K": K}
     empty = {"uvd": torch.zeros(0, 3), "center_m": torch.zeros(0, 3), "scale_m": torch.zeros(0), "K": K}
-    return [one, empty], torch.stack([K, K])
+    return [one, empty]
 
 
 def test_targets_mark_each_centre_cell():
-    targets, K = _targets()
-    t = proposal_targets(targets, K, (H, W), NV, NU)
+    targets = _targets()
+    t = proposal_targets(targets, (H, W), NV, NU)
     assert t["heat"].shape == (2, NV, NU) and t["offset"].shape == (2, 2, NV, NU)
     assert int(t["mask"][0].sum()) == 3 and not t["mask"][1].any() and float(t["heat"][1].max()) == 0.0
     assert torch.equal(t["heat"][0] >= 1.0, t["mask"][0])
@@ -36,8 +36,8 @@ def test_targets_mark_each_centre_cell():
 
 
 def test_perfect_dense_outputs_select_the_centres_first_and_score_low_loss():
-    targets, K = _targets()
-    t = proposal_targets(targets, K, (H, W), NV, NU)
+    targets = _targets()
+    t = proposal_targets(targets, (H, W), NV, NU)
     head = UVProposals(dim=16, n_queries=10, tpv_u=NU, tpv_v=NV)
     logit = torch.where(t["mask"], torch.tensor(8.0), torch.log(t["heat"].clamp(1e-4, 0.9)) - 4.0)
     perfect = {"heat_logits": logit, "offset": t["offset"], "disp": t["disp"]}
@@ -56,12 +56,12 @@ def test_perfect_dense_outputs_select_the_centres_first_and_score_low_loss():
 
 
 def test_gradients_reach_the_head_and_the_plane():
-    targets, K = _targets()
+    targets = _targets()
     head = UVProposals(dim=16, n_queries=10, tpv_u=NU, tpv_v=NV)
     plane = torch.randn(2, 16, NV, NU, requires_grad=True)
     dense = head(plane)
     q, _ = head.select(dense, plane)
-    loss = sum(proposal_losses(dense, proposal_targets(targets, K, (H, W), NV, NU), 3.0).values()) + q.square().mean()
+    loss = sum(proposal_losses(dense, proposal_targets(targets, (H, W), NV, NU), 3.0).values()) + q.square().mean()
     loss.backward()
     assert plane.grad is not None and float(plane.grad.abs().sum()) > 0
     assert all(p.grad is not None for p in head.parameters())
