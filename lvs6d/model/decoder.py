@@ -52,15 +52,15 @@ class UVDDecoder(nn.Module):
     def forward(self, tokens: torch.Tensor, token_pos: torch.Tensor, planes: list[torch.Tensor], refine,
                 init: tuple[torch.Tensor, torch.Tensor] | None = None) -> list[dict]:
         """tokens (B, N, C), token_pos (1, N, C), planes (UV, UD, VD); ``refine(h) -> delta (B, Q, 3)``,
-        the position head; ``init``: (queries (B, Q, C), reference points (B, Q, 3)) from the
-        proposals instead of the learned ones. Returns per layer ``{"hidden": (B, Q, C),
+        the position head; ``init``: (content (B, Q, C) added to the learned queries, reference
+        points (B, Q, 3) replacing the learned ones) from the proposals. Returns per layer ``{"hidden": (B, Q, C),
         "ref": (B, Q, 3) before, "uvd": (B, Q, 3) refined}``."""
         B = tokens.shape[0]
+        q = self.query.expand(B, -1, -1)
         if init is None:
-            q = self.query.expand(B, -1, -1)
             ref = self.ref_logit.sigmoid()[None].expand(B, -1, -1)                 # (B, Q, 3)
         else:
-            q, ref = init
+            q, ref = q + init[0], init[1]
         out = []
         for layer in self.layers:
             query_pos = self.pos_mlp(sine_encoding(ref, self.dim))                  # (B, Q, C)

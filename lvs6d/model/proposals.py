@@ -8,7 +8,7 @@ CenterNet style (a Gaussian around each centre's cell, the penalty-reduced focal
 CornerNet), offsets and disparities with an L1 at the centre cells. The ``n_queries`` best
 local maxima (3 x 3 peaks first, then the other cells by score) become the first decoder
 layer's reference points ``(u, v, d)`` (detached, as in Deformable DETR's two-stage variant),
-and the query content is a learned per-rank embedding plus a projection of the cell's feature.
+and a projection of each cell's feature is added to the decoder's learned query of that rank.
 
 Why: learned reference points learn slowly (DETR's known weakness); with them, the ``tiny``
 preset still placed objects 11 px off in its 336-pixel-wide input after 28 minutes of CPU
@@ -44,7 +44,6 @@ class UVProposals(nn.Module):
         nn.init.constant_(self.head[-1].bias, 0.0)
         with torch.no_grad():
             self.head[-1].bias[0] = -math.log((1 - 0.01) / 0.01)
-        self.query = nn.Parameter(torch.randn(1, n_queries, dim) * 0.02)
         self.content = nn.Sequential(nn.LayerNorm(dim), nn.Linear(dim, dim))
 
     def forward(self, uv_plane: torch.Tensor) -> dict:
@@ -54,7 +53,8 @@ class UVProposals(nn.Module):
         return {"heat_logits": out[:, 0], "offset": out[:, 1:3].tanh(), "disp": out[:, 3].sigmoid()}
 
     def select(self, dense: dict, uv_plane: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Queries from the dense outputs: (content (B, Q, C), reference uvd (B, Q, 3) detached)."""
+        """The best cells of the dense outputs: (their projected features (B, Q, C), to add to the
+        decoder's learned queries, and reference uvd (B, Q, 3) detached)."""
         B, C, nv, nu = uv_plane.shape
         with torch.no_grad():
             s = dense["heat_logits"].sigmoid()                                            # (B, nv, nu)
@@ -68,7 +68,7 @@ class UVProposals(nn.Module):
             v = (iy.float() + 0.5 + off[:, 1]) / nv
             ref = torch.stack([u, v, d], -1).clamp(0.0, 1.0)                              # (B, Q, 3)
         feat = uv_plane.flatten(2).transpose(1, 2).gather(1, idx[..., None].expand(B, -1, C))  # (B, Q, C)
-        return self.query + self.content(feat), ref
+        return self.content(feat), ref
 
 
 def proposal_targets(targets: list[dict], image_hw: tuple[int, int], nv: int, nu: int) -> dict:
