@@ -45,12 +45,11 @@ def _run(cmd: list[str]) -> float:
 
 def vae_iou(ckpt: Path, dataset: Path, objects: str) -> dict:
     from lvs6d.model.checkpoint import load_vae
-    from lvs6d.model.engine import shape_paths
-    from lvs6d.shapes.dataset import ShapeSampleDataset
+    from lvs6d.shapes.dataset import ShapeSampleDataset, shape_sample_paths
 
     vae, cfg, _ = load_vae(ckpt)
     v = cfg.vae
-    ds = ShapeSampleDataset(shape_paths(dataset, objects), seed=123, n_surface=v.n_surface, n_query=8192,
+    ds = ShapeSampleDataset(shape_sample_paths(dataset, objects), seed=123, n_surface=v.n_surface, n_query=8192,
                             pose_aware=v.pose_aware, normalisation=v.normalisation, samples_per_model=2)
     ious, occ = [], []
     with torch.no_grad():

@@ -10,7 +10,6 @@ scheduler, step). The detector's VAE comes from a VAE checkpoint and stays froze
 from __future__ import annotations
 
 import csv
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -133,40 +132,18 @@ def _loop(*, model, params, cfg: ModelConfig, tc: TrainConfig, kind: str, out_di
                        last_losses={k: float(v.detach()) for k, v in losses.items()}, seconds=time.time() - t0)
 
 
-def shape_paths(dataset_dir: str | Path, objects: str = "train") -> list[Path]:
-    """The ``shapes/obj_OBJID.npz`` files of a dataset's seen ("train") or unseen ("test")
-    instances, by the ``split`` of ``objects.json``, or every file ("all")."""
-    from lvs6d.shapes.dataset import build_shape_dataset
-
-    paths = list(build_shape_dataset(dataset_dir, seed=0).paths)
-    if objects == "all":
-        return paths
-    if objects not in ("train", "test"):
-        raise ValueError(f"objects must be train, test or all, got {objects!r}")
-    table = Path(dataset_dir) / "objects.json"
-    try:
-        split_of = {int(k): v.get("split") for k, v in json.loads(table.read_text()).items()}
-    except (OSError, ValueError, AttributeError) as e:
-        raise ValueError(f"{table}: cannot read the objects' splits ({e}); use objects='all'") from e
-    keep = [p for p in paths if split_of.get(int(p.stem.split("_")[1])) == objects]
-    if not keep:
-        raise ValueError(f"{Path(dataset_dir) / 'shapes'}: no shape samples of {objects} objects "
-                         f"({len(paths)} files in all)")
-    return keep
-
-
 def train_vae(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfig, *, resume: bool = False,
               device: str = "cpu", progress=print, paths: list | None = None, objects: str = "train") -> TrainResult:
     """Train the shape VAE on ``DATASET/shapes``: the shapes of the seen instances (``objects``
     "train", the default), the unseen ones ("test") or all; ``paths``: explicit npz files instead."""
     from lvs6d.model.vae import build_shape_vae
-    from lvs6d.shapes.dataset import ShapeSampleDataset
+    from lvs6d.shapes.dataset import ShapeSampleDataset, shape_sample_paths
 
     tc, v = cfg.train_vae, cfg.vae
     torch.manual_seed(tc.seed)
     kw = dict(seed=tc.seed, n_surface=v.n_surface, n_query=v.n_query, pose_aware=v.pose_aware,
               normalisation=v.normalisation, samples_per_model=max(1, tc.batch_size))
-    ds = ShapeSampleDataset(paths or shape_paths(dataset_dir, objects), **kw)
+    ds = ShapeSampleDataset(paths or shape_sample_paths(dataset_dir, objects), **kw)
     loader = torch.utils.data.DataLoader(ds, batch_size=tc.batch_size, shuffle=True, drop_last=len(ds) >= tc.batch_size,
                                          num_workers=tc.num_workers, generator=torch.Generator().manual_seed(tc.seed))
     model = build_shape_vae(v).to(device)

@@ -26,6 +26,8 @@ from typing import Sequence
 
 import numpy as np
 
+from lvs6d.dataset.bop_io import load_json
+from lvs6d.dataset.layout import DATASET_FILES
 from lvs6d.shapes.inout import ShapeSamples, load_shape_samples
 from lvs6d.shapes.normalise import cube_similarity
 from lvs6d.shapes.sampling import sample_rotation
@@ -176,6 +178,31 @@ class ShapeSampleDataset:
         return {k: torch.as_tensor(np.asarray(v)) for k, v in self.item_arrays(index).items()}
 
 
+def shape_sample_paths(dataset_dir: str | os.PathLike, objects: str = "all") -> list[Path]:
+    """The ``shapes/obj_OBJID.npz`` files of a dataset folder, sorted.
+
+    ``objects``: "all" (every file), or "train" / "test": only those of the seen / unseen
+    instances, by the ``split`` of each object in ``objects.json``.
+    """
+    shapes = Path(dataset_dir) / "shapes"
+    paths = sorted(p for p in shapes.glob("obj_*.npz") if _OBJ_RE.fullmatch(p.name))
+    if not paths:
+        raise FileNotFoundError(f"{shapes}: no obj_*.npz (run lvs6d shapes first)")
+    if objects == "all":
+        return paths
+    if objects not in ("train", "test"):
+        raise ValueError(f"objects must be train, test or all, got {objects!r}")
+    table = Path(dataset_dir) / DATASET_FILES["objects"]
+    try:
+        split_of = {k: v.get("split") for k, v in load_json(table, keys_to_int=True).items()}
+    except (OSError, ValueError, AttributeError) as e:
+        raise ValueError(f"{table}: cannot read the objects' splits ({e}); use objects='all'") from e
+    keep = [p for p in paths if split_of.get(int(_OBJ_RE.fullmatch(p.name).group(1))) == objects]
+    if not keep:
+        raise ValueError(f"{shapes}: no shape samples of {objects} objects ({len(paths)} files in all)")
+    return keep
+
+
 def build_shape_dataset(dataset_dir: str | os.PathLike, *, seed: int, **kwargs) -> ShapeSampleDataset:
     """Factory: a :class:`ShapeSampleDataset` over ``DATASET/shapes/obj_*.npz``.
 
@@ -188,8 +215,4 @@ def build_shape_dataset(dataset_dir: str | os.PathLike, *, seed: int, **kwargs) 
     **kwargs
         The other keyword arguments of :class:`ShapeSampleDataset`.
     """
-    paths = sorted(p for p in (Path(dataset_dir) / "shapes").glob("obj_*.npz")
-                   if _OBJ_RE.fullmatch(p.name))
-    if not paths:
-        raise FileNotFoundError(f"{Path(dataset_dir) / 'shapes'}: no obj_*.npz (run lvs6d shapes first)")
-    return ShapeSampleDataset(paths, seed=seed, **kwargs)
+    return ShapeSampleDataset(shape_sample_paths(dataset_dir), seed=seed, **kwargs)

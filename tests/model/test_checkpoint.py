@@ -8,8 +8,9 @@ import pytest
 import torch
 
 from lvs6d.model.checkpoint import load_checkpoint, load_unipr, load_vae, save_checkpoint
-from lvs6d.model.engine import shape_paths, train_vae, warmup_cosine
+from lvs6d.model.engine import train_vae, warmup_cosine
 from lvs6d.model.unipr import build_unipr
+from lvs6d.shapes.dataset import shape_sample_paths
 
 
 def test_unipr_round_trip(tmp_path, test_cfg):
@@ -70,12 +71,12 @@ def test_vae_trains_on_the_seen_instances_only(tmp_path, tiny_dataset):
         shutil.copy(f, tmp_path / "shapes" / f.name)
     ids = [int(f.stem.split("_")[1]) for f in files]
     with pytest.raises(ValueError, match="objects.json: cannot read the objects' splits"):
-        shape_paths(tmp_path)
+        shape_sample_paths(tmp_path, "train")
     table = {str(i): {"split": "test" if i == ids[1] else "train"} for i in ids}
     (tmp_path / "objects.json").write_text(json.dumps(table))
-    assert [p.name for p in shape_paths(tmp_path)] == [files[0].name, files[2].name]
-    assert [p.name for p in shape_paths(tmp_path, "test")] == [files[1].name]
-    assert len(shape_paths(tmp_path, "all")) == 3
+    assert [p.name for p in shape_sample_paths(tmp_path, "train")] == [files[0].name, files[2].name]
+    assert [p.name for p in shape_sample_paths(tmp_path, "test")] == [files[1].name]
+    assert len(shape_sample_paths(tmp_path, "all")) == 3
     (tmp_path / "objects.json").write_text(json.dumps({str(i): {"split": "train"} for i in ids}))
     with pytest.raises(ValueError, match="no shape samples of test objects"):
-        shape_paths(tmp_path, "test")
+        shape_sample_paths(tmp_path, "test")
