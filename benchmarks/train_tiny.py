@@ -27,6 +27,7 @@ import csv
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import time
@@ -123,6 +124,9 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--vae-steps", type=int, default=None, help="default: the preset's")
     p.add_argument("--steps", type=int, default=None, help="detector steps (default: the preset's)")
+    p.add_argument("--reuse-vae", default="",
+                   help="a VAE run folder (checkpoint.pt, log.csv) of this preset's VAE section to use instead of "
+                        "training one; its log's clock counts as train_vae_s")
     p.add_argument("--measure-only", action="store_true",
                    help="skip rendering and training: measure the checkpoints already in --work")
     p.add_argument("--out", default=str(Path(__file__).parent / "results" / "train_tiny.json"))
@@ -142,9 +146,17 @@ def main() -> None:
     threads = ["--threads", str(a.threads)]
     vae_steps = ["--steps", str(a.vae_steps)] if a.vae_steps else []
     det_steps = ["--steps", str(a.steps)] if a.steps else []
-    if not a.measure_only:
+    if a.reuse_vae and not a.measure_only:
+        (work / "vae").mkdir(exist_ok=True)
+        for name in ("checkpoint.pt", "log.csv"):
+            shutil.copy2(Path(a.reuse_vae) / name, work / "vae" / name)
+        with open(work / "vae" / "log.csv") as f:
+            row["train_vae_s"] = float(list(csv.DictReader(f))[-1]["seconds"])
+        row["vae_reused_from"] = str(a.reuse_vae)
+    elif not a.measure_only:
         row["train_vae_s"] = _run(lv + ["train-vae", str(data), "--out", str(work / "vae"), "--preset", "tiny"]
                                   + vae_steps + threads + ["--quiet"])
+    if not a.measure_only:
         row["train_s"] = _run(lv + ["train", str(data), "--vae", str(work / "vae" / "checkpoint.pt"), "--out",
                                     str(work / "det"), "--preset", "tiny"] + det_steps + threads + ["--quiet"])
     else:  # the training loops' own clocks (their last log row), without process start-up

@@ -95,6 +95,9 @@ class DetectorConfig:
     query_init: str = "learned"
     """"learned" reference points and queries (the paper), or "proposals": the best cells of a
     dense UV-plane heatmap head initialise them (two-stage; lvs6d.model.proposals)."""
+    dense_disparity: bool = False
+    """Auxiliary task: a head on the UV plane regresses the left depth map's disparity per cell
+    (trained with ``loss.w_depth``; needs rendered depth; lvs6d.model.dense_disparity)."""
     ffn_dim: int = 1024
     """Hidden width of the feed-forward blocks."""
     dropout: float = 0.0
@@ -139,6 +142,8 @@ class LossConfig:
     """Weight of the L1 on the proposals' sub-cell offsets (cells)."""
     w_disp: float = 5.0
     """Weight of the L1 on the proposals' normalised disparity."""
+    w_depth: float = 1.0
+    """Weight of the L1 on the UV plane's dense disparity (detector.dense_disparity only)."""
     n_occ_queries: int = 512
     """Occupancy query points per matched object."""
     aux_loss: bool = True

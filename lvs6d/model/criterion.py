@@ -8,7 +8,9 @@ decoder's occupancy at the predicted latent against the object's stored labels) 
 rotation head, ``loss_rot`` (L1 between rotation matrices). Sums are normalised by the number of
 ground-truth objects of the batch (at least 1). Layer i < last adds the same terms with suffix
 ``_i``. With proposals (``detector.query_init = "proposals"``), ``loss_heat``, ``loss_offset`` and
-``loss_disp`` train the dense UV head once per step (:mod:`lvs6d.model.proposals`).
+``loss_disp`` train the dense UV head once per step (:mod:`lvs6d.model.proposals`); with
+``detector.dense_disparity``, ``loss_depth`` trains the UV plane's dense disparity head
+(:mod:`lvs6d.model.dense_disparity`; the targets need ``depth_m``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from lvs6d.model.dense_disparity import dense_disparity_loss, dense_disparity_targets
 from lvs6d.model.heads import rotation_from_6d
 from lvs6d.model.matcher import HungarianMatcher
 from lvs6d.model.proposals import proposal_losses, proposal_targets
@@ -34,8 +37,10 @@ def sigmoid_focal_loss(logits: torch.Tensor, targets: torch.Tensor, alpha: float
 
 class SetCriterion(nn.Module):
     def __init__(self, *, matcher: HungarianMatcher, vae: ShapeVAE, weights: dict[str, float], focal_alpha: float,
-                 focal_gamma: float, aux_loss: bool, image_hw: tuple[int, int]) -> None:
+                 focal_gamma: float, aux_loss: bool, image_hw: tuple[int, int],
+                 z_range_m: tuple[float, float] = (0.25, 3.0)) -> None:
         super().__init__()
+        self.z_range_m = tuple(z_range_m)  # the disparity axis's depth range: dense disparity targets need it
         self.image_hw = tuple(image_hw)  # the model input (H, W): proposal targets need it
         self.matcher = matcher
         self.vae = vae  # frozen (UniPR freezes it); gradients flow through it to the latent only
@@ -74,6 +79,17 @@ class SetCriterion(nn.Module):
             losses["loss_rot"] = (R - tgt("R_cam_from_obj")).abs().sum((-1, -2)).sum() / num
         return losses
 
+    def depth_loss(self, pred: torch.Tensor, targets: list[dict]) -> torch.Tensor:
+        """The dense disparity L1 of ``pred`` (B, nv, nu) against the targets' ``depth_m``."""
+        if any("depth_m" not in t for t in targets):
+            raise ValueError("detector.dense_disparity needs the left depth maps in the batch "
+                             "(StereoSceneDataset(with_depth=True))")
+        depth = torch.stack([t["depth_m"] for t in targets])
+        K = torch.stack([t["K"] for t in targets])
+        base = torch.stack([t["baseline_m"] for t in targets])
+        disp, valid = dense_disparity_targets(depth, K, base, *pred.shape[-2:], *self.z_range_m)
+        return dense_disparity_loss(pred, disp, valid)
+
     def forward(self, layers: list[dict], targets: list[dict], generator: torch.Generator | None = None) -> dict:
         """layers: :meth:`UniPR.forward`'s list; targets: :func:`lvs6d.model.targets.build_targets`.
 
@@ -88,6 +104,8 @@ class SetCriterion(nn.Module):
             dense = layers[-1]["dense"]
             nv, nu = dense["heat_logits"].shape[-2:]
             out.update(proposal_losses(dense, proposal_targets(targets, self.image_hw, nv, nu), num))
+        if "dense_disparity" in layers[-1]:
+            out["loss_depth"] = self.depth_loss(layers[-1]["dense_disparity"], targets)
         out["loss"] = sum(self.weights[k.split("_")[1]] * v for k, v in out.items())
         return out
 
@@ -98,6 +116,7 @@ def build_criterion(cfg, vae: ShapeVAE) -> SetCriterion:
 
     L = cfg.loss
     weights = {"focal": L.w_class, "uvd": L.w_uvd, "scale": L.w_scale, "kl": L.w_kl, "occ": L.w_occ, "rot": L.w_rot,
-               "heat": L.w_heat, "offset": L.w_offset, "disp": L.w_disp}
+               "heat": L.w_heat, "offset": L.w_offset, "disp": L.w_disp, "depth": L.w_depth}
     return SetCriterion(matcher=build_matcher(L), vae=vae, weights=weights, focal_alpha=L.focal_alpha,
-                        focal_gamma=L.focal_gamma, aux_loss=L.aux_loss, image_hw=cfg.detector.input_hw)
+                        focal_gamma=L.focal_gamma, aux_loss=L.aux_loss, image_hw=cfg.detector.input_hw,
+                        z_range_m=(cfg.detector.z_min_m, cfg.detector.z_max_m))

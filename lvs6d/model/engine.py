@@ -27,7 +27,7 @@ LOG = "log.csv"
 # Latent means (with their categories) a detector checkpoint keeps to name predictions.
 LATENT_BANK_SIZE = 4096
 # Loss terms shown on the progress line (all of them go to the CSV log).
-PROGRESS_KEYS = ("loss", "loss_focal", "loss_uvd", "loss_scale", "loss_kl", "loss_occ", "loss_rot",
+PROGRESS_KEYS = ("loss", "loss_focal", "loss_uvd", "loss_scale", "loss_kl", "loss_occ", "loss_rot", "loss_depth",
                  "bce_uniform", "bce_near", "kl")
 
 
@@ -170,14 +170,15 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
 
     from lvs6d.data import StereoSceneDataset, collate_stereo
     from lvs6d.model.criterion import build_criterion
-    from lvs6d.model.targets import ShapeQueryBank, build_target_builder
+    from lvs6d.model.targets import LatentCache, ShapeQueryBank, build_target_builder
     from lvs6d.model.unipr import build_unipr
 
     vae, vae_cfg, _ = load_vae(vae_checkpoint)
     cfg = replace(cfg, vae=vae_cfg.vae)
     tc, d = cfg.train, cfg.detector
     torch.manual_seed(tc.seed)
-    ds = StereoSceneDataset(dataset_dir, split=split, resize=d.input_hw, n_shape_points=cfg.vae.n_surface)
+    ds = StereoSceneDataset(dataset_dir, split=split, resize=d.input_hw, n_shape_points=cfg.vae.n_surface,
+                            with_depth=d.dense_disparity)
     if max_frames is not None:
         ds = torch.utils.data.Subset(ds, list(range(min(max_frames, len(ds)))))
     if len(ds) == 0:
@@ -189,7 +190,7 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
                                          generator=torch.Generator().manual_seed(tc.seed))
     model = build_unipr(cfg, vae=vae).to(device)
     criterion = build_criterion(cfg, model.vae)
-    targets_of = build_target_builder(cfg, model.vae, ShapeQueryBank(dataset_dir))
+    targets_of = build_target_builder(cfg, model.vae, ShapeQueryBank(dataset_dir), LatentCache())
     rng = np.random.default_rng(tc.seed)
     gen = torch.Generator().manual_seed(tc.seed)
     bank: list[tuple] = []  # (latent mean (C,), category_id): names predictions by the nearest one

@@ -20,9 +20,25 @@ import torch
 from lvs6d.data.resize import resize_image, resize_K
 from lvs6d.model.mesh import extract_mesh
 
-# A detection whose centre lies within this fraction of the smaller of the two radii of a
-# higher-scoring one is taken for a duplicate (DETR rarely needs it; cheap insurance).
+# A detection whose centre lies within this fraction of the larger of the two radii of a
+# higher-scoring one is taken for a duplicate. A trained DETR rarely needs it; a briefly
+# trained one (tiny after 25 CPU minutes) puts two or three queries on one large object, with
+# radii too small for the smaller radius to reach between them. Two real objects do not
+# interpenetrate, so their centres are rarely within half the larger radius.
 DUPLICATE_CENTRE_FRACTION = 0.5
+
+
+def suppress_duplicates(centres_m: np.ndarray, scales_m: np.ndarray, order: list[int], max_objects: int,
+                        fraction: float = DUPLICATE_CENTRE_FRACTION) -> list[int]:
+    """Greedy, class-agnostic duplicate removal: centres (Q, 3) m, radii (Q,) m, ``order`` the
+    candidates by descending score -> the kept indices (at most ``max_objects``), in that order."""
+    kept: list[int] = []
+    for i in order:
+        if len(kept) >= max_objects:
+            break
+        if all(np.linalg.norm(centres_m[i] - centres_m[j]) > fraction * max(scales_m[i], scales_m[j]) for j in kept):
+            kept.append(i)
+    return kept
 
 
 @dataclass(frozen=True)
@@ -139,14 +155,8 @@ def predict_pair(model, cfg, left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.
     thr = cfg.score_threshold if score_threshold is None else score_threshold
     scores = det.scores[0].cpu()
     order = [int(i) for i in torch.argsort(scores, descending=True) if scores[i] >= thr]
-    kept: list[int] = []
     centres, scales = det.center_m[0].cpu().numpy().astype(np.float64), det.scale_m[0].cpu().numpy().astype(np.float64)
-    for i in order:
-        if all(np.linalg.norm(centres[i] - centres[j]) > DUPLICATE_CENTRE_FRACTION * min(scales[i], scales[j])
-               for j in kept):
-            kept.append(i)
-        if len(kept) >= max_objects:
-            break
+    kept = suppress_duplicates(centres, scales, order, max_objects)
     namer = namer or CategoryNamer(extra or {})
     pose_aware, cube = cfg.vae.pose_aware, cfg.vae.normalisation == "cube"
     res = mesh_resolution or cfg.mesh_resolution

@@ -37,7 +37,7 @@ TINY = ModelConfig(
     detector=DetectorConfig(input_hw=(210, 336), dim=64, heads=4, tpv_u=24, tpv_v=16, tpv_d=24,
                             pillar_points=4, sample_points=2, encoder_layers=2, decoder_layers=2,
                             n_queries=20, ffn_dim=128, vit_dim=96, vit_depth=4, vit_heads=3,
-                            query_init="proposals", vit_stem="conv"),
+                            query_init="proposals", vit_stem="conv", dense_disparity=True),
     # Latent losses down (KL 0.1 -> 0.01, occupancy 1 -> 0.3): the ground-truth posteriors of a
     # trained VAE are narrow (std ~0.13), so the KL's gradient (error / variance) swamped the
     # shared features' localisation. Centres after the 25-minute run (benchmarks/train_tiny.py):
@@ -45,7 +45,7 @@ TINY = ModelConfig(
     loss=LossConfig(n_occ_queries=256, w_kl=0.01, w_occ=0.3),
     train_vae=TrainConfig(steps=2500, batch_size=8, lr=1e-3, warmup_steps=100, checkpoint_every=500,
                           log_every=50),
-    train=TrainConfig(steps=2500, batch_size=2, lr=5e-4, warmup_steps=100, checkpoint_every=500,
+    train=TrainConfig(steps=3300, batch_size=2, lr=5e-4, warmup_steps=100, checkpoint_every=500,
                       log_every=20),
     mesh_resolution=40,
     # After 25 minutes the matched queries score 0.35-0.45 (focal loss, short training): at the

@@ -65,17 +65,72 @@ def shape_frame(points_posed: np.ndarray, R: np.ndarray, *, pose_aware: bool, no
     return Rf, np.asarray(offset, np.float64), float(s)
 
 
+class LatentCache:
+    """Ground-truth latent Gaussians already encoded, keyed by (scene_id, im_id, gt_id).
+
+    Exact with farthest-point subsampling (the default): an object's surface points in a frame
+    are deterministic (the dataset's stored prefix, rotated by the frame's pose), so is the
+    subsample (farthest-point from index 0) and the VAE is frozen, so the encoder would give the
+    same (mean, logvar) every epoch. (With ``subsample="random"`` it keeps the first draw.)
+    Valid for one dataset split and one VAE.
+    """
+
+    def __init__(self) -> None:
+        self._store: dict[tuple[int, int, int], tuple[torch.Tensor, torch.Tensor]] = {}
+
+    def __len__(self) -> int:
+        return len(self._store)
+
+    def get(self, key: tuple[int, int, int]):
+        return self._store.get(key)
+
+    def put(self, key: tuple[int, int, int], mean: torch.Tensor, logvar: torch.Tensor) -> None:
+        self._store[key] = (mean.detach().clone(), logvar.detach().clone())
+
+
+@torch.no_grad()
+def encode_latents(vae, points: list[np.ndarray], keys: list[tuple[int, int, int]] | None,
+                   cache: LatentCache | None, device) -> tuple[torch.Tensor, torch.Tensor]:
+    """The frozen encoder on objects' shape-frame points [(P, 3), ...] -> (mean, logvar), each (M, C_kl).
+
+    One batched call for the objects not in ``cache`` (``keys`` name them); the others are read back.
+    """
+    C = vae.latent_dim
+    mean = torch.zeros(len(points), C, device=device)
+    logvar = torch.zeros(len(points), C, device=device)
+    todo = []
+    for i in range(len(points)):
+        hit = cache.get(keys[i]) if cache is not None else None
+        if hit is None:
+            todo.append(i)
+        else:
+            mean[i], logvar[i] = hit
+    if todo:
+        pts = torch.as_tensor(np.stack([points[i] for i in todo]), dtype=torch.float32, device=device)
+        m, lv = vae.encode(pts)
+        mean[todo], logvar[todo] = m, lv
+        if cache is not None:
+            for j, i in enumerate(todo):
+                cache.put(keys[i], m[j], lv[j])
+    return mean, logvar
+
+
 @torch.no_grad()
 def build_targets(batch: dict, *, vae, bank: ShapeQueryBank | None, image_hw: tuple[int, int], z_min_m: float,
                   z_max_m: float, pose_aware: bool, normalisation: str, n_occ_queries: int,
-                  rng: np.random.Generator) -> list[dict]:
+                  rng: np.random.Generator, latent_cache: LatentCache | None = None) -> list[dict]:
     """One dict per image: ``uvd`` (N, 3), ``log_scale`` (N,), ``center_m`` (N, 3) and ``scale_m``
     (N,) (the shape-frame targets, metres, left camera), ``latent_mean`` / ``latent_logvar``
     (N, C_kl), ``occ_points`` (N, n_occ, 3) shape frame, ``occ_labels`` (N, n_occ) float,
-    ``R_cam_from_obj`` (N, 3, 3), ``category_id`` (N,), ``K`` (3, 3) of the image. Needs ``shape_points`` in the batch;
-    ``bank`` None gives no occupancy queries (zero-size tensors)."""
+    ``R_cam_from_obj`` (N, 3, 3), ``category_id`` (N,), ``K`` (3, 3) and ``baseline_m`` () of the image, and
+    ``depth_m`` (1, H, W) its left depth when the batch has ``depth_left``. Needs ``shape_points`` in the batch;
+    ``bank`` None gives no occupancy queries (zero-size tensors). The ground-truth latents of all
+    the batch's objects come from one encoder call, or from ``latent_cache`` (keyed by the
+    batch's ``scene_id``, ``im_id`` and the objects' ``gt_id``) where they were encoded before."""
     device = batch["K"].device
     out = []
+    all_pts: list[np.ndarray] = []
+    all_keys: list[tuple[int, int, int]] = []
     for b, obj in enumerate(batch["objects"]):
         n = len(obj["obj_id"])
         pts = obj["shape_points"].cpu().numpy().astype(np.float64)            # (N, P, 3) posed unit sphere
@@ -101,27 +156,36 @@ def build_targets(batch: dict, *, vae, bank: ShapeQueryBank | None, image_hw: tu
              "scale_m": torch.as_tensor(s_t, dtype=torch.float32, device=device),
              "occ_points": torch.as_tensor(occ_p, device=device), "occ_labels": torch.as_tensor(occ_l, device=device),
              "R_cam_from_obj": obj["R_cam_from_obj"].to(device).float(), "category_id": obj["category_id"].to(device),
-             "obj_id": obj["obj_id"].to(device), "K": batch["K"][b].float()}
+             "obj_id": obj["obj_id"].to(device), "K": batch["K"][b].float(),
+             "baseline_m": batch["baseline_m"][b].float()}
+        if "depth_left" in batch:
+            t["depth_m"] = batch["depth_left"][b].float()
         t["uvd"] = camera_to_uvd(t["center_m"][None], batch["K"][b:b + 1].float(), batch["baseline_m"][b:b + 1].float(),
                                  image_hw, z_min_m, z_max_m)[0]
         t["log_scale"] = torch.log(t["scale_m"] / SCALE_REF_M)
-        if n:
-            mean, logvar = vae.encode(torch.as_tensor(frame_pts, dtype=torch.float32, device=device))
-        else:
-            mean = logvar = torch.zeros(0, vae.latent_dim, device=device)
-        t["latent_mean"], t["latent_logvar"] = mean, logvar
+        all_pts.extend(frame_pts.astype(np.float32))
+        if latent_cache is not None:
+            sid, iid = int(batch["scene_id"][b]), int(batch["im_id"][b])
+            all_keys.extend((sid, iid, int(g)) for g in obj["gt_id"].tolist())
         out.append(t)
+    mean, logvar = encode_latents(vae, all_pts, all_keys if latent_cache is not None else None, latent_cache, device)
+    start = 0
+    for t in out:
+        n = len(t["uvd"])
+        t["latent_mean"], t["latent_logvar"] = mean[start:start + n], logvar[start:start + n]
+        start += n
     return out
 
 
-def build_target_builder(cfg, vae, bank: ShapeQueryBank | None):
-    """Factory: ``f(batch, rng) -> targets`` for a :class:`~lvs6d.model.config.ModelConfig`."""
+def build_target_builder(cfg, vae, bank: ShapeQueryBank | None, latent_cache: LatentCache | None = None):
+    """Factory: ``f(batch, rng) -> targets`` for a :class:`~lvs6d.model.config.ModelConfig`
+    (``latent_cache``: reuse the ground-truth latents of frames seen before; one split, one VAE)."""
     d = cfg.detector
 
     def f(batch, rng):
         return build_targets(batch, vae=vae, bank=bank, image_hw=d.input_hw, z_min_m=d.z_min_m, z_max_m=d.z_max_m,
                              pose_aware=cfg.vae.pose_aware, normalisation=cfg.vae.normalisation,
-                             n_occ_queries=cfg.loss.n_occ_queries, rng=rng)
+                             n_occ_queries=cfg.loss.n_occ_queries, rng=rng, latent_cache=latent_cache)
     return f
 
 

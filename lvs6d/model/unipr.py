@@ -19,6 +19,7 @@ from torch import nn
 
 from lvs6d.model.backbone import build_backbone, build_neck
 from lvs6d.model.decoder import build_decoder
+from lvs6d.model.dense_disparity import build_dense_disparity
 from lvs6d.model.heads import build_heads, rotation_from_6d
 from lvs6d.model.proposals import build_proposals
 from lvs6d.model.triplane import build_triplane_encoder
@@ -48,9 +49,11 @@ class UniPR(nn.Module):
 
     def __init__(self, *, backbone: nn.Module, neck: nn.Module, triplane: nn.Module, decoder: nn.Module,
                  heads: nn.Module, vae: ShapeVAE, input_hw: tuple[int, int], z_min_m: float, z_max_m: float,
-                 monocular: bool, proposals: nn.Module | None = None) -> None:
+                 monocular: bool, proposals: nn.Module | None = None,
+                 dense_disparity: nn.Module | None = None) -> None:
         super().__init__()
         self.proposals = proposals
+        self.dense_disparity = dense_disparity
         self.backbone, self.neck, self.triplane, self.decoder, self.heads = backbone, neck, triplane, decoder, heads
         self.vae = vae
         self.input_hw = tuple(input_hw)
@@ -79,7 +82,8 @@ class UniPR(nn.Module):
         Returns one dict per decoder layer (the last is the prediction): ``logits`` (B, Q),
         ``uvd`` (B, Q, 3) normalised, ``ref`` (B, Q, 3) the layer's reference points,
         ``log_scale`` (B, Q), ``latent_mean`` / ``latent_logvar`` (B, Q, C_kl), ``rot6d`` (B, Q, 6);
-        with proposals, the last dict also has ``dense`` (:meth:`UVProposals.forward`'s outputs).
+        with proposals, the last dict also has ``dense`` (:meth:`UVProposals.forward`'s outputs),
+        with the dense disparity head ``dense_disparity`` (B, tpv_v, tpv_u) normalised d.
         """
         B, _, H, W = image_left.shape
         if (H, W) != self.input_hw:
@@ -100,6 +104,8 @@ class UniPR(nn.Module):
         out = [{**self.heads(l["hidden"]), "uvd": l["uvd"], "ref": l["ref"]} for l in layers]
         if dense is not None:
             out[-1]["dense"] = dense
+        if self.dense_disparity is not None:
+            out[-1]["dense_disparity"] = self.dense_disparity(planes[0])
         return out
 
     @torch.no_grad()
@@ -120,4 +126,4 @@ def build_unipr(cfg, vae: ShapeVAE | None = None) -> UniPR:
     return UniPR(backbone=backbone, neck=build_neck(d, backbone.out_dim), triplane=build_triplane_encoder(d),
                  decoder=build_decoder(d), heads=build_heads(cfg), vae=vae if vae is not None else build_shape_vae(cfg.vae),
                  input_hw=d.input_hw, z_min_m=d.z_min_m, z_max_m=d.z_max_m, monocular=d.monocular,
-                 proposals=build_proposals(d))
+                 proposals=build_proposals(d), dense_disparity=build_dense_disparity(d))

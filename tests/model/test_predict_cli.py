@@ -107,3 +107,17 @@ def test_predict_bad_input(trained, tmp_path):
     assert main(["predict", "--left", "a", "--right", "b", "--K", "1,2,3", "--baseline", "0.1", "--checkpoint", ck,
                  "--out", str(tmp_path / "x")]) == 2
     assert not (tmp_path / "x").exists()
+
+
+def test_duplicates_are_suppressed_by_the_larger_radius():
+    from lvs6d.model.predict import suppress_duplicates
+
+    # a large object (r 10 cm) found twice with small radii, 4 cm apart; a small object 12 cm away
+    centres = np.array([[0.0, 0.0, 1.0], [0.04, 0.0, 1.0], [0.12, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    scales = np.array([0.10, 0.03, 0.02, 0.03])
+    assert suppress_duplicates(centres, scales, [0, 1, 2], max_objects=10) == [0, 2]
+    # by the smaller radius (3 cm) the second detection would have stayed: 4 cm > 0.5 * 3 cm
+    assert suppress_duplicates(centres, np.array([0.03, 0.03, 0.02, 0.03]), [0, 1, 2], max_objects=10) == [0, 1, 2]
+    # the score order decides which of two duplicates stays, and max_objects caps the list
+    assert suppress_duplicates(centres, scales, [3, 0, 2], max_objects=10) == [3, 2]
+    assert suppress_duplicates(centres, scales, [0, 2], max_objects=1) == [0]

@@ -47,3 +47,31 @@ def test_shape_frame_maps_back_to_the_camera(tiny_dataset, test_cfg, pose_aware,
     back = uvd_to_camera(t["uvd"][None], batch["K"], batch["baseline_m"], hw, 0.25, 3.0)[0]
     assert torch.allclose(back, t["center_m"], atol=1e-5)
     assert t["occ_points"].shape == (n, 200, 3) and 0 < t["occ_labels"].mean() < 1
+
+
+def test_latent_cache_gives_what_the_encoder_gives(tiny_dataset, test_cfg, monkeypatch):
+    """One batched encoder call equals encoding each image alone; the second epoch's targets come
+    from the cache (no encoder call) and equal the first's."""
+    from lvs6d.data import StereoSceneDataset, collate_stereo
+    from lvs6d.model.targets import LatentCache
+
+    hw = tuple(test_cfg.detector.input_hw)
+    ds = StereoSceneDataset(tiny_dataset, resize=hw, n_shape_points=256)
+    items = [ds[i] for i in range(min(3, len(ds)))]
+    vae = build_shape_vae(test_cfg.vae).eval()
+    kw = dict(vae=vae, bank=None, image_hw=hw, z_min_m=0.25, z_max_m=3.0, pose_aware=True, normalisation="sphere",
+              n_occ_queries=0, rng=np.random.default_rng(0))
+    alone = [build_targets(collate_stereo([it]), **kw)[0] for it in items]
+    cache = LatentCache()
+    batched = build_targets(collate_stereo(items), latent_cache=cache, **kw)
+    n_objects = sum(len(t["uvd"]) for t in batched)
+    assert n_objects > 1 and len(cache) == n_objects
+    for a, b in zip(alone, batched):
+        assert torch.allclose(a["latent_mean"], b["latent_mean"], atol=1e-5)
+        assert torch.allclose(a["latent_logvar"], b["latent_logvar"], atol=1e-5)
+    calls = []
+    monkeypatch.setattr(vae, "encode", lambda *a, **k: calls.append(1))
+    again = build_targets(collate_stereo(items[::-1]), latent_cache=cache, **kw)
+    assert not calls
+    for a, b in zip(batched[::-1], again):
+        assert torch.equal(a["latent_mean"], b["latent_mean"]) and torch.equal(a["latent_logvar"], b["latent_logvar"])
