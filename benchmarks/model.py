@@ -66,7 +66,10 @@ def _targets(cfg, B, n_obj, g, device):
              "center_m": torch.cat([torch.rand(n_obj, 2, generator=g) * 0.4 - 0.2,
                                     torch.rand(n_obj, 1, generator=g) * 0.7 + 0.5], 1).to(device),
              "scale_m": (torch.rand(n_obj, generator=g) * 0.1 + 0.05).to(device),
-             "K": K_in.to(device)} for _ in range(B)]
+             "K": K_in.to(device), "baseline_m": torch.tensor(0.13, device=device),
+             # what the dense disparity loss reads: a depth map of the input's size (a tilted plane)
+             "depth_m": torch.linspace(0.6, 1.4, H, device=device)[:, None].expand(1, H, W).contiguous()}
+            for _ in range(B)]
 
 
 def bench(name, device, repeats, n_objects, train_batch, train_steps):

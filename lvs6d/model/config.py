@@ -95,6 +95,9 @@ class DetectorConfig:
     query_init: str = "learned"
     """"learned" reference points and queries (the paper), or "proposals": the best cells of a
     dense UV-plane heatmap head initialise them (two-stage; lvs6d.model.proposals)."""
+    proposal_radius: int = 1
+    """Proposals: offsets and disparities are trained at the cells within this many cells of each
+    centre's cell (0: the centre cell only, as in CenterNet)."""
     dense_disparity: bool = False
     """Auxiliary task: a head on the UV plane regresses the left depth map's disparity per cell
     (trained with ``loss.w_depth``; needs rendered depth; lvs6d.model.dense_disparity)."""

@@ -38,8 +38,9 @@ def sigmoid_focal_loss(logits: torch.Tensor, targets: torch.Tensor, alpha: float
 class SetCriterion(nn.Module):
     def __init__(self, *, matcher: HungarianMatcher, vae: ShapeVAE, weights: dict[str, float], focal_alpha: float,
                  focal_gamma: float, aux_loss: bool, image_hw: tuple[int, int],
-                 z_range_m: tuple[float, float] = (0.25, 3.0)) -> None:
+                 z_range_m: tuple[float, float] = (0.25, 3.0), proposal_radius: int = 1) -> None:
         super().__init__()
+        self.proposal_radius = proposal_radius
         self.z_range_m = tuple(z_range_m)  # the disparity axis's depth range: dense disparity targets need it
         self.image_hw = tuple(image_hw)  # the model input (H, W): proposal targets need it
         self.matcher = matcher
@@ -103,7 +104,8 @@ class SetCriterion(nn.Module):
         if "dense" in layers[-1]:
             dense = layers[-1]["dense"]
             nv, nu = dense["heat_logits"].shape[-2:]
-            out.update(proposal_losses(dense, proposal_targets(targets, self.image_hw, nv, nu), num))
+            tgt = proposal_targets(targets, self.image_hw, nv, nu, self.proposal_radius)
+            out.update(proposal_losses(dense, tgt, num))
         if "dense_disparity" in layers[-1]:
             out["loss_depth"] = self.depth_loss(layers[-1]["dense_disparity"], targets)
         out["loss"] = sum(self.weights[k.split("_")[1]] * v for k, v in out.items())
@@ -119,4 +121,5 @@ def build_criterion(cfg, vae: ShapeVAE) -> SetCriterion:
                "heat": L.w_heat, "offset": L.w_offset, "disp": L.w_disp, "depth": L.w_depth}
     return SetCriterion(matcher=build_matcher(L), vae=vae, weights=weights, focal_alpha=L.focal_alpha,
                         focal_gamma=L.focal_gamma, aux_loss=L.aux_loss, image_hw=cfg.detector.input_hw,
-                        z_range_m=(cfg.detector.z_min_m, cfg.detector.z_max_m))
+                        z_range_m=(cfg.detector.z_min_m, cfg.detector.z_max_m),
+                        proposal_radius=cfg.detector.proposal_radius)

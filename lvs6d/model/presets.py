@@ -28,8 +28,10 @@ PAPER = ModelConfig(
 
 # Small enough to train on a 2-core CPU: 210 x 336 input (15 x 24 patches), a 4-block ViT of
 # width 96 with a convolutional stem, a 24 x 16 x 24 triplane of width 64, 2 + 2 layers, 20
-# queries initialised from dense UV proposals; 2,500 VAE and 2,500 detector steps (about 7 and
-# 19 minutes on 2 cores: benchmarks/train_tiny.py).
+# queries initialised from dense UV proposals, dense disparity supervision; 1,000 VAE and
+# 3,800 detector steps (about 3 and 24 minutes on 2 cores: benchmarks/train_tiny.py). The VAE
+# is nearly flat after 800 steps (test IoU 0.21 against 0.22 after 2,500), so its minutes go
+# to the detector.
 TINY = ModelConfig(
     name="tiny",
     vae=ShapeVAEConfig(width=64, heads=4, n_surface=2048, n_subsample=256, n_latent_tokens=32,
@@ -43,9 +45,9 @@ TINY = ModelConfig(
     # shared features' localisation. Centres after the 25-minute run (benchmarks/train_tiny.py):
     # 14.5 cm at (0.1, 1), 10.7 cm at (0.01, 1), 9.1 cm at (0.01, 0.3).
     loss=LossConfig(n_occ_queries=256, w_kl=0.01, w_occ=0.3),
-    train_vae=TrainConfig(steps=2500, batch_size=8, lr=1e-3, warmup_steps=100, checkpoint_every=500,
+    train_vae=TrainConfig(steps=1000, batch_size=8, lr=1e-3, warmup_steps=100, checkpoint_every=500,
                           log_every=50),
-    train=TrainConfig(steps=3300, batch_size=2, lr=5e-4, warmup_steps=100, checkpoint_every=500,
+    train=TrainConfig(steps=3800, batch_size=2, lr=5e-4, warmup_steps=100, checkpoint_every=500,
                       log_every=20),
     mesh_resolution=40,
     # After 25 minutes the matched queries score 0.35-0.45 (focal loss, short training): at the

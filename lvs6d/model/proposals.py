@@ -5,7 +5,11 @@ default, is ``"learned"`` reference points). A small convolutional head on the t
 plane (B, C, tpv_v, tpv_u) predicts per cell: an objectness logit, the sub-cell offset of an
 object centre's projection (in cells), and its normalised disparity. The heatmap is trained
 CenterNet style (a Gaussian around each centre's cell, the penalty-reduced focal loss of
-CornerNet), offsets and disparities with an L1 at the centre cells. The ``n_queries`` best
+CornerNet), offsets and disparities with an L1 at the cells within ``radius`` (Chebyshev) of
+each centre's cell (each cell to the nearest centre). ``radius`` 0 is CenterNet's centre cell
+only; with 1, the default, a peak one cell off still regresses the true centre (on this CPU
+the briefly trained heatmap often peaks next to it, and an untrained offset there is a whole
+cell wrong). The ``n_queries`` best
 local maxima (3 x 3 peaks first, then the other cells by score) become the first decoder
 layer's reference points ``(u, v, d)`` (detached, as in Deformable DETR's two-stage variant),
 and a projection of each cell's feature is added to the decoder's learned query of that rank.
@@ -33,11 +37,14 @@ def _cell_centres(n: int, device) -> torch.Tensor:
 class UVProposals(nn.Module):
     """Proposal head over the UV plane; see the module docstring."""
 
-    def __init__(self, *, dim: int, n_queries: int, tpv_u: int, tpv_v: int) -> None:
+    def __init__(self, *, dim: int, n_queries: int, tpv_u: int, tpv_v: int, radius: int = 1) -> None:
         super().__init__()
         if n_queries > tpv_u * tpv_v:
             raise ValueError(f"{n_queries} queries need at least as many UV cells (have {tpv_u} x {tpv_v})")
+        if radius < 0:
+            raise ValueError(f"detector.proposal_radius must be >= 0, got {radius}")
         self.n_queries = n_queries
+        self.max_offset = radius + 0.5  # cells: a cell within radius of the centre's cell
         self.head = nn.Sequential(nn.Conv2d(dim, dim, 3, padding=1), nn.GroupNorm(8 if dim % 8 == 0 else 1, dim),
                                   nn.GELU(), nn.Conv2d(dim, 4, 1))
         # Focal prior: every cell starts at 1% objectness.
@@ -48,9 +55,9 @@ class UVProposals(nn.Module):
 
     def forward(self, uv_plane: torch.Tensor) -> dict:
         """uv_plane (B, C, nv, nu) -> ``heat_logits`` (B, nv, nu), ``offset`` (B, 2, nv, nu) in cells
-        (u, v), ``disp`` (B, nv, nu) normalised d in (0, 1)."""
+        (u, v), within +-(radius + 0.5), ``disp`` (B, nv, nu) normalised d in (0, 1)."""
         out = self.head(uv_plane)
-        return {"heat_logits": out[:, 0], "offset": out[:, 1:3].tanh(), "disp": out[:, 3].sigmoid()}
+        return {"heat_logits": out[:, 0], "offset": self.max_offset * out[:, 1:3].tanh(), "disp": out[:, 3].sigmoid()}
 
     def select(self, dense: dict, uv_plane: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The best cells of the dense outputs: (their projected features (B, Q, C), to add to the
@@ -71,20 +78,23 @@ class UVProposals(nn.Module):
         return self.content(feat), ref
 
 
-def proposal_targets(targets: list[dict], image_hw: tuple[int, int], nv: int, nu: int) -> dict:
+def proposal_targets(targets: list[dict], image_hw: tuple[int, int], nv: int, nu: int, radius: int = 1) -> dict:
     """Dense targets on the (nv, nu) UV grid from :func:`lvs6d.model.targets.build_targets`
     (``uvd``, ``center_m``, ``scale_m`` and ``K`` of each image, at the model input ``image_hw``).
 
     Returns ``heat`` (B, nv, nu) in [0, 1] (1 exactly at each centre's cell), ``mask`` (B, nv, nu)
-    bool centre cells, ``offset`` (B, 2, nv, nu) sub-cell offsets and ``disp`` (B, nv, nu)
-    normalised disparities there. The Gaussian's sigma is a third of the object's projected
-    bounding-sphere radius, in cells (at least half a cell), as in CenterNet.
+    bool centre cells, ``reg_mask`` (B, nv, nu) bool the cells within ``radius`` of a centre's
+    cell, ``offset`` (B, 2, nv, nu) from each such cell to its nearest centre, in cells, and
+    ``disp`` (B, nv, nu) that centre's normalised disparity. The Gaussian's sigma is a third of
+    the object's projected bounding-sphere radius, in cells (at least half a cell), as in CenterNet.
     """
     B = len(targets)
     H, W = image_hw
     device = targets[0]["uvd"].device
     heat = torch.zeros(B, nv, nu, device=device)
     mask = torch.zeros(B, nv, nu, dtype=torch.bool, device=device)
+    reg_mask = torch.zeros(B, nv, nu, dtype=torch.bool, device=device)
+    nearest = torch.full((B, nv, nu), float("inf"), device=device)  # squared cells to the cell's centre
     offset = torch.zeros(B, 2, nv, nu, device=device)
     disp = torch.zeros(B, nv, nu, device=device)
     ys, xs = _cell_centres(nv, device)[:, None], _cell_centres(nu, device)[None, :]
@@ -99,22 +109,28 @@ def proposal_targets(targets: list[dict], image_hw: tuple[int, int], nv: int, nu
             ix, iy = int(cu.round().clamp(0, nu - 1)), int(cv.round().clamp(0, nv - 1))
             heat[b, iy, ix] = 1.0
             mask[b, iy, ix] = True
-            offset[b, 0, iy, ix] = cu - ix
-            offset[b, 1, iy, ix] = cv - iy
-            disp[b, iy, ix] = t["uvd"][k, 2]
-    return {"heat": heat, "mask": mask, "offset": offset, "disp": disp}
+            y0, y1, x0, x1 = max(iy - radius, 0), min(iy + radius, nv - 1) + 1, max(ix - radius, 0), min(ix + radius, nu - 1) + 1
+            du, dv = cu - xs[:, x0:x1], cv - ys[y0:y1]                             # (1, w), (h, 1)
+            dist = du ** 2 + dv ** 2                                               # (h, w)
+            win = dist < nearest[b, y0:y1, x0:x1]
+            nearest[b, y0:y1, x0:x1] = torch.where(win, dist, nearest[b, y0:y1, x0:x1])
+            reg_mask[b, y0:y1, x0:x1] |= win
+            offset[b, 0, y0:y1, x0:x1] = torch.where(win, du.expand_as(dist), offset[b, 0, y0:y1, x0:x1])
+            offset[b, 1, y0:y1, x0:x1] = torch.where(win, dv.expand_as(dist), offset[b, 1, y0:y1, x0:x1])
+            disp[b, y0:y1, x0:x1] = torch.where(win, t["uvd"][k, 2], disp[b, y0:y1, x0:x1])
+    return {"heat": heat, "mask": mask, "reg_mask": reg_mask, "offset": offset, "disp": disp}
 
 
 def proposal_losses(dense: dict, tgt: dict, num: float) -> dict[str, torch.Tensor]:
     """``loss_heat`` (penalty-reduced focal, alpha 2, beta 4), ``loss_offset`` and ``loss_disp``
-    (L1 at centre cells), each summed and divided by ``num`` objects."""
+    (L1 at the ``reg_mask`` cells), each summed and divided by ``num`` objects."""
     logit = dense["heat_logits"]
     p = logit.sigmoid().clamp(1e-4, 1 - 1e-4)
     pos = tgt["heat"] >= 1.0
     log_p, log_1p = F.logsigmoid(logit), F.logsigmoid(-logit)
     l_pos = -((1 - p) ** 2 * log_p)[pos].sum()
     l_neg = -((1 - tgt["heat"]) ** 4 * p ** 2 * log_1p)[~pos].sum()
-    m = tgt["mask"]
+    m = tgt["reg_mask"]
     l_off = (dense["offset"] - tgt["offset"]).abs().sum(1)[m].sum()
     l_disp = (dense["disp"] - tgt["disp"]).abs()[m].sum()
     return {"loss_heat": (l_pos + l_neg) / num, "loss_offset": l_off / num, "loss_disp": l_disp / num}
@@ -126,4 +142,5 @@ def build_proposals(cfg) -> UVProposals | None:
         raise ValueError(f"detector.query_init must be one of {QUERY_INITS}, got {cfg.query_init!r}")
     if cfg.query_init == "learned":
         return None
-    return UVProposals(dim=cfg.dim, n_queries=cfg.n_queries, tpv_u=cfg.tpv_u, tpv_v=cfg.tpv_v)
+    return UVProposals(dim=cfg.dim, n_queries=cfg.n_queries, tpv_u=cfg.tpv_u, tpv_v=cfg.tpv_v,
+                       radius=cfg.proposal_radius)

@@ -25,7 +25,7 @@ def test_targets_mark_each_centre_cell():
     assert int(t["mask"][0].sum()) == 3 and not t["mask"][1].any() and float(t["heat"][1].max()) == 0.0
     assert torch.equal(t["heat"][0] >= 1.0, t["mask"][0])
     assert float(t["heat"].max()) <= 1.0 and float(t["heat"].min()) >= 0.0
-    assert float(t["offset"].abs().max()) <= 0.5 + 1e-6
+    assert float(t["offset"][t["mask"][:, None].expand_as(t["offset"])].abs().max()) <= 0.5 + 1e-6
     # the centre cell plus its offset is the centre's projection, in normalised units
     iy, ix = torch.nonzero(t["mask"][0], as_tuple=True)
     u = (ix + 0.5 + t["offset"][0, 0, iy, ix]) / NU
@@ -33,6 +33,29 @@ def test_targets_mark_each_centre_cell():
     got = sorted(zip(u.tolist(), v.tolist(), t["disp"][0, iy, ix].tolist()))
     want = sorted(map(tuple, targets[0]["uvd"].tolist()))
     assert torch.allclose(torch.tensor(got), torch.tensor(want), atol=1e-5)
+
+
+def test_neighbour_cells_regress_their_nearest_centre():
+    targets = _targets()
+    t = proposal_targets(targets, (H, W), NV, NU, radius=1)
+    assert torch.equal(t["mask"] & t["reg_mask"], t["mask"]) and int(t["reg_mask"][0].sum()) > 3
+    assert not t["reg_mask"][1].any()
+    assert float(t["offset"].abs().max()) <= 1.5 + 1e-6
+    uvd = targets[0]["uvd"]
+    iy, ix = torch.nonzero(t["reg_mask"][0], as_tuple=True)
+    u = (ix + 0.5 + t["offset"][0, 0, iy, ix]) / NU
+    v = (iy + 0.5 + t["offset"][0, 1, iy, ix]) / NV
+    cell_uv = torch.stack([(ix + 0.5) / NU, (iy + 0.5) / NV], -1)
+    for k in range(len(ix)):
+        # every regression cell points at a true centre, the nearest one, with that centre's disparity
+        err = (uvd[:, :2] - torch.stack([u[k], v[k]])).abs().sum(-1)
+        j = int(err.argmin())
+        assert float(err[j]) < 1e-5 and float(t["disp"][0, iy[k], ix[k]]) == float(uvd[j, 2])
+        scaled = (uvd[:, :2] - cell_uv[k]) * torch.tensor([NU, NV])
+        assert j == int((scaled ** 2).sum(-1).argmin())
+    # radius 0: CenterNet's centre cells only
+    t0 = proposal_targets(targets, (H, W), NV, NU, radius=0)
+    assert torch.equal(t0["reg_mask"], t0["mask"])
 
 
 def test_perfect_dense_outputs_select_the_centres_first_and_score_low_loss():
