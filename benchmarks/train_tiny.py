@@ -10,8 +10,10 @@ measures what came out:
   and thin ones (cups, bowls, plates: less);
 - the detector, on the train and test frames: each ground-truth object (>= 200 visible pixels)
   matched one-to-one to a query (Hungarian on the distance between centres): median centre
-  error and the per-axis errors in input pixels (u, v) and disparity pixels; and the recall of
-  confident detections (score > 0.3) within 5 and 10 cm;
+  error and the per-axis errors in input pixels (u, v) and disparity pixels; the recall of
+  confident detections (score > 0.3) within 5 and 10 cm; and, as ``lvs6d predict`` reports
+  them (the preset's score threshold, duplicates suppressed), the class-agnostic precision and
+  recall within 10 cm (each detection, best score first, takes the nearest free object);
 - ``lvs6d predict --dataset`` + ``lvs6d eval`` on the test split (AP25 / AP50, APE).
 
 Prints a table and writes benchmarks/results/train_tiny.json. ``--dataset DIR`` reuses a
@@ -73,6 +75,7 @@ def detector_errors(ckpt: Path, dataset: Path, split: str, max_frames: int = 64)
 
     from lvs6d.data import StereoSceneDataset, collate_stereo
     from lvs6d.model.checkpoint import load_unipr
+    from lvs6d.model.predict import suppress_duplicates
     from lvs6d.model.targets import build_target_builder
     from lvs6d.model.uvd import disparity_range_px
 
@@ -82,6 +85,7 @@ def detector_errors(ckpt: Path, dataset: Path, split: str, max_frames: int = 64)
     ds = StereoSceneDataset(dataset, split=split, resize=d.input_hw, n_shape_points=cfg.vae.n_surface)
     build = build_target_builder(cfg, model.vae, None)
     err, du, dv, dd, hit5, hit10, n_gt = [], [], [], [], 0, 0, 0
+    n_det = n_tp = 0
     n = min(len(ds), max_frames)
     with torch.no_grad():
         for i in range(0, n, 4):
@@ -108,11 +112,21 @@ def detector_errors(ckpt: Path, dataset: Path, split: str, max_frames: int = 64)
                     near = D[keep].min(0)
                     hit5 += int((near < 0.05).sum())
                     hit10 += int((near < 0.10).sum())
+                order = [int(q) for q in np.argsort(-s) if s[q] >= cfg.score_threshold]
+                free = np.ones(len(gt), bool)
+                for q in suppress_duplicates(c.astype(np.float64), det.scale_m[b].numpy().astype(np.float64), order, 100):
+                    n_det += 1
+                    dq = np.where(free, D[q], np.inf)
+                    if dq.min() < 0.10:
+                        free[int(dq.argmin())] = False
+                        n_tp += 1
     err = np.asarray(err)
     return {f"{split}_objects": n_gt, f"{split}_median_cm": float(np.median(err) * 100),
             f"{split}_du_px": float(np.median(du)), f"{split}_dv_px": float(np.median(dv)),
             f"{split}_dd_px": float(np.median(dd)), f"{split}_recall_5cm": hit5 / max(n_gt, 1),
-            f"{split}_recall_10cm": hit10 / max(n_gt, 1)}
+            f"{split}_recall_10cm": hit10 / max(n_gt, 1), f"{split}_score_threshold": cfg.score_threshold,
+            f"{split}_precision_10cm_at_threshold": n_tp / max(n_det, 1),
+            f"{split}_recall_10cm_at_threshold": n_tp / max(n_gt, 1)}
 
 
 def main() -> None:
@@ -172,11 +186,11 @@ def main() -> None:
         row.update(detector_errors(work / "det" / "checkpoint.pt", data, split))
     pred = work / "pred_test"
     ckpt = str(work / "det" / "checkpoint.pt")
-    # AP wants the low-confidence detections too; the overlays (OUT/overlays_test) show score > 0.3.
+    # AP wants the low-confidence detections too; the overlays (OUT/overlays_test) use the preset's threshold.
     _run(lv + ["predict", "--dataset", str(data), "--split", "test", "--checkpoint", ckpt, "--out", str(pred),
                "--score-threshold", "0.05"] + threads)
     _run(lv + ["predict", "--dataset", str(data), "--split", "test", "--checkpoint", ckpt, "--out",
-               str(work / "overlays_test"), "--score-threshold", "0.3", "--max-frames", "8"] + threads)
+               str(work / "overlays_test"), "--max-frames", "8"] + threads)
     _run(lv + ["eval", str(data), "--predictions", str(pred / "predictions.json"), "--split", "test",
                "--out", str(work / "eval_test")])
     overall = json.loads((work / "eval_test.json").read_text())["methods"][0]["overall"]

@@ -50,9 +50,11 @@ TINY = ModelConfig(
     train=TrainConfig(steps=3800, batch_size=2, lr=5e-4, warmup_steps=100, checkpoint_every=500,
                       log_every=20),
     mesh_resolution=40,
-    # After 25 minutes the matched queries score 0.35-0.45 (focal loss, short training): at the
-    # default 0.5, `lvs6d predict` would show nothing.
-    score_threshold=0.3,
+    # After 27 minutes the matched queries score 0.35-0.5 (focal loss, short training): at the
+    # default 0.5, `lvs6d predict` would show almost nothing. On the test split, within 10 cm,
+    # class-agnostic: 0.3 gives precision 0.49 / recall 0.65, 0.35 gives 0.60 / 0.59, 0.4 gives
+    # 0.66 / 0.45 (benchmarks/train_tiny.py).
+    score_threshold=0.35,
 )
 
 PRESETS: dict[str, ModelConfig] = {"paper": PAPER, "tiny": TINY}

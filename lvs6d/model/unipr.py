@@ -83,7 +83,7 @@ class UniPR(nn.Module):
         ``uvd`` (B, Q, 3) normalised, ``ref`` (B, Q, 3) the layer's reference points,
         ``log_scale`` (B, Q), ``latent_mean`` / ``latent_logvar`` (B, Q, C_kl), ``rot6d`` (B, Q, 6);
         with proposals, the last dict also has ``dense`` (:meth:`UVProposals.forward`'s outputs),
-        with the dense disparity head ``dense_disparity`` (B, tpv_v, tpv_u) normalised d.
+        with the dense disparity head and in training mode ``dense_disparity`` (B, tpv_v, tpv_u) normalised d.
         """
         B, _, H, W = image_left.shape
         if (H, W) != self.input_hw:
@@ -104,7 +104,7 @@ class UniPR(nn.Module):
         out = [{**self.heads(l["hidden"]), "uvd": l["uvd"], "ref": l["ref"]} for l in layers]
         if dense is not None:
             out[-1]["dense"] = dense
-        if self.dense_disparity is not None:
+        if self.dense_disparity is not None and self.training:  # a training signal only
             out[-1]["dense_disparity"] = self.dense_disparity(planes[0])
         return out
 
