@@ -133,7 +133,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--work", default="/tmp/lvs6d-train-tiny", help="folder for the dataset and the runs")
     p.add_argument("--dataset", default="", help="reuse this dataset instead of rendering one")
-    p.add_argument("--train-scenes", type=int, default=120)
+    p.add_argument("--train-scenes", type=int, default=360)
     p.add_argument("--test-scenes", type=int, default=10)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--vae-steps", type=int, default=None, help="default: the preset's")

@@ -53,7 +53,7 @@ TINY = ModelConfig(
     # After 27 minutes the matched queries score 0.35-0.5 (focal loss, short training): at the
     # default 0.5, `lvs6d predict` would show almost nothing. On the test split, within 10 cm,
     # class-agnostic: 0.3 gives precision 0.49 / recall 0.65, 0.35 gives 0.60 / 0.59, 0.4 gives
-    # 0.66 / 0.45 (benchmarks/train_tiny.py).
+    # 0.66 / 0.45 (benchmarks/train_tiny.py with 120 training scenes).
     score_threshold=0.35,
 )
 
