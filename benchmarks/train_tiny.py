@@ -46,6 +46,12 @@ def _run(cmd: list[str]) -> float:
     return time.time() - t0
 
 
+def _log_seconds(log_csv: Path) -> float:
+    """A training run's own clock: the ``seconds`` of its log's last row (no process start-up)."""
+    with open(log_csv) as f:
+        return float(list(csv.DictReader(f))[-1]["seconds"])
+
+
 def vae_iou(ckpt: Path, dataset: Path, objects: str) -> dict:
     from lvs6d.model.checkpoint import load_vae
     from lvs6d.shapes.dataset import ShapeSampleDataset, shape_sample_paths
@@ -164,8 +170,7 @@ def main() -> None:
         (work / "vae").mkdir(exist_ok=True)
         for name in ("checkpoint.pt", "log.csv"):
             shutil.copy2(Path(a.reuse_vae) / name, work / "vae" / name)
-        with open(work / "vae" / "log.csv") as f:
-            row["train_vae_s"] = float(list(csv.DictReader(f))[-1]["seconds"])
+        row["train_vae_s"] = _log_seconds(work / "vae" / "log.csv")
         row["vae_reused_from"] = str(a.reuse_vae)
     elif not a.measure_only:
         row["train_vae_s"] = _run(lv + ["train-vae", str(data), "--out", str(work / "vae"), "--preset", "tiny"]
@@ -176,8 +181,7 @@ def main() -> None:
     else:  # the training loops' own clocks (their last log row), without process start-up
         for key, run in (("train_vae_s", "vae"), ("train_s", "det")):
             if key not in row:
-                with open(work / run / "log.csv") as f:
-                    row[key] = float(list(csv.DictReader(f))[-1]["seconds"])
+                row[key] = _log_seconds(work / run / "log.csv")
     row["training_min"] = (row["train_vae_s"] + row["train_s"]) / 60
     torch.set_num_threads(a.threads)
     for objects in ("train", "test"):

@@ -38,7 +38,7 @@ def sigmoid_focal_loss(logits: torch.Tensor, targets: torch.Tensor, alpha: float
 class SetCriterion(nn.Module):
     def __init__(self, *, matcher: HungarianMatcher, vae: ShapeVAE, weights: dict[str, float], focal_alpha: float,
                  focal_gamma: float, aux_loss: bool, image_hw: tuple[int, int],
-                 z_range_m: tuple[float, float] = (0.25, 3.0), proposal_radius: int = 1) -> None:
+                 z_range_m: tuple[float, float], proposal_radius: int) -> None:
         super().__init__()
         self.proposal_radius = proposal_radius
         self.z_range_m = tuple(z_range_m)  # the disparity axis's depth range: dense disparity targets need it

@@ -20,7 +20,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from lvs6d.model.uvd import disparity_range_px
+from lvs6d.model.heads import plane_head
+from lvs6d.model.uvd import normalised_disparity
 
 
 class DenseDisparityHead(nn.Module):
@@ -28,8 +29,7 @@ class DenseDisparityHead(nn.Module):
 
     def __init__(self, dim: int) -> None:
         super().__init__()
-        self.head = nn.Sequential(nn.Conv2d(dim, dim, 3, padding=1), nn.GroupNorm(8 if dim % 8 == 0 else 1, dim),
-                                  nn.GELU(), nn.Conv2d(dim, 1, 1))
+        self.head = plane_head(dim, 1)
 
     def forward(self, uv_plane: torch.Tensor) -> torch.Tensor:
         return self.head(uv_plane)[:, 0].sigmoid()
@@ -46,9 +46,7 @@ def dense_disparity_targets(depth_m: torch.Tensor, K: torch.Tensor, baseline_m: 
     """
     z = depth_m[:, 0]
     ok = (z >= z_min_m) & (z <= z_max_m)
-    d_min, d_max = disparity_range_px(K, baseline_m, z_min_m, z_max_m)                       # (B,)
-    d = K[:, 0, 0, None, None] * baseline_m[:, None, None] / z.clamp(min=1e-6)
-    d_n = ((d - d_min[:, None, None]) / (d_max - d_min)[:, None, None]).clamp(0.0, 1.0)
+    d_n = normalised_disparity(z.clamp(min=1e-6), K, baseline_m, z_min_m, z_max_m).clamp(0.0, 1.0)
     okf = ok.float()[:, None]
     frac = F.adaptive_avg_pool2d(okf, (nv, nu))[:, 0]                                       # (B, nv, nu)
     total = F.adaptive_avg_pool2d(torch.where(ok, d_n, torch.zeros_like(d_n))[:, None], (nv, nu))[:, 0]

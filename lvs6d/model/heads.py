@@ -2,7 +2,8 @@
 
 Confidence logit; (u, v, d) offset from the reference point (normalised units); log scale
 (``log(scale_m / SCALE_REF_M)``); mean and log-variance of the shape latent; optionally a
-continuous 6D rotation (Zhou et al. 2019: two columns, Gram-Schmidt).
+continuous 6D rotation (Zhou et al. 2019: two columns, Gram-Schmidt). And the small
+convolutional head that the dense options (proposals, dense disparity) put on a triplane plane.
 """
 
 from __future__ import annotations
@@ -16,6 +17,12 @@ from torch import nn
 
 def _mlp(dim: int, out: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(dim, dim), nn.GELU(), nn.Linear(dim, out))
+
+
+def plane_head(dim: int, out_channels: int) -> nn.Sequential:
+    """3 x 3 conv, GroupNorm, GELU, 1 x 1 conv: a plane (B, dim, h, w) -> (B, out_channels, h, w)."""
+    return nn.Sequential(nn.Conv2d(dim, dim, 3, padding=1), nn.GroupNorm(8 if dim % 8 == 0 else 1, dim),
+                         nn.GELU(), nn.Conv2d(dim, out_channels, 1))
 
 
 def rotation_from_6d(x: torch.Tensor) -> torch.Tensor:

@@ -27,6 +27,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from lvs6d.model.heads import plane_head
+
 QUERY_INITS = ("learned", "proposals")
 
 
@@ -45,8 +47,7 @@ class UVProposals(nn.Module):
             raise ValueError(f"detector.proposal_radius must be >= 0, got {radius}")
         self.n_queries = n_queries
         self.max_offset = radius + 0.5  # cells: a cell within radius of the centre's cell
-        self.head = nn.Sequential(nn.Conv2d(dim, dim, 3, padding=1), nn.GroupNorm(8 if dim % 8 == 0 else 1, dim),
-                                  nn.GELU(), nn.Conv2d(dim, 4, 1))
+        self.head = plane_head(dim, 4)
         # Focal prior: every cell starts at 1% objectness.
         nn.init.constant_(self.head[-1].bias, 0.0)
         with torch.no_grad():

@@ -18,6 +18,15 @@ def disparity_range_px(K: torch.Tensor, baseline_m: torch.Tensor, z_min_m: float
     return fb / z_max_m, fb / z_min_m
 
 
+def normalised_disparity(z_m: torch.Tensor, K: torch.Tensor, baseline_m: torch.Tensor, z_min_m: float,
+                         z_max_m: float) -> torch.Tensor:
+    """Depths z (B, ...) metres -> normalised disparity d_n (B, ...) (not clamped); K (B, 3, 3), baseline (B,)."""
+    shape = (-1,) + (1,) * (z_m.dim() - 1)
+    d_min, d_max = disparity_range_px(K, baseline_m, z_min_m, z_max_m)
+    d = (K[:, 0, 0] * baseline_m).view(shape) / z_m
+    return (d - d_min.view(shape)) / (d_max - d_min).view(shape)
+
+
 def camera_to_uvd(points_m: torch.Tensor, K: torch.Tensor, baseline_m: torch.Tensor, image_hw: tuple[int, int],
                   z_min_m: float, z_max_m: float) -> torch.Tensor:
     """points (B, N, 3) metres, left camera frame -> (B, N, 3) normalised (u, v, d)."""
@@ -26,11 +35,9 @@ def camera_to_uvd(points_m: torch.Tensor, K: torch.Tensor, baseline_m: torch.Ten
     z = z.clamp(min=1e-6)
     fx, fy = K[:, 0, 0, None], K[:, 1, 1, None]
     cx, cy = K[:, 0, 2, None], K[:, 1, 2, None]
-    d_min, d_max = disparity_range_px(K, baseline_m, z_min_m, z_max_m)
     u = fx * x / z + cx
     v = fy * y / z + cy
-    d = fx * baseline_m[:, None] / z
-    return torch.stack([(u + 0.5) / W, (v + 0.5) / H, (d - d_min[:, None]) / (d_max - d_min)[:, None]], -1)
+    return torch.stack([(u + 0.5) / W, (v + 0.5) / H, normalised_disparity(z, K, baseline_m, z_min_m, z_max_m)], -1)
 
 
 def uvd_to_camera(uvd: torch.Tensor, K: torch.Tensor, baseline_m: torch.Tensor, image_hw: tuple[int, int],
