@@ -1,0 +1,197 @@
+"""A fixed run of every command that reads a dataset, reduced to sha256 digests.
+
+Restructuring the code must not change what it does (issue 19): the dataset a fixed render
+writes, and what every reader makes of it (shape samples, splits, the oracle baseline, the
+evaluation, both exports, the statistics, the torch ``Dataset``, a fixed model's predictions),
+stay byte-identical. ``tests/test_behaviour_golden.py`` compares a fresh run with
+``tests/golden/behaviour.json``; a change that is meant to alter output regenerates that file with
+
+    python tests/behaviour_golden.py --write
+
+and says why in its commit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+GOLDEN = REPO / "tests" / "golden" / "behaviour.json"
+SMALL = str(REPO / "scenes" / "small.yaml")
+# The model tests' widths (tests/model/conftest.py): a checkpoint trains in a few seconds.
+MODEL_SETS = {
+    "detector.input_hw": [112, 168], "detector.dim": 32, "detector.heads": 2, "detector.ffn_dim": 64,
+    "detector.vit_dim": 32, "detector.vit_depth": 1, "detector.vit_heads": 2, "detector.tpv_u": 12,
+    "detector.tpv_v": 8, "detector.tpv_d": 12, "detector.encoder_layers": 1, "detector.decoder_layers": 2,
+    "detector.n_queries": 10, "vae.width": 32, "vae.heads": 2, "vae.decoder_depth": 1, "vae.n_latent_tokens": 8,
+    "vae.n_subsample": 64, "vae.n_query": 512, "loss.n_occ_queries": 64, "mesh_resolution": 24,
+}
+
+
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+# The run's temporary folder, replaced by "BASE" in text before it is hashed (outputs name paths).
+_BASE: list[str] = []
+# Keys that hold the wall clock (creation dates, durations): dropped before hashing.
+WALL_CLOCK = {"date_created", "date_captured", "created", "seconds", "time_s", "timings_s"}
+TEXT_SUFFIXES = (".json", ".md", ".csv", ".txt", ".obj", ".mtl", ".xml", ".yaml")
+
+
+def _text(data: str) -> bytes:
+    for b in _BASE:
+        data = data.replace(b, "BASE")
+    return data.encode()
+
+
+def _tree(root: Path) -> dict[str, str]:
+    """sha256 of every file below root (lvs6d's dataset digest rule; text with paths normalised)."""
+    from lvs6d.dataset.digest import file_digests
+
+    out = file_digests(root)
+    for rel in out:
+        p = root / rel
+        if p.name == "scene_info.json" or rel == "dataset_info.json":
+            continue  # file_digests drops their timings and date
+        if p.suffix == ".json":
+            out[rel] = _json_sha(p)
+        elif p.suffix in TEXT_SUFFIXES:
+            out[rel] = _sha(_text(p.read_text()))
+    return out
+
+
+def _drop_clock(d):
+    if isinstance(d, dict):
+        return {k: _drop_clock(v) for k, v in d.items() if k not in WALL_CLOCK}
+    if isinstance(d, list):
+        return [_drop_clock(v) for v in d]
+    return d
+
+
+def _json_sha(path: Path) -> str:
+    return _sha(_text(json.dumps(_drop_clock(json.loads(path.read_text())), sort_keys=True)))
+
+
+def _log_sha(path: Path) -> str:
+    """A training log without its wall-clock columns."""
+    import csv
+
+    rows = list(csv.DictReader(path.open(newline="")))
+    keep = [k for k in (rows[0] if rows else {}) if k not in WALL_CLOCK]
+    return _sha(json.dumps([{k: r[k] for k in keep} for r in rows]).encode())
+
+
+def _cli(*args: str) -> str:
+    """Run one CLI command in-process; its stdout (the text a user sees)."""
+    from lvs6d.cli import main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main([str(a) for a in args])
+    assert rc == 0, f"lvs6d {' '.join(map(str, args))} exited {rc}"
+    return _text(buf.getvalue()).decode()
+
+
+def _sets() -> list[str]:
+    out = []
+    for k, v in MODEL_SETS.items():
+        out += ["--set", f"{k}={json.dumps(v)}"]
+    return out
+
+
+def _torch_dataset_sha(root: Path) -> str:
+    from lvs6d.data import build_stereo_dataset
+
+    h = hashlib.sha256()
+    ds = build_stereo_dataset(root, split="train", with_masks=True, with_depth=True, min_visible_px=0)
+    for i in range(len(ds)):
+        item = ds[i]
+        for k in sorted(item):
+            v = item[k]
+            arr = v.numpy() if hasattr(v, "numpy") else np.asarray(v, dtype=object if isinstance(v, (dict, str)) else None)
+            h.update(k.encode() + str(arr.dtype).encode() + str(arr.shape).encode())
+            if arr.dtype != object:
+                h.update(np.ascontiguousarray(arr).tobytes())
+            else:
+                h.update(repr(arr.tolist()).encode())
+    return h.hexdigest()
+
+
+def run(base: Path) -> dict[str, object]:
+    """Every digest of the fixed run, computed under ``base`` (an empty folder)."""
+    import torch
+
+    torch.set_num_threads(1)
+    out: dict[str, object] = {}
+    _BASE[:] = [str(base.resolve()), str(base)]
+    root = base / "ds"
+    _cli("render", "--config", SMALL, "--out", root, "--scenes", "2", "--seed", "5", "--quiet",
+         "--set", "objects.instances_per_category=1")
+    _cli("shapes", root, "--n-uniform", "2000", "--n-near", "1000", "--workers", "1", "--quiet")
+    out["dataset"] = _tree(root)
+    out["validate_stdout"] = _sha(_cli("validate", root).encode())
+
+    split_root = base / "split"
+    shutil.copytree(root, split_root)
+    _cli("split", split_root, "--samples", "2000", "--seed", "1", "--quiet")
+    out["split"] = {k: v for k, v in _tree(split_root).items() if out["dataset"].get(k) != v}
+
+    out["torch_dataset"] = _torch_dataset_sha(root)
+
+    pred = base / "oracle"
+    _cli("baseline", root, "--method", "oracle", "--split", "train", "--out", pred / "predictions.json", "--quiet")
+    out["oracle"] = _tree(pred)
+    for protocol in ("lvs6d", "unipr"):
+        rep = base / f"eval_{protocol}"
+        stdout = _cli("eval", root, "--predictions", pred / "predictions.json", "--split", "train",
+                      "--protocol", protocol, "--out", rep, "--per-category")
+        out[f"eval_{protocol}"] = {"json": _json_sha(rep.with_suffix(".json")),
+                                   "md": _sha(rep.with_suffix(".md").read_bytes()), "stdout": _sha(stdout.encode())}
+
+    for fmt in ("coco", "unipr"):
+        exp = base / f"export_{fmt}"
+        _cli("export", root, "--format", fmt, "--split", "train", "--out", exp)
+        out[f"export_{fmt}"] = _tree(exp)
+    out["bop_params_stdout"] = _sha(_cli("export", root, "--format", "bop-params").encode())
+    out["stats_stdout"] = _sha(_cli("stats", root, "--no-plot").encode())
+
+    model = base / "model"
+    _cli("train-vae", root, "--out", model / "vae", "--quiet", "--batch-size", "2",
+         *_sets(), "--set", "train_vae.steps=3")
+    _cli("train", root, "--vae", model / "vae" / "checkpoint.pt", "--out", model / "det", "--quiet",
+         "--max-frames", "2", "--set", "detector.query_init=learned", *_sets(), "--set", "train.steps=3")
+    out["train_logs"] = {p: _log_sha(model / p)
+                         for p in ("vae/log.csv", "det/log.csv") if (model / p).is_file()}
+    pdir = base / "predict"
+    _cli("predict", "--checkpoint", model / "det" / "checkpoint.pt", "--dataset", root, "--split", "train",
+         "--out", pdir, "--score-threshold", "0", "--max-objects", "3")
+    out["predict"] = _tree(pdir)
+    return out
+
+
+def main(argv: list[str]) -> int:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        got = run(Path(d))
+    text = json.dumps(got, indent=1, sort_keys=True) + "\n"
+    if "--write" in argv:
+        GOLDEN.parent.mkdir(parents=True, exist_ok=True)
+        GOLDEN.write_text(text)
+        print(f"wrote {GOLDEN}")
+    else:
+        print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
