@@ -25,7 +25,7 @@ import torch
 
 from lvs6d.model.criterion import build_criterion
 from lvs6d.model.engine import make_optimizer
-from lvs6d.model.predict import predict_pair
+from lvs6d.model.predict import PredictOptions, StereoPair, predict_pair
 from lvs6d.model.presets import build_preset
 from lvs6d.model.unipr import build_unipr
 
@@ -87,8 +87,9 @@ def bench(name, device, repeats, n_objects, train_batch, train_steps):
     rng = np.random.default_rng(0)
     left = rng.integers(0, 255, (*FULL_HW, 3), dtype=np.uint8)
     right = np.roll(left, -40, axis=1)
-    t_scene = _timed(lambda: predict_pair(model, cfg, left, right, K_FULL, 0.13, score_threshold=0.0,
-                                          max_objects=n_objects, device=device), repeats, device)
+    t_scene = _timed(lambda: predict_pair(model, cfg, StereoPair(left, right, K_FULL, 0.13),
+                                          PredictOptions(score_threshold=0.0, max_objects=n_objects, device=device)),
+                     repeats, device)
     t_mesh = (t_scene - t_net) / max(n_objects, 1)
     # training
     B = train_batch or cfg.train.batch_size

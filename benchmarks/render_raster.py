@@ -7,9 +7,11 @@ resolution is run N times in a row (fresh renderer each) and the table shows the
 the minimum per stage: on a shared machine single runs vary by tens of per cent. Prints a
 table and writes benchmarks/results/render_raster.json (with the load average). The writer
 encodes PNGs in its threads while the next pair renders, so that work shows partly in the
-next pair's RGB and ground-truth times: compare totals.
+next pair's RGB and ground-truth times: compare totals. "CPU-s" is the process's CPU time
+per pair (all threads), which other jobs on a shared machine disturb much less than wall time.
 
     python benchmarks/render_raster.py [--scenes 3] [--frames 2] [--objects 8] [--gl auto] [--repeats 1]
+        [--resolutions 960x600 1920x1200]
 """
 
 from __future__ import annotations
@@ -45,19 +47,25 @@ def bench(resolution: str, args) -> dict:
     gt_pass = build_groundtruth_pass(cfg.render, cfg.camera)
     totals: dict[str, float] = {}
     pairs = objects = 0
-    with tempfile.TemporaryDirectory() as tmp:
-        # Warm-up scene (GL start-up, shader compilation, first mesh generation) not counted.
-        render_scene(Path(tmp), cfg, 1000, 0, catalogue, renderer, gt_pass.frame)
+    with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as warm:
+        # Warm-up scene (GL start-up, shader compilation, first mesh generation) not counted;
+        # in its own folder, so that it does not make the first measured scene "already done".
+        render_scene(Path(warm), cfg, 1000, 0, catalogue, renderer, gt_pass.frame)
+        cpu0 = time.process_time()
         for i in range(args.scenes):
             t = render_scene(Path(tmp), cfg, 0, i, catalogue, renderer, gt_pass.frame)
+            if "sampling" not in t:
+                raise RuntimeError(f"scene {i} was not rendered ({t}): the benchmark's folder is not fresh")
             n = len(json.loads((Path(tmp) / "train" / f"{i:06d}" / "scene_gt.json").read_text())["0"])
             for k, v in t.items():
                 totals[k] = totals.get(k, 0.0) + v
             pairs += args.frames
             objects += n * args.frames
+        cpu_s = time.process_time() - cpu0
     renderer.close()
     gt_pass.close()
     per_pair = {k: v / pairs for k, v in totals.items()}
+    per_pair["cpu"] = cpu_s / pairs     # CPU-s of this process, all threads (encoders included)
     return {"resolution": resolution, "pairs": pairs, "objects_per_pair": objects / pairs,
             "s_per_pair": per_pair,
             "gt_s_per_object_per_view": totals["ground_truth"] / (2 * objects),
@@ -71,11 +79,12 @@ def main() -> None:
     p.add_argument("--objects", type=int, default=8)
     p.add_argument("--gl", default="auto")
     p.add_argument("--repeats", type=int, default=1, help="runs per resolution (median, min)")
+    p.add_argument("--resolutions", nargs="+", default=["960x600", "1920x1200"])
     p.add_argument("--out", default=str(Path(__file__).parent / "results" / "render_raster.json"))
     args = p.parse_args()
     load_before = os.getloadavg()
     rows = []
-    for res in ("960x600", "1920x1200"):
+    for res in args.resolutions:
         runs = [bench(res, args) for _ in range(max(1, args.repeats))]
         stages = runs[0]["s_per_pair"]
         rows.append(dict(runs[0], runs=len(runs),
@@ -88,13 +97,16 @@ def main() -> None:
     from rich.table import Table
     t = Table(title=f"raster backend, {args.objects} objects, s per stereo pair (both views), "
                     f"median (min) of {max(1, args.repeats)} run(s)")
-    for c in ("resolution", "sampling", "rgb", "ground truth", "writing", "total", "GT s/obj/view", "peak RSS MB"):
+    for c in ("resolution", "sampling", "rgb", "ground truth", "writing", "total", "CPU-s", "GT s/obj/view",
+              "peak RSS MB"):
         t.add_column(c, justify="right")
     for r in rows:
         s, m = r["s_per_pair"], r["s_per_pair_min"]
-        t.add_row(r["resolution"], *(f"{s[k]:.3f} ({m[k]:.3f})" for k in ("sampling", "rgb", "ground_truth", "writing", "total")),
+        t.add_row(r["resolution"], *(f"{s[k]:.3f} ({m[k]:.3f})"
+                                     for k in ("sampling", "rgb", "ground_truth", "writing", "total", "cpu")),
                   f"{r['gt_s_per_object_per_view']:.4f}", f"{r['peak_rss_mb']:.0f}")
-    Console(width=160).print(t)
+    Console(width=180).print(t)
+    print(f"load average (1 min) before {load_before[0]:.2f}, after {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     out = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
                        "loadavg_1_5_15_before": load_before, "loadavg_1_5_15_after": os.getloadavg()},
            "args": vars(args), "results": rows, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}

@@ -22,6 +22,8 @@ import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, Callable, Iterable, Iterator, Protocol
 
+from lvs6d.optional import optional_import
+
 EXECUTORS = ("local", "ray")
 
 # Set in each pool worker by ``_init_worker``: where report_pair() sends its ticks.
@@ -278,12 +280,7 @@ class RayExecutor:
 
 
 def _import_ray():
-    try:
-        import ray
-    except ModuleNotFoundError:
-        raise RuntimeError("--executor ray needs Ray: pip install 'lvs6d[ray]' "
-                           "(the 'ray' extra)") from None
-    return ray
+    return optional_import("ray", purpose="--executor ray", package="Ray", extra="ray", pip="ray")
 
 
 def _ray_scene(fn, i: int, counter) -> Any:

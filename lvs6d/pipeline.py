@@ -106,11 +106,11 @@ def render_scene(root: Path, cfg, seed: int, scene_index: int, catalogue: Catalo
 
 def write_scene_shapes(root: Path, cfg, scene_index: int) -> None:
     """Shape samples of the objects of a finished scene that have none yet."""
-    from lvs6d.dataset.bop_io import load_json
+    from lvs6d.dataset.files import load_scene_gt
     from lvs6d.shapes.folder import write_shapes
 
-    gt = load_json(L.scene_dir(root, cfg.output.split, scene_index) / "scene_gt.json")
-    obj_ids = sorted({g["obj_id"] for recs in gt.values() for g in recs})
+    gt = load_scene_gt(L.scene_dir(root, cfg.output.split, scene_index), "left")
+    obj_ids = sorted({g.obj_id for recs in gt.values() for g in recs})
     failed = [r for r in write_shapes(root, seed=0, workers=1, obj_ids=obj_ids) if r.status == "failed"]
     if failed:
         raise RuntimeError(f"shape samples failed: {failed[0].error}")

@@ -17,7 +17,7 @@ import numpy as np
 
 from lvs6d.baselines.frames import Frame
 from lvs6d.baselines.predictions_io import PredictedObject
-from lvs6d.dataset import layout
+from lvs6d.dataset.files import load_model_m
 
 
 def posed_model_m(model_vertices_mm: np.ndarray, R_cam_from_obj: np.ndarray,
@@ -74,9 +74,8 @@ class OracleBaseline:
         """(V, 3) float64 mm vertices and (F, 3) faces of a model, cached."""
         key = (Path(root), int(obj_id))
         if key not in self._models:
-            from lvs6d.dataset.bop_io import load_ply
-            m = load_ply(Path(root) / layout.MODEL_TPL.format(obj_id=obj_id))
-            self._models[key] = (np.asarray(m.vertices, np.float64), np.asarray(m.faces))
+            m = load_model_m(root, obj_id)
+            self._models[key] = (m.vertices_mm, m.faces)
         return self._models[key]
 
     def _surface_samples_m(self, root: Path, obj_id: int) -> np.ndarray:
@@ -92,20 +91,20 @@ class OracleBaseline:
         """Predictions of one frame; meshes go to ``pred_dir / mesh_subdir``."""
         out = []
         for gt_id, g in frame.visible_gt(self.min_visib_px):
-            R = np.asarray(g["R_cam_from_obj"], np.float64).reshape(3, 3)
-            c = np.asarray(g["center_m"], np.float64)
+            R = np.asarray(g.R_cam_from_obj, np.float64).reshape(3, 3)
+            c = np.asarray(g.center_m, np.float64)
             mesh_path, points = None, None
             if self.write_meshes:
-                verts_mm, faces = self._model(frame.root, g["obj_id"])
+                verts_mm, faces = self._model(frame.root, g.obj_id)
                 rel = (f"{mesh_subdir}/{frame.scene_id:06d}_{frame.im_id:06d}_{gt_id:06d}.ply")
                 save_mesh_m(Path(pred_dir) / rel, posed_model_m(verts_mm, R, c), faces)
                 mesh_path = rel
             else:
                 # (N, 3) metres, left camera: posed exactly as ModelPoints.posed_points_m does
-                points = self._surface_samples_m(frame.root, g["obj_id"]) @ R.T + c
-            out.append(PredictedObject(score=1.0, category=str(g["category"]), center_m=c,
-                                       scale_m=float(g["scale_m"]),
-                                       size_m=np.asarray(g["size_m"], np.float64),
+                points = self._surface_samples_m(frame.root, g.obj_id) @ R.T + c
+            out.append(PredictedObject(score=1.0, category=str(g.category), center_m=c,
+                                       scale_m=float(g.scale_m),
+                                       size_m=np.asarray(g.size_m, np.float64),
                                        R_cam_from_obj=R, mesh_path=mesh_path, points_m=points))
         return out
 

@@ -183,8 +183,8 @@ class SgbmBaseline:
     def _category(self, frame: Frame, center_cam_m: np.ndarray) -> str:
         if not self.category_from_gt or not frame.gt:
             return "unknown"
-        c = np.array([g["center_m"] for g in frame.gt], np.float64)  # (G, 3) metres, left camera
-        return str(frame.gt[int(np.argmin(np.linalg.norm(c - center_cam_m, axis=1)))]["category"])
+        c = np.array([g.center_m for g in frame.gt], np.float64)  # (G, 3) metres, left camera
+        return str(frame.gt[int(np.argmin(np.linalg.norm(c - center_cam_m, axis=1)))].category)
 
     def predict(self, frame: Frame, pred_dir: Path, mesh_subdir: str) -> list[PredictedObject]:
         """Predictions of one frame; hull meshes go to ``pred_dir / mesh_subdir``."""

@@ -23,8 +23,10 @@ import trimesh
 class Material:
     """Surface appearance, shared by every backend.
 
-    Colours are linear-ish 0..1 RGB floats; ``texture`` (when set) is an sRGB image sampled
-    through the mesh's UV coordinates, and takes precedence over per-vertex colours.
+    base_color : (3,) linear 0..1 RGB, the fallback colour of a mesh with neither per-vertex
+        colours nor a UV texture (both live on the mesh's ``visual``, not here).
+    roughness, metallic : 0..1.
+    name : a label, recorded, not used for shading.
     """
 
     base_color: tuple[float, float, float] = (0.7, 0.7, 0.7)

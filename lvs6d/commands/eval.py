@@ -33,17 +33,41 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def print_tables(summaries: list, per_category: bool = False) -> None:
+    """Print the scores of ``summaries`` (:class:`~lvs6d.eval.summary.EvalSummary`, one per
+    method) on the terminal with rich; with ``per_category`` also the ground truth each group
+    keeps. The rows are :mod:`lvs6d.eval.tables`'."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from lvs6d.eval.tables import gt_rows, table_rows
+
+    # Wide enough for the 13 metric columns even when stdout is not a terminal (80 columns).
+    console = Console()
+    console = Console(width=max(console.width, 160))
+    tables = [(f"protocol {summaries[0].protocol}, split {summaries[0].split}", table_rows(summaries, per_category))]
+    if per_category:
+        tables.append(("ground truth scored (first reason that applies)", gt_rows(summaries[0], True)))
+    for title, (header, rows) in tables:
+        t = Table(title=title)
+        for h in header:
+            t.add_column(h, justify="left" if h in ("group", "method") else "right")
+        for r in rows:
+            t.add_row(*r)
+        console.print(t)
+
+
 def run(args: argparse.Namespace) -> int:
     from lvs6d.eval.ground_truth import load_ground_truth
     from lvs6d.eval.summary import evaluate_predictions
-    from lvs6d.eval.tables import print_rich, to_markdown
+    from lvs6d.eval.tables import to_markdown
 
     gt = load_ground_truth(args.dir, args.split, args.min_visible_px)
     paths = [Path(args.predictions), *[Path(p) for p in args.compare]]
     summaries = [evaluate_predictions(args.dir, p, split=args.split, protocol=args.protocol,
                                       min_visible_px=args.min_visible_px, n_points=args.n_points, gt=gt)
                  for p in paths]
-    print_rich(summaries, per_category=args.per_category)
+    print_tables(summaries, per_category=args.per_category)
     first = paths[0]
     stem = Path(args.out) if args.out else first.with_name(f"{first.stem}_eval_{args.protocol}")
     stem.parent.mkdir(parents=True, exist_ok=True)

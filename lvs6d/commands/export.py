@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from lvs6d.optional import MissingDependencyError
+
 FORMATS = ("coco", "unipr", "bop-params")
 
 
@@ -49,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         return _bop_params(args)
     try:
         rep = _export(args)
-    except ImportError as e:  # pycocotools missing: a message, not a traceback
+    except MissingDependencyError as e:  # pycocotools missing: a message, not a traceback
         print(f"lvs6d export: error: {e}", file=sys.stderr)
         return 2
     for note in rep.notes:

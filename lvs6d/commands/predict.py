@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     require_model_extra("lvs6d predict", args.threads)
     from lvs6d.model.checkpoint import load_unipr
     from lvs6d.model.outputs import write_pair_outputs
-    from lvs6d.model.predict import clip_namer, load_rgb, predict_pair
+    from lvs6d.model.predict import PredictOptions, StereoPair, clip_namer, load_rgb, predict_pair
 
     model, cfg, state = load_unipr(args.checkpoint)
     model.to(args.device)
@@ -77,17 +77,18 @@ def run(args: argparse.Namespace) -> int:
     if args.clip_checkpoint:
         names = sorted(set((state["extra"].get("category_names") or {}).values()))
         namer = clip_namer(args.clip_checkpoint, args.clip_model, names)
-    kw = dict(extra=state["extra"], score_threshold=args.score_threshold, max_objects=args.max_objects,
-              mesh_resolution=args.mesh_resolution, namer=namer, device=args.device)
+    options = PredictOptions(score_threshold=args.score_threshold, max_objects=args.max_objects,
+                             mesh_resolution=args.mesh_resolution, namer=namer, device=args.device)
     if args.dataset:
         from lvs6d.model.dataset_predict import predict_dataset
 
         path, n_frames, n_obj = predict_dataset(model, cfg, args.dataset, args.split, args.out,
-                                                max_frames=args.max_frames, **kw)
+                                                max_frames=args.max_frames, options=options,
+                                                extra=state["extra"])
         print(f"predict: {n_frames} frames, {n_obj} objects -> {path}")
         return 0
     left, right = load_rgb(args.left), load_rgb(args.right)
-    objects = predict_pair(model, cfg, left, right, K, baseline_m, **kw)
+    objects = predict_pair(model, cfg, StereoPair(left, right, K, baseline_m), options, extra=state["extra"])
     path = write_pair_outputs(args.out, objects, left, K, dataset=str(Path(args.left).parent))
     for o in objects:
         c = np.round(o.center_m, 3).tolist()

@@ -24,8 +24,11 @@ TILE_WIDTH = 480
 BOX_EDGES = [(a, a | b) for a in range(8) for b in (1, 2, 4) if not a & b]
 
 
-def box_corners_mm(info: dict) -> np.ndarray:
-    """(8, 3) float64, mm, model frame: corner k of the AABB of a ``models_info.json`` entry."""
+def box_corners_mm(info) -> np.ndarray:
+    """(8, 3) float64, mm, model frame: corner k of the AABB of a ``models_info.json`` entry
+    (a :class:`lvs6d.dataset.records.ModelInfo` or its JSON dict)."""
+    if not isinstance(info, dict):
+        info = info.to_json()
     lo = np.array([info["min_x"], info["min_y"], info["min_z"]], np.float64)
     size = np.array([info["size_x"], info["size_y"], info["size_z"]], np.float64)
     bits = (np.arange(8)[:, None] >> np.arange(3)[None, :]) & 1           # (8, 3) 0/1
@@ -82,17 +85,21 @@ def _text(img: np.ndarray, text: str, org: tuple[int, int], scale: float = 0.4) 
 
 def frame_tiles(root: Path, split: str, scene_id: int, im_id: int, *, tile_width: int,
                 objects: dict, models_info: dict, scene: dict) -> list[np.ndarray]:
-    """The five (th, tile_width, 3) uint8 tiles of one frame (see the module docstring)."""
+    """The five (th, tile_width, 3) uint8 tiles of one frame (see the module docstring).
+
+    objects, models_info : int obj_id -> ObjectInfo / ModelInfo (:mod:`lvs6d.dataset.files`);
+    scene : {"camera": im_id -> CameraEntry, "gt": im_id -> GtEntry tuple} of the left view.
+    """
     import cv2
 
+    from lvs6d.dataset import files as F
     from lvs6d.dataset import layout as L
-    from lvs6d.dataset.bop_io import load_depth, load_png
 
     sdir = L.scene_dir(root, split, scene_id)
-    cam, gts = scene["camera"][str(im_id)], scene["gt"][str(im_id)]
-    left = load_png(sdir / L.RGB_TPL.format(sfx="", im_id=im_id))
-    right = load_png(sdir / L.RGB_TPL.format(sfx="_right", im_id=im_id))
-    depth = load_depth(sdir / L.DEPTH_TPL.format(sfx="", im_id=im_id), float(cam.get("depth_scale", 1.0)))
+    cam, gts = scene["camera"][int(im_id)], scene["gt"][int(im_id)]
+    left = F.load_rgb(sdir, im_id, "left")
+    right = F.load_rgb(sdir, im_id, "right")
+    depth = F.load_depth_m(sdir, im_id, cam.depth_scale, "left")
     h, w = left.shape[:2]
     s = tile_width / w
     size = (tile_width, max(1, int(round(h * s))))
@@ -103,32 +110,30 @@ def frame_tiles(root: Path, split: str, scene_id: int, im_id: int, *, tile_width
     overlay = left.astype(np.float32) * 0.45                               # dimmed background
     labels = []
     for gt_id, g in enumerate(gts):
-        p = sdir / L.MASK_VISIB_TPL.format(sfx="", im_id=im_id, gt_id=gt_id)
-        if not p.is_file():
+        if not F.mask_path(sdir, im_id, gt_id, "left").is_file():
             continue
-        m = load_png(p) > 0
+        m = F.load_mask(sdir, im_id, gt_id, "left")
         if m.any():
-            overlay[m] = 0.4 * left[m] + 0.6 * np.array(object_colour(g["obj_id"]), np.float32)
+            overlay[m] = 0.4 * left[m] + 0.6 * np.array(object_colour(g.obj_id), np.float32)
             ys, xs = np.nonzero(m)
-            labels.append((objects.get(str(g["obj_id"]), {}).get("category", str(g["obj_id"])),
+            labels.append((objects[g.obj_id].category if g.obj_id in objects else str(g.obj_id),
                            _to_tile(np.array([xs.mean(), ys.mean()]), s)))
     masks = fit(overlay.clip(0, 255).astype(np.uint8))
     for name, (u, v) in labels:
         _text(masks, name, (u - 3.0 * len(name), v + 4))
 
     boxes = fit(left)
-    K = np.asarray(cam["cam_K"], np.float64).reshape(3, 3)
+    K = cam.K
     for g in gts:
-        info = models_info.get(str(g["obj_id"]))
+        info = models_info.get(g.obj_id)
         if info is None:
             continue
-        uv, z = project_mm(K, np.asarray(g["cam_R_m2c"]).reshape(3, 3), np.asarray(g["cam_t_m2c"]),
-                           box_corners_mm(info))
+        uv, z = project_mm(K, g.R_m2c, g.t_m2c_mm, box_corners_mm(info))
         if (z <= 0).any():
             continue  # a corner behind the camera: no meaningful box
         q = np.round(_to_tile(uv, s) * 16).astype(np.int64)  # 4 fractional bits for cv2.line
         for a, b in BOX_EDGES:
-            cv2.line(boxes, tuple(q[a]), tuple(q[b]), object_colour(g["obj_id"]), 1, cv2.LINE_AA, shift=4)
+            cv2.line(boxes, tuple(q[a]), tuple(q[b]), object_colour(g.obj_id), 1, cv2.LINE_AA, shift=4)
     tiles = [fit(left), fit(right), masks, boxes, fit(colourise_depth(depth))]
     _text(tiles[0], f"{split}/{scene_id:06d} im {im_id}", (4, 14))
     return tiles
@@ -137,16 +142,15 @@ def frame_tiles(root: Path, split: str, scene_id: int, im_id: int, *, tile_width
 def contact_sheet(root: str | Path, split: str, scene_id: int, *, tile_width: int = TILE_WIDTH,
                   max_frames: int | None = None) -> np.ndarray:
     """(n_frames x th, 5 x tile_width, 3) uint8 RGB contact sheet of one scene."""
+    from lvs6d.dataset import files as F
     from lvs6d.dataset import layout as L
-    from lvs6d.dataset.bop_io import load_json
 
     root = Path(root)
     sdir = L.scene_dir(root, split, scene_id)
-    scene = {"camera": load_json(sdir / L.SCENE_JSON["scene_camera"].format(sfx="")),
-             "gt": load_json(sdir / L.SCENE_JSON["scene_gt"].format(sfx=""))}
-    objects = load_json(root / L.DATASET_FILES["objects"])
-    models_info = load_json(root / L.DATASET_FILES["models_info"])
-    im_ids = sorted(int(k) for k in scene["gt"])[:max_frames]
+    scene = {"camera": F.load_scene_camera(sdir, "left"), "gt": F.load_scene_gt(sdir, "left")}
+    objects = F.load_objects(root)
+    models_info = F.load_models_info(root)
+    im_ids = sorted(scene["gt"])[:max_frames]
     if not im_ids:
         raise ValueError(f"{sdir}: no frames")
     rows = [np.concatenate(frame_tiles(root, split, scene_id, i, tile_width=tile_width, objects=objects,

@@ -39,13 +39,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _preview(args: argparse.Namespace) -> int:
-    from lvs6d.shapes.folder import MODEL_PATH_TPL, ShapeSampleError, load_model_m
+    from lvs6d.dataset.files import model_path
+    from lvs6d.shapes.folder import ShapeSampleError, load_model_m
     from lvs6d.shapes.generate import prepare_shape
     from lvs6d.shapes.inout import load_shape_samples, shape_path
     from lvs6d.shapes.preview import save_preview
 
     obj_id = int(args.preview)
-    model = Path(args.dir) / MODEL_PATH_TPL.format(obj_id=obj_id)
+    model = model_path(args.dir, obj_id)
     if not model.exists():
         raise ShapeSampleError(f"{model}: no such model")
     shape = prepare_shape(load_model_m(model), method=args.method)

@@ -60,8 +60,9 @@ def run(args: argparse.Namespace) -> int:
 
     check_seed(args.seed)
     root = Path(args.dir)
-    if not (root / "objects.json").is_file():
-        raise FileNotFoundError(f"{root / 'objects.json'}: missing (is {root} a dataset folder?)")
+    from lvs6d.dataset.files import dataset_file
+    if not dataset_file(root, "objects").is_file():
+        raise FileNotFoundError(f"{dataset_file(root, 'objects')}: missing (is {root} a dataset folder?)")
     overrides = {k: v for k, v in (("subset_method", args.method), ("easy_max_score", args.easy_max_score),
                                    ("hard_min_score", args.hard_min_score)) if v is not None}
     kwargs = {"n_samples": args.samples} if args.samples is not None else {}

@@ -53,40 +53,38 @@ class DatasetStats:
 
 def collect_stats(root: str | Path) -> DatasetStats:
     """Read the counts of a dataset folder (see the module docstring)."""
+    from lvs6d.dataset import files as F
     from lvs6d.dataset import layout as L
-    from lvs6d.dataset.bop_io import load_json
     from lvs6d.splits.folder import done_scenes
 
     root = Path(root)
-    cats = {c["name"]: CategoryStats(c["name"], c.get("subset"))
-            for c in load_json(root / L.DATASET_FILES["categories"])}
-    objects = load_json(root / L.DATASET_FILES["objects"])
+    cats = {c.name: CategoryStats(c.name, c.subset) for c in F.load_categories(root)}
+    objects = F.load_objects(root)
     for o in objects.values():
-        c = cats.setdefault(o["category"], CategoryStats(o["category"], None))
+        c = cats.setdefault(o.category, CategoryStats(o.category, None))
         c.n_models += 1
-        c.n_seen += o.get("split") == "train"
-        c.n_unseen += o.get("split") == "test"
-        c.radius_mm.append(float(o["sphere_radius_mm"]))
+        c.n_seen += o.split == "train"
+        c.n_unseen += o.split == "test"
+        c.radius_mm.append(float(o.sphere_radius_mm))
     st = DatasetStats(categories=cats)
     for split, scene_id in done_scenes(root):
         sdir = L.scene_dir(root, split, scene_id)
         st.scenes[split] = st.scenes.get(split, 0) + 1
         for view in L.VIEWS:
-            sfx = L.suffix(view)
-            gt = load_json(sdir / L.SCENE_JSON["scene_gt"].format(sfx=sfx))
-            info = load_json(sdir / L.SCENE_JSON["scene_gt_info"].format(sfx=sfx))
+            gt = F.load_scene_gt(sdir, view)
+            info = F.load_scene_gt_info(sdir, view)
             if view == "left":
                 st.frames[split] = st.frames.get(split, 0) + len(gt)
             for im_id, entries in gt.items():
                 for g, gi in zip(entries, info[im_id]):
-                    o = objects.get(str(g["obj_id"]))
+                    o = objects.get(g.obj_id)
                     if o is None:
-                        raise ValueError(f"{sdir}: obj_id {g['obj_id']} of image {im_id} is not in objects.json")
-                    c = cats[o["category"]]
+                        raise ValueError(f"{sdir}: obj_id {g.obj_id} of image {im_id} is not in objects.json")
+                    c = cats[o.category]
                     c.occurrences[view] += 1
-                    c.visib_sum[view] += float(gi["visib_fract"])
-                    c.small[view] += int(gi["px_count_visib"]) < MIN_VISIBLE_PX
-                    st.visib_fract[view].append(float(gi["visib_fract"]))
+                    c.visib_sum[view] += float(gi.visib_fract)
+                    c.small[view] += gi.px_count_visib < MIN_VISIBLE_PX
+                    st.visib_fract[view].append(float(gi.visib_fract))
     return st
 
 
@@ -211,8 +209,9 @@ def run(args: argparse.Namespace) -> int:
     from lvs6d.dataset.bop_io import save_png
 
     root = Path(args.dir)
-    if not (root / "objects.json").is_file():
-        raise FileNotFoundError(f"{root / 'objects.json'}: missing (is {root} a dataset folder?)")
+    from lvs6d.dataset.files import dataset_file
+    if not dataset_file(root, "objects").is_file():
+        raise FileNotFoundError(f"{dataset_file(root, 'objects')}: missing (is {root} a dataset folder?)")
     st = collect_stats(root)
     print_tables(st)
     if not args.no_plot:

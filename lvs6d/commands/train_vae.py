@@ -4,17 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-TORCH_HINT = "pip install 'lvs6d[model]'"
+from lvs6d.optional import optional_import
 
 
 def require_model_extra(what: str, threads: int = 0):
     """Import torch (and PyMCubes) or raise RuntimeError saying how to install them; ``threads`` > 0
     sets torch's intra-op threads (1 is fastest on a CPU shared with other jobs)."""
-    try:
-        import torch
-        import mcubes  # noqa: F401
-    except ImportError as e:
-        raise RuntimeError(f"{what} needs the model extra ({e.name} is missing): {TORCH_HINT}") from None
+    torch = optional_import("torch", purpose=what, package="PyTorch", extra="model", pip="torch")
+    optional_import("mcubes", purpose=what, package="PyMCubes", extra="model", pip="pymcubes")
     if threads > 0:
         torch.set_num_threads(threads)
 

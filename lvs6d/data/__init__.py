@@ -1,7 +1,7 @@
 """Reading an lvs6d dataset folder for training: the stereo torch dataset and its collate.
 
-Modules, in dependency order: :mod:`~lvs6d.data.records` (the JSON annotations as typed
-records), :mod:`~lvs6d.data.resize` (images, masks, depth, K and boxes resized together),
+The folder itself is read through :mod:`lvs6d.dataset.reader` (typed records). Modules, in
+dependency order: :mod:`~lvs6d.data.resize` (images, masks, depth, K and boxes resized together),
 :mod:`~lvs6d.data.optional_torch`, :mod:`~lvs6d.data.collate` (``collate_stereo``),
 :mod:`~lvs6d.data.stereo_dataset` (``StereoSceneDataset``). Importing this package does not
 import torch; using the dataset does (the ``model`` extra).

@@ -3,7 +3,7 @@
 OpenCV's ``resize`` maps pixel centres (dst (u + 0.5) * s = src (u + 0.5)), exactly the
 mapping :meth:`lvs6d.scene.data.Intrinsics.resized` applies to K, so a point that projects to
 pixel (u, v) before resizing projects to the same scene point after it. Boxes in the pixel-edge
-convention (:mod:`lvs6d.data.records`) scale by plain multiplication under that mapping.
+convention (:mod:`lvs6d.dataset.reader`) scale by plain multiplication under that mapping.
 """
 
 from __future__ import annotations

@@ -19,10 +19,10 @@ import numpy as np
 
 from lvs6d.data.collate import collate_stereo  # noqa: F401  (re-exported: the dataset's collate_fn)
 from lvs6d.data.optional_torch import require_torch
-from lvs6d.data.records import FrameRef, SceneRecords, bop_to_xyxy, list_frames, load_dataset_meta, load_scene_records
 from lvs6d.data.resize import resize_image, resize_K, resize_nearest, scale_boxes_xyxy
-from lvs6d.dataset.bop_io import load_depth, load_png
 from lvs6d.dataset.layout import SHAPE_TPL
+from lvs6d.dataset.reader import (FrameRef, SceneRecords, bop_to_xyxy, list_frames, load_dataset_meta,
+                                  load_scene_records)
 
 # Scenes whose JSON a worker keeps in memory (frames of a scene are usually read together).
 SCENE_CACHE_SIZE = 8
@@ -188,10 +188,9 @@ class StereoSceneDataset:
                "baseline_m": np.float32(self.meta.baseline_m),
                "scene_id": np.int64(ref.scene_id), "im_id": np.int64(ref.im_id)}
         for view in ("left", "right"):
-            out[f"image_{view}"] = resize_image(load_png(rec.rgb_path(ref.im_id, view)), dst_hw)
+            out[f"image_{view}"] = resize_image(rec.rgb(ref.im_id, view), dst_hw)
             if self.with_depth:
-                cam = rec.camera(ref.im_id, view)
-                d = load_depth(rec.depth_path(ref.im_id, view), cam.depth_scale).astype(np.float32)
+                d = rec.depth_m(ref.im_id, view).astype(np.float32)
                 out[f"depth_{view}"] = resize_nearest(d, dst_hw)  # (h, w) metres
 
         o = {"gt_id": objs.gt_id[keep], "obj_id": objs.obj_id[keep],
@@ -206,7 +205,7 @@ class StereoSceneDataset:
             o[f"px_count_visib_{view}"] = px
             o[f"visib_fract_{view}"] = objs.visib_fract[view][keep]
             if self.with_masks:
-                masks = [resize_nearest(load_png(rec.mask_visib_path(ref.im_id, g, view)) > 0, dst_hw)
+                masks = [resize_nearest(rec.mask_visib(ref.im_id, g, view), dst_hw)
                          for g in objs.gt_id[keep]]
                 o[f"mask_{view}"] = np.stack(masks) if masks else np.zeros((0, *dst_hw), bool)
         o["visible_right"] = o["px_count_visib_right"] > 0

@@ -10,11 +10,11 @@ to the last ``_DONE``; idle gaps between resumed runs count too, so it is a lowe
 from __future__ import annotations
 
 import bisect
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lvs6d.dataset import files as F
 from lvs6d.dataset import layout as L
 
 
@@ -99,14 +99,14 @@ def _scene_pairs_and_times(sdir: Path) -> tuple[int, float | None, float]:
     total = None
     pairs = 0
     try:
-        info = json.loads((sdir / L.SCENE_INFO).read_text())
-        total = float(info.get("timings_s", {}).get("total")) if "timings_s" in info else None
-    except (OSError, ValueError, TypeError):
+        timings = F.load_scene_info(sdir).timings_s
+        total = float(timings.get("total")) if timings is not None else None
+    except (OSError, ValueError, TypeError, AttributeError):
         pass
     try:
-        pairs = len(json.loads((sdir / "scene_gt.json").read_text()))
+        pairs = len(F.load_scene_gt(sdir, "left"))
     except (OSError, ValueError):
-        pairs = len(list((sdir / "rgb").glob("*.png")))
+        pairs = len(list(F.rgb_path(sdir, 0, "left").parent.glob("*.png")))
     return pairs, total, done_mtime
 
 
@@ -143,6 +143,5 @@ def dataset_progress(root: Path, n_scenes: int | None = None, splits: list[str] 
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such dataset folder")
     if splits is None:
-        splits = sorted(p.name for p in root.iterdir() if p.is_dir() and any(
-            L.SCENE_NAME_RE.match(q.name) or L.TEMP_SCENE_RE.match(q.name) for q in p.iterdir()))
+        splits = F.split_folders(root)
     return DatasetProgress(root=root, splits=[split_progress(root, s, n_scenes) for s in splits])

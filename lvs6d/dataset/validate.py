@@ -15,8 +15,11 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from lvs6d.dataset import files as F
 from lvs6d.dataset import layout as L
-from lvs6d.dataset.bop_io import load_depth, load_json, load_ply, load_png
+# The checker reads the JSON files untyped on purpose: it reports each missing field by name
+# rather than stopping at the first (the typed loaders of files.py raise on it).
+from lvs6d.dataset.bop_io import load_json
 from lvs6d.untrusted import is_safe_name
 
 # Tolerances. Poses are written as floats in mm: compare to 1e-6 mm-scale round-off.
@@ -73,7 +76,8 @@ class _Models:
 
     def points_m(self, obj_id: int) -> np.ndarray:
         if obj_id not in self.cache:
-            m = load_ply(self.root / L.MODEL_TPL.format(obj_id=obj_id))
+            m = F.load_model_m(self.root, obj_id)
+            m = trimesh.Trimesh(m.vertices_mm, m.faces, process=False, validate=False)
             rng = np.random.default_rng(obj_id)
             pts, _ = trimesh.sample.sample_surface(m, POINTS_PER_OBJECT, seed=rng)
             self.cache[obj_id] = np.asarray(pts) / 1000.0
@@ -126,7 +130,7 @@ def check_dataset_files(root: Path, rep: ValidationReport) -> dict | None:
                 rep.error(f"objects.json[{oid}]: missing field {k}")
         if o.get("category") not in names:
             rep.error(f"objects.json[{oid}]: category {o.get('category')!r} not in categories.json")
-        path = root / L.MODEL_TPL.format(obj_id=int(oid))
+        path = F.model_path(root, int(oid))
         if not path.is_file():
             rep.error(f"{path}: missing model")
             continue
@@ -135,7 +139,7 @@ def check_dataset_files(root: Path, rep: ValidationReport) -> dict | None:
             rep.error(f"models_info.json: no entry for obj_id {oid}")
             continue
         try:
-            v = np.asarray(load_ply(path).vertices)
+            v = F.load_model_m(path).vertices_mm
         except ValueError as e:
             rep.error(str(e))
             continue
@@ -202,8 +206,8 @@ def check_image(sdir, im_id, view, cam, gts, infos, depth_scale, models, rep) ->
     sfx = L.suffix(view)
     where = f"{sdir.name}/{im_id:06d}{sfx}"
     try:
-        rgb = load_png(sdir / L.RGB_TPL.format(sfx=sfx, im_id=im_id))
-        depth = load_depth(sdir / L.DEPTH_TPL.format(sfx=sfx, im_id=im_id), depth_scale)
+        rgb = F.load_rgb(sdir, im_id, view)
+        depth = F.load_depth_m(sdir, im_id, depth_scale, view)
     except ValueError as e:
         rep.error(str(e))
         return
@@ -215,8 +219,8 @@ def check_image(sdir, im_id, view, cam, gts, infos, depth_scale, models, rep) ->
     agree = total = 0
     for gt_id, (g, gi) in enumerate(zip(gts, infos)):
         try:
-            m = load_png(sdir / L.MASK_TPL.format(sfx=sfx, im_id=im_id, gt_id=gt_id)) > 0
-            mv = load_png(sdir / L.MASK_VISIB_TPL.format(sfx=sfx, im_id=im_id, gt_id=gt_id)) > 0
+            m = F.load_mask(sdir, im_id, gt_id, view, visible=False)
+            mv = F.load_mask(sdir, im_id, gt_id, view, visible=True)
         except ValueError as e:
             rep.error(str(e))
             continue

@@ -22,10 +22,14 @@ import numpy as np
 
 from lvs6d import __version__
 from lvs6d.catalogue.base import Catalogue, ObjectAsset
+from lvs6d.dataset import files as F
 from lvs6d.dataset import layout as L
 from lvs6d.dataset.annotations import (camera_record, gt_info_records, gt_records, lvs6d_records,
                                        model_info_record, scene_info_record)
-from lvs6d.dataset.bop_io import WriteError, load_json, save_depth, save_json, save_ply_mm, save_png
+from lvs6d.dataset.bop_io import WriteError, atomic_write_bytes, save_depth, save_png
+from lvs6d.dataset.png import encode_mask_png, encode_png
+from lvs6d.dataset.records import (CameraEntry, CameraInfo, Category, DatasetInfo, GtEntry, GtInfoEntry,
+                                   Lvs6dEntry, ModelInfo, ObjectInfo, SceneInfo, StereoInfo)
 
 
 class DatasetMismatchError(RuntimeError):
@@ -43,10 +47,9 @@ def dataset_info_record(cfg, seed: int, renderer: str) -> dict:
 
 def check_compatible(root: Path, cfg, seed: int, renderer: str) -> dict | None:
     """The existing ``dataset_info.json`` of ``root`` (None if new); raise if from another run."""
-    path = Path(root) / L.DATASET_FILES["dataset_info"]
-    if not path.exists():
+    if not F.dataset_file(root, "dataset_info").exists():
         return None
-    info = load_json(path)
+    info = F.load_dataset_info(root).to_json()
     problems = []
     if info.get("format") != L.FORMAT or info.get("format_version") != L.FORMAT_VERSION:
         problems.append(f"format {info.get('format')} v{info.get('format_version')}")
@@ -72,10 +75,9 @@ def check_same_objects(root: Path, catalogue: Catalogue) -> None:
     another object than ``catalogue`` does: scenes already written name objects by obj_id, so a
     run over the same config whose catalogue changed since (another lvs6d version's category
     table, assets added to or removed from a scanned folder) must not resume into that folder."""
-    path = Path(root) / L.DATASET_FILES["objects"]
-    if not path.is_file():
+    if not F.dataset_file(root, "objects").is_file():
         return
-    old = {str(k): (o.get("source"), o.get("category"), o.get("instance")) for k, o in load_json(path).items()}
+    old = {str(k): (o.source, o.category, o.instance) for k, o in F.load_objects(root).items()}
     new = {str(catalogue.obj_id(k)): (k.source, k.category, k.instance) for k in catalogue.keys()}
     changed = sorted((k for k in old.keys() | new.keys() if old.get(k) != new.get(k)), key=int)
     if changed:
@@ -96,55 +98,78 @@ def write_dataset_files(root: Path, cfg, seed: int, renderer: str, catalogue: Ca
     """
     root = Path(root)
     if check_compatible(root, cfg, seed, renderer) is None:
-        save_json(root / L.DATASET_FILES["dataset_info"], dataset_info_record(cfg, seed, renderer))
+        F.save_dataset_info(root, DatasetInfo.from_json(dataset_info_record(cfg, seed, renderer), "dataset_info"))
     check_same_objects(root, catalogue)
     c, ds = cfg.camera, cfg.output.depth_scale
-    save_json(root / L.DATASET_FILES["camera"],
-              {"fx": c.fx_px, "fy": c.fy_px, "cx": c.cx_px, "cy": c.cy_px,
-               "width": c.width_px, "height": c.height_px, "depth_scale": ds})
+    F.save_camera(root, CameraInfo(fx=c.fx_px, fy=c.fy_px, cx=c.cx_px, cy=c.cy_px, width_px=c.width_px,
+                                   height_px=c.height_px, depth_scale=ds))
     b_mm = c.baseline_m * 1000.0
-    save_json(root / L.DATASET_FILES["camera_stereo"],
-              {"baseline_mm": b_mm, "R_right_from_left": [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0],
-               "t_right_from_left_mm": [-b_mm, 0.0, 0.0], "rectified": True})
+    F.save_camera_stereo(root, StereoInfo(baseline_mm=b_mm, R_right_from_left=(1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0),
+                                          t_right_from_left_mm=(-b_mm, 0.0, 0.0), rectified=True))
     cats = catalogue.categories()
-    cat_path = root / L.DATASET_FILES["categories"]
     subsets = {}  # keep what ``lvs6d split`` wrote when a run resumes or adds a split
-    if cat_path.is_file():
-        subsets = {c.get("name"): c.get("subset") for c in load_json(cat_path)}
-    save_json(cat_path, [{"id": i + 1, "name": n, "subset": subsets.get(n)} for i, n in enumerate(cats)])
+    if F.dataset_file(root, "categories").is_file():
+        subsets = {c.name: c.subset for c in F.load_categories(root)}
+    F.save_categories(root, [Category(id=i + 1, name=n, subset=subsets.get(n)) for i, n in enumerate(cats)])
     objects, models_info = {}, {}
     for key in catalogue.keys():
         obj_id = catalogue.obj_id(key)
         asset = catalogue.load(key)
         write_model(root, obj_id, asset)
-        objects[str(obj_id)] = {
-            "category": key.category, "instance": key.instance, "source": key.source,
-            "source_path": asset.source_path, "split": (splits or {}).get(obj_id, "train"),
-            "sphere_radius_mm": asset.sphere_radius_m * 1000.0,
-            "size_mm": [float(x) * 1000.0 for x in asset.size_m], "watertight": bool(asset.watertight)}
-        models_info[str(obj_id)] = model_info_record(asset)
-    save_json(root / L.DATASET_FILES["objects"], objects)
-    save_json(root / L.DATASET_FILES["models_info"], models_info)
+        objects[obj_id] = ObjectInfo(
+            category=key.category, instance=key.instance, source=key.source,
+            source_path=asset.source_path, split=(splits or {}).get(obj_id, "train"),
+            sphere_radius_mm=asset.sphere_radius_m * 1000.0,
+            size_mm=tuple(float(x) * 1000.0 for x in asset.size_m), watertight=bool(asset.watertight))
+        models_info[obj_id] = ModelInfo.from_json(model_info_record(asset), f"obj {obj_id}")
+    F.save_objects(root, objects)
+    F.save_models_info(root, models_info)
 
 
 def write_model(root: Path, obj_id: int, asset: ObjectAsset) -> Path:
     """``models/obj_OBJID.ply`` in mm with the origin at the AABB centre (skipped if present)."""
-    path = Path(root) / L.MODEL_TPL.format(obj_id=obj_id)
+    path = F.model_path(root, obj_id)
     if path.is_file() and path.stat().st_size > 0:
         return path
     m = asset.mesh
-    colors = None
-    kind = getattr(m.visual, "kind", None)
-    if kind == "vertex":
-        colors = np.asarray(m.visual.vertex_colors)[:, :3]
-    elif kind == "texture":
-        # Scans: the texture sampled at each vertex's UV (the PLY carries colours, not images).
-        try:
-            colors = np.asarray(m.visual.to_color().vertex_colors)[:, :3]
-        except Exception:  # noqa: BLE001 - a texture that cannot be sampled: geometry only
-            colors = None
-    save_ply_mm(path, np.asarray(m.vertices) * 1000.0, m.faces, colors, m.vertex_normals)
-    return path
+    # Scans: the texture sampled at each vertex's UV (the PLY carries colours, not images).
+    return F.save_model_m(root, obj_id, np.asarray(m.vertices), m.faces, F.mesh_vertex_colors(m),
+                          m.vertex_normals)
+
+
+# The typed save of each per-scene JSON file the writer collects (by its name in SceneWriter._json).
+_SCENE_JSON_SAVERS = {
+    "scene_camera": (F.save_scene_camera, CameraEntry, False),
+    "scene_gt": (F.save_scene_gt, GtEntry, True),
+    "scene_gt_info": (F.save_scene_gt_info, GtInfoEntry, True),
+}
+
+
+def _save_scene_json(scene_dir: Path, name: str, content: dict) -> Path:
+    """Write one collected per-scene JSON file (``{im_id: record dict(s)}``) through its typed save."""
+    if name == "scene_gt_lvs6d":
+        return F.save_scene_gt_lvs6d(scene_dir, {int(k): tuple(Lvs6dEntry.from_json(e, name) for e in v)
+                                                 for k, v in content.items()})
+    kind, view = (name[:-len("_right")], "right") if name.endswith("_right") else (name, "left")
+    save, cls, many = _SCENE_JSON_SAVERS[kind]
+    entries = {int(k): (tuple(cls.from_json(e, name) for e in v) if many else cls.from_json(v, name))
+               for k, v in content.items()}
+    return save(scene_dir, entries, view)
+
+
+def _mask_png(mask: np.ndarray, compression: int) -> bytes:
+    """PNG bytes of an (H, W) mask stored as 0 / 255 uint8."""
+    return encode_mask_png(mask, compression) if mask.dtype == bool else \
+        encode_png(mask.astype(np.uint8) * 255, compression)
+
+
+def _save_masks(path_amodal: Path, path_visib: Path, amodal: np.ndarray, visible: np.ndarray,
+                compression: int) -> None:
+    """Write an object's amodal and visible masks (encoded in the writer's threads); an object
+    nothing occludes has both equal, and the bytes are encoded once."""
+    data = _mask_png(amodal, compression)
+    atomic_write_bytes(path_amodal, data)
+    atomic_write_bytes(path_visib, data if np.array_equal(amodal, visible) else _mask_png(visible, compression))
 
 
 class SceneWriter:
@@ -186,9 +211,9 @@ class SceneWriter:
         if self.tmp.exists():
             shutil.rmtree(self.tmp, ignore_errors=True)
 
-    def _submit(self, fn, path: Path, *args) -> None:
-        self._files.append(path)
-        self._pending.append(self._pool.submit(fn, path, *args))
+    def _submit(self, fn, path: Path, *args, also_writes: tuple[Path, ...] = ()) -> None:
+        self._files += [path, *also_writes]
+        self._pending.append(self._pool.submit(fn, path, *also_writes, *args))
 
     def write_frame(self, scene, im_id: int, rgb_left: np.ndarray, rgb_right: np.ndarray, frame_gt,
                     assets: Mapping[int, ObjectAsset]) -> None:
@@ -202,10 +227,9 @@ class SceneWriter:
             self._submit(save_depth, self.tmp / L.DEPTH_TPL.format(sfx=sfx, im_id=im_id), gt.depth_m,
                          self.depth_scale, self.compression)
             for gt_id in range(len(scene.objects)):
-                self._submit(save_png, self.tmp / L.MASK_TPL.format(sfx=sfx, im_id=im_id, gt_id=gt_id),
-                             gt.amodal_masks[gt_id].astype(np.uint8) * 255, self.compression)
-                self._submit(save_png, self.tmp / L.MASK_VISIB_TPL.format(sfx=sfx, im_id=im_id, gt_id=gt_id),
-                             gt.visible_masks[gt_id].astype(np.uint8) * 255, self.compression)
+                self._submit(_save_masks, self.tmp / L.MASK_TPL.format(sfx=sfx, im_id=im_id, gt_id=gt_id),
+                             gt.amodal_masks[gt_id], gt.visible_masks[gt_id], self.compression,
+                             also_writes=(self.tmp / L.MASK_VISIB_TPL.format(sfx=sfx, im_id=im_id, gt_id=gt_id),))
             k = str(im_id)
             self._json.setdefault(f"scene_camera{sfx}", {})[k] = camera_record(scene, im_id, view, self.depth_scale)
             self._json.setdefault(f"scene_gt{sfx}", {})[k] = gt_records(scene, im_id, view)
@@ -228,10 +252,9 @@ class SceneWriter:
         """Write the JSON files and ``_DONE``, rename into place; returns the scene folder."""
         self._drain(block=True)
         for name, content in self._json.items():
-            self._files.append(self.tmp / f"{name}.json")
-            save_json(self._files[-1], content)
-        self._files.append(self.tmp / L.SCENE_INFO)
-        save_json(self._files[-1], scene_info_record(scene, timings, self.split))
+            self._files.append(_save_scene_json(self.tmp, name, content))
+        info = scene_info_record(scene, timings, self.split)
+        self._files.append(F.save_scene_info(self.tmp, SceneInfo.from_json(info, "scene_info")))
         # A folder removed under us (by a process that took it for a dead attempt's) is partly
         # recreated by the writes that followed: never mark such a folder done.
         missing = [p for p in self._files if not p.is_file()]

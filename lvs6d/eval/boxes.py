@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lvs6d.optional import optional_import
+
 # Boxes whose volume is below this are degenerate; IoU with them is 0 (m^3, i.e. 1 mm^3).
 MIN_VOLUME_M3 = 1e-9
 
@@ -76,10 +78,7 @@ def box_from_points(points_m: np.ndarray, R_cam_from_box: np.ndarray | None = No
 
 
 def _manifold(box: Box3D):
-    try:
-        from manifold3d import Manifold
-    except ImportError as e:  # pragma: no cover - a core dependency
-        raise RuntimeError("3D IoU needs manifold3d: pip install manifold3d") from e
+    Manifold = optional_import("manifold3d", purpose="3D IoU").Manifold
     affine = np.hstack([box.R_cam_from_box, box.center_m[:, None]])  # (3, 4) box -> camera
     return Manifold.cube(box.size_m.tolist(), True).transform(affine)
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from lvs6d.dataset import layout
-from lvs6d.dataset.bop_io import load_json, load_ply
+from lvs6d.dataset import files as F
 
 # Default visibility threshold: objects with fewer visible pixels (left view) are ignored.
 DEFAULT_MIN_VISIBLE_PX = 200
@@ -96,33 +96,39 @@ def load_ground_truth(root: str | Path, split: str, min_visible_px: int = DEFAUL
         The split has no complete scene.
     """
     root = Path(root)
-    cats = {c["name"]: c.get("subset") for c in load_json(root / layout.DATASET_FILES["categories"])}
+    cats = {c.name: c.subset for c in F.load_categories(root)}
     split_dir = root / split
-    scene_ids = sorted(int(p.name) for p in split_dir.iterdir()
-                       if p.is_dir() and p.name.isdigit() and (p / layout.DONE_FILE).is_file()) \
-        if split_dir.is_dir() else []
+    scene_ids = F.complete_scenes(root, split) if split_dir.is_dir() else []
     if not scene_ids:
         raise FileNotFoundError(f"{split_dir}: no complete scene (with {layout.DONE_FILE}) to evaluate")
     frames = {}
     for sid in scene_ids:
         sdir = layout.scene_dir(root, split, sid)
-        gt = load_json(sdir / layout.SCENE_LVS6D, keys_to_int=True)
-        info = load_json(sdir / layout.SCENE_JSON["scene_gt_info"].format(sfx=""), keys_to_int=True)
-        right_path = sdir / layout.SCENE_JSON["scene_gt_info"].format(sfx=layout.suffix("right"))
-        info_right = load_json(right_path, keys_to_int=True) if right_path.is_file() else None
+        gt = F.load_scene_gt_lvs6d(sdir)
+        info = F.load_scene_gt_info(sdir, "left")
+        has_right = F.scene_json_path(sdir, "scene_gt_info", "right").is_file()
+        info_right = F.load_scene_gt_info(sdir, "right") if has_right else None
         for im_id, objs in sorted(gt.items()):
             out = []
             rights = [None] * len(objs) if info_right is None else info_right[im_id]
             for gt_id, (o, inf, inf_r) in enumerate(zip(objs, info[im_id], rights, strict=True)):
-                px = int(inf["px_count_visib"])
-                out.append(GTObject(gt_id=gt_id, obj_id=int(o["obj_id"]), category=o["category"],
-                                    center_m=np.asarray(o["center_m"], float),
-                                    scale_m=float(o["scale_m"]), size_m=np.asarray(o["size_m"], float),
-                                    R_cam_from_obj=np.asarray(o["R_cam_from_obj"], float).reshape(3, 3),
+                px = inf.px_count_visib
+                out.append(GTObject(gt_id=gt_id, obj_id=o.obj_id, category=o.category,
+                                    center_m=np.asarray(o.center_m, float),
+                                    scale_m=float(o.scale_m), size_m=np.asarray(o.size_m, float),
+                                    R_cam_from_obj=np.asarray(o.R_cam_from_obj, float).reshape(3, 3),
                                     px_count_visib=px, ignore=px < min_visible_px,
-                                    px_count_visib_right=None if inf_r is None else int(inf_r["px_count_visib"])))
+                                    px_count_visib_right=None if inf_r is None else inf_r.px_count_visib))
             frames[(sid, im_id)] = tuple(out)
     return GroundTruth(root=root, split=split, frames=frames, categories=cats)
+
+
+@dataclass(frozen=True, eq=False)
+class _MeshMM:
+    """Vertices (V, 3) float64 mm and faces (F, 3) of a model, as :func:`sample_surface_m` reads them."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
 
 
 class ModelPoints:
@@ -146,8 +152,11 @@ class ModelPoints:
     def model_points_m(self, obj_id: int) -> np.ndarray:
         """(n_points, 3) float64, metres, model frame."""
         if obj_id not in self._cache:
-            mesh = load_ply(self.root / layout.MODEL_TPL.format(obj_id=obj_id))
-            self._cache[obj_id] = sample_surface_m(mesh, self.n_points, self.seed + obj_id) * 1e-3  # mm -> m
+            # Sampled in the stored millimetres, then scaled: the samples' bits do not depend on
+            # the order of the two (an evaluation is reproducible across versions).
+            mm = F.load_model_m(self.root, obj_id)
+            self._cache[obj_id] = sample_surface_m(_MeshMM(mm.vertices_mm, mm.faces), self.n_points,
+                                                   self.seed + obj_id) * 1e-3  # mm -> m
         return self._cache[obj_id]
 
     def posed_points_m(self, gt: GTObject) -> np.ndarray:
@@ -158,8 +167,7 @@ class ModelPoints:
         """(V, 3) float64, metres, left camera frame: the model's vertices posed by ``gt`` (their
         extents along any axes are the mesh's exact extents, which samples fall short of)."""
         if gt.obj_id not in self._vertices:
-            mesh = load_ply(self.root / layout.MODEL_TPL.format(obj_id=gt.obj_id))
-            self._vertices[gt.obj_id] = np.asarray(mesh.vertices, float) * 1e-3  # mm -> m
+            self._vertices[gt.obj_id] = F.load_model_m(self.root, gt.obj_id).vertices_m
         return self._vertices[gt.obj_id] @ gt.R_cam_from_obj.T + gt.center_m
 
 

@@ -1,7 +1,8 @@
-"""Tables of one or several :class:`~lvs6d.eval.summary.EvalSummary`: Markdown and rich.
+"""Tables of one or several :class:`~lvs6d.eval.summary.EvalSummary`: rows of strings and Markdown.
 
 Two tables: the scores (one row per group and method) and the ground truth each group keeps
-(objects, kept, and the count left out for each reason of the protocol).
+(objects, kept, and the count left out for each reason of the protocol). Library code returns
+them; the terminal rendering (rich) is the CLI's, :mod:`lvs6d.commands.eval`.
 """
 
 from __future__ import annotations
@@ -69,24 +70,3 @@ def to_markdown(summaries: list[EvalSummary], per_category: bool = True) -> str:
               "are in no subset row.", ""]
     lines += _markdown_table(*gt_rows(s0, per_category))
     return "\n".join(lines) + "\n"
-
-
-def print_rich(summaries: list[EvalSummary], per_category: bool = False) -> None:
-    """Print the scores on the terminal with rich; with ``per_category`` also the ground truth
-    each group keeps."""
-    from rich.console import Console
-    from rich.table import Table
-
-    # Wide enough for the 13 metric columns even when stdout is not a terminal (80 columns).
-    console = Console()
-    console = Console(width=max(console.width, 160))
-    tables = [(f"protocol {summaries[0].protocol}, split {summaries[0].split}", table_rows(summaries, per_category))]
-    if per_category:
-        tables.append(("ground truth scored (first reason that applies)", gt_rows(summaries[0], True)))
-    for title, (header, rows) in tables:
-        t = Table(title=title)
-        for h in header:
-            t.add_column(h, justify="left" if h in ("group", "method") else "right")
-        for r in rows:
-            t.add_row(*r)
-        console.print(t)

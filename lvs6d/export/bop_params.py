@@ -30,9 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.data.records import list_scene_ids, load_dataset_meta
 from lvs6d.dataset import layout
-from lvs6d.dataset.bop_io import load_json
+from lvs6d.dataset.files import complete_scenes, load_models_info, load_scene_gt
+from lvs6d.dataset.reader import load_dataset_meta
 from lvs6d.untrusted import check_name
 
 # Ranges are widened outwards to these steps so that every value lies inside them:
@@ -142,7 +142,7 @@ def list_splits(root: Path) -> list[str]:
     """Folders of ``root`` with at least one complete scene (the dataset's splits), sorted."""
     names = []
     for d in sorted(Path(root).iterdir()):
-        if d.is_dir() and not d.name.startswith(".") and list_scene_ids(root, d.name):
+        if d.is_dir() and not d.name.startswith(".") and complete_scenes(root, d.name):
             names.append(check_name(d.name, f"{root}: split folder"))
     return names
 
@@ -150,15 +150,14 @@ def list_splits(root: Path) -> list[str]:
 def split_params(root: str | Path, split: str) -> BopSplitParams:
     """Scene ids and the distance / azimuth / elevation ranges of one split (both views)."""
     root = Path(root)
-    scene_ids = list_scene_ids(root, split)
+    scene_ids = complete_scenes(root, split)
     R, t = [], []
     for scene_id in scene_ids:
         sdir = layout.scene_dir(root, split, scene_id)
         for view in layout.VIEWS:
-            gt = load_json(sdir / layout.SCENE_JSON["scene_gt"].format(sfx=layout.suffix(view)), keys_to_int=True)
-            for entries in gt.values():
-                R += [e["cam_R_m2c"] for e in entries]
-                t += [e["cam_t_m2c"] for e in entries]
+            for entries in load_scene_gt(sdir, view).values():
+                R += [e.cam_R_m2c for e in entries]
+                t += [e.cam_t_m2c_mm for e in entries]
     t_mm = np.asarray(t, np.float64).reshape(-1, 3)
     azimuth, elevation = camera_direction_angles(np.asarray(R, np.float64).reshape(-1, 3, 3), t_mm)
     return BopSplitParams(split=split, scene_ids=tuple(scene_ids),
@@ -174,11 +173,11 @@ def bop_params(root: str | Path, name: str = "lvs6d") -> BopParams:
     root = Path(root)
     check_name(name, "bop-params: dataset name")
     meta = load_dataset_meta(root)
-    models_info = load_json(root / layout.DATASET_FILES["models_info"], keys_to_int=True)
+    models_info = load_models_info(root)
     obj_ids = tuple(sorted(models_info))
     symmetry = build_symmetry_table()
     symmetric = tuple(i for i in obj_ids
-                      if i in meta.objects and symmetry.kind(meta.objects[i]["category"]) != "none")
+                      if i in meta.objects and symmetry.kind(meta.objects[i].category) != "none")
     splits = tuple(split_params(root, s) for s in list_splits(root))
     return BopParams(name=name, root=root.resolve(), im_size_wh=(meta.width_px, meta.height_px),
                      obj_ids=obj_ids, symmetric_obj_ids=symmetric, splits=splits)

@@ -13,17 +13,16 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from lvs6d.data.records import DatasetMeta, iter_frames, load_dataset_meta
-from lvs6d.dataset.bop_io import load_png
 from lvs6d.dataset.layout import FORMAT_VERSION, VIEWS
+from lvs6d.dataset.reader import DatasetMeta, iter_frames, load_dataset_meta
 from lvs6d.export.report import ExportReport
 from lvs6d.export.rle import encode_mask, rle_area, rle_bbox
 
 
 def coco_categories(meta: DatasetMeta) -> list[dict]:
     """COCO ``categories``: id and name from ``categories.json``, subset kept as an extra."""
-    return [{"id": int(c["id"]), "name": str(c["name"]), "supercategory": "object",
-             "subset": c.get("subset")} for c in meta.categories]
+    return [{"id": int(c.id), "name": str(c.name), "supercategory": "object",
+             "subset": c.subset} for c in meta.categories]
 
 
 def default_coco_out(root: str | Path) -> Path:
@@ -75,7 +74,7 @@ def build_coco(root: str | Path, *, split: str = "train", min_visible_px: int = 
             for n in range(len(objs)):
                 if objs.px_count_visib[view][n] < min_visible_px:
                     continue
-                mask = load_png(rec.mask_visib_path(ref.im_id, n, view)) > 0
+                mask = rec.mask_visib(ref.im_id, n, view)
                 rle = encode_mask(mask)
                 coco["annotations"].append({
                     "id": len(coco["annotations"]) + 1, "image_id": image_id,

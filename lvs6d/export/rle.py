@@ -7,17 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 
-INSTALL_HINT = "pip install pycocotools"
+from lvs6d.optional import optional_import
 
 
 def mask_utils():
     """``pycocotools.mask``, or an ImportError saying how to install it."""
-    try:
-        import pycocotools.mask as mask_utils
-    except ImportError as e:
-        raise ImportError(f"the COCO and UniPR exports need pycocotools, which is not installed: "
-                          f"{INSTALL_HINT}") from e
-    return mask_utils
+    return optional_import("pycocotools.mask", purpose="the COCO and UniPR exports", package="pycocotools",
+                           extra="export")
 
 
 def encode_mask(mask: np.ndarray) -> dict:

@@ -34,9 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.data.records import FrameObjects, iter_frames, load_dataset_meta
-from lvs6d.dataset.bop_io import load_png
 from lvs6d.dataset.layout import SHAPE_TPL, VIEWS
+from lvs6d.dataset.reader import FrameObjects, iter_frames, load_dataset_meta
 from lvs6d.export.place import place_file
 from lvs6d.export.report import ExportReport
 from lvs6d.export.rle import encode_mask, rle_area, rle_bbox
@@ -131,12 +130,12 @@ def write_unipr_metadata(root: str | Path, out: Path, *, voxels: bool = False) -
     without shape samples when ``voxels``).
     """
     root, meta = Path(root), load_dataset_meta(root)
-    notes = [f"category {c['name']!r}: UniPR's converter parses categories from object names as "
-             "letters and underscores only" for c in meta.categories if not NAME_RE.match(str(c["name"]))]
-    info = {str(int(c["id"])): {"category_name": str(c["name"]), "difficulty": DIFFICULTY.get(c.get("subset")),
-                                "subset": c.get("subset")} for c in meta.categories}
-    names = {obj_id: object_name(o["category"], obj_id) for obj_id, o in sorted(meta.objects.items())}
-    scales = {names[i]: float(o["sphere_radius_mm"]) / 1000.0 for i, o in sorted(meta.objects.items())}
+    notes = [f"category {c.name!r}: UniPR's converter parses categories from object names as "
+             "letters and underscores only" for c in meta.categories if not NAME_RE.match(str(c.name))]
+    info = {str(int(c.id)): {"category_name": str(c.name), "difficulty": DIFFICULTY.get(c.subset),
+                             "subset": c.subset} for c in meta.categories}
+    names = {obj_id: object_name(o.category, obj_id) for obj_id, o in sorted(meta.objects.items())}
+    scales = {names[i]: float(o.sphere_radius_mm) / 1000.0 for i, o in sorted(meta.objects.items())}
     # Our centre (the model origin) is already the point-cloud centre: the offset is zero.
     centers = {names[i]: np.zeros(3) for i in names}
     files = [out / "category_info.json", out / "lvs6d_scale.npz", out / "lvs6d_pc_center.npz"]
@@ -189,7 +188,7 @@ def export_unipr(root: str | Path, out: str | Path | None = None, *, split: str 
     split_dir = out_dir / f"lvs6d_{split}"
     cat_ids = meta.category_ids
     baseline_cm = meta.baseline_m * 100.0
-    categories = [{"id": int(c["id"]), "name": str(c["name"]), "supercategory": "object"}
+    categories = [{"id": int(c.id), "name": str(c.name), "supercategory": "object"}
                   for c in meta.categories]
     docs = {v: {"info": {"description": f"lvs6d {root.name} {split}, {v} view, UniPR layout",
                          "date_created": meta.created},
@@ -220,7 +219,7 @@ def export_unipr(root: str | Path, out: str | Path | None = None, *, split: str 
                 "interocular_distance": baseline_cm,
                 "split": ref.split, "scene_id": ref.scene_id, "im_id": ref.im_id})
             for k, n in enumerate(both):
-                rle = encode_mask(load_png(rec.mask_visib_path(ref.im_id, n, view)) > 0)
+                rle = encode_mask(rec.mask_visib(ref.im_id, n, view))
                 docs[view]["annotations"].append(
                     _annotation(objs, n, view, first_ann + k, image_id, rle, cat_ids[objs.category[n]]))
         ann_id += len(both)

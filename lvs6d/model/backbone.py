@@ -17,6 +17,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from lvs6d.model.attention import SelfAttentionBlock
+from lvs6d.optional import optional_import
 
 PATCH = 14
 # ImageNet statistics (DINOv2 was trained with them; the from-scratch ViT uses them too).
@@ -87,11 +88,8 @@ class DINOv2Backbone(nn.Module):
             # A local clone of facebookresearch/dinov2: nothing is downloaded.
             self.net = torch.hub.load(hub_dir, f"dinov2_{arch}", source="local", pretrained=False)
         else:
-            try:
-                import timm
-            except ImportError as e:
-                raise ImportError("backbone 'dinov2' needs timm (pip install timm) or "
-                                  "detector.backbone_hub_dir (a local dinov2 clone)") from e
+            timm = optional_import("timm", purpose="backbone 'dinov2'",
+                                   alternative="or set detector.backbone_hub_dir (a local dinov2 clone)")
             name = {"vits14": "vit_small_patch14_dinov2", "vitb14": "vit_base_patch14_dinov2"}[arch]
             self.net = timm.create_model(name, pretrained=False, num_classes=0, dynamic_img_size=True)
         matched = set(state) & set(self.net.state_dict())

@@ -1,53 +1,71 @@
 """Frozen configuration of the UniPR model: shape VAE, detector, losses and training.
 
-Only the ``build_*`` factories read these; constructors take plain keyword arguments. The named
+Only the ``build_*`` factories and a few constructors (UniPR's and ShapeVAE's, the criterion's)
+read these; the other modules take plain keyword arguments. The named
 presets (``tiny``, ``paper``) live in :mod:`lvs6d.model.presets`. Every config round-trips
 through a plain dict (:func:`config_to_dict` / :func:`config_from_dict`), which is how a
 checkpoint carries its configuration.
+
+Every field carries its range or choices in ``metadata`` (:func:`_f`), checked by
+:func:`config_from_dict` (hence by presets, ``--set`` overrides and checkpoints) with the rules
+of :mod:`lvs6d.config`: a bad value raises :class:`~lvs6d.config.ConfigError` naming the full
+dotted key, e.g. ``model config: detector.dim: 0 is below the minimum 1``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import typing
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from lvs6d.config import check_seed
+from lvs6d.config import ConfigError, _coerce, check_seed
+
+# Prefix of every model config error (the run config's errors name the key alone).
+WHERE = "model config"
+# Image sizes are whole patches of the ViT / DINOv2 (pixels).
+PATCH_PX = 14
+
+
+def _f(default: Any, *, min: float | None = None, max: float | None = None,
+       choices: tuple | None = None) -> Any:
+    """A field with its range (inclusive) or choices in ``metadata``, as :mod:`lvs6d.config`'s."""
+    return field(default=default, metadata={"min": min, "max": max, "choices": choices})
 
 
 @dataclass(frozen=True)
 class ShapeVAEConfig:
     """The 3DShape2VecSet-style VAE with one latent per object."""
 
-    width: int = 256
+    width: int = _f(256, min=1)
     """Token width of the encoder and decoder."""
-    heads: int = 8
+    heads: int = _f(8, min=1)
     """Attention heads (width must divide by it)."""
-    n_fourier: int = 8
+    n_fourier: int = _f(8, min=0)
     """Fourier frequencies 2^k * pi, k = 0 .. n_fourier - 1, per coordinate (plus xyz)."""
-    n_surface: int = 2048
+    n_surface: int = _f(2048, min=1)
     """Surface points the encoder reads per object."""
-    n_subsample: int = 512
+    n_subsample: int = _f(512, min=1)
     """Surface points that query the others (farthest-point or random subsample)."""
-    n_query: int = 2048
+    n_query: int = _f(2048, min=2)
     """Occupancy queries per training item (half uniform, half near-surface)."""
-    subsample: str = "fps"
+    subsample: str = _f("fps", choices=('fps', 'random'))
     """"fps" (farthest-point sampling) or "random"."""
-    latent_dim: int = 64
+    latent_dim: int = _f(64, min=1)
     """C_kl: dimension of the object's Gaussian latent."""
-    n_latent_tokens: int = 512
+    n_latent_tokens: int = _f(512, min=1)
     """Point latents the decoder expands the latent into."""
-    decoder_depth: int = 8
+    decoder_depth: int = _f(8, min=0)
     """Self-attention blocks of the decoder."""
-    kl_weight: float = 1e-3
+    kl_weight: float = _f(1e-3, min=0)
     """Weight of the KL term (KL to N(0, I) per latent dimension: the mean over the C_kl dims)."""
-    logvar_init: float = -4.0
+    logvar_init: float = _f(-4.0, min=-20.0, max=5.0)
     """Initial output of the log-variance head (its weights start at zero): a narrow posterior."""
-    near_weight: float = 0.1
+    near_weight: float = _f(0.1, min=0)
     """Weight of the BCE on near-surface queries (uniform queries weigh 1)."""
-    normalisation: str = "sphere"
+    normalisation: str = _f("sphere", choices=('sphere', 'cube'))
     """"sphere" (spherical voxel space, UniPR) or "cube" (the ablation's cubic normalisation)."""
-    pose_aware: bool = True
+    pose_aware: bool = _f(True)
     """Train on randomly rotated shapes (UniPR); False: canonical shapes (ablation)."""
 
 
@@ -55,65 +73,65 @@ class ShapeVAEConfig:
 class DetectorConfig:
     """The stereo triplane detector."""
 
-    backbone: str = "vit"
+    backbone: str = _f("vit", choices=('vit', 'dinov2'))
     """"vit" (small ViT, patch 14, trained from scratch) or "dinov2" (local checkpoint)."""
-    backbone_checkpoint: str = ""
+    backbone_checkpoint: str = _f("")
     """DINOv2 weights file (.pth), used only with backbone="dinov2"."""
-    backbone_hub_dir: str = ""
+    backbone_hub_dir: str = _f("")
     """Local clone of facebookresearch/dinov2 for torch.hub (else timm is used)."""
-    dinov2_arch: str = "vits14"
+    dinov2_arch: str = _f("vits14", choices=('vits14', 'vitb14'))
     """DINOv2 architecture: vits14 or vitb14."""
-    vit_dim: int = 384
+    vit_dim: int = _f(384, min=1)
     """Width of the from-scratch ViT."""
-    vit_depth: int = 6
+    vit_depth: int = _f(6, min=0)
     """Blocks of the from-scratch ViT."""
-    vit_heads: int = 6
+    vit_heads: int = _f(6, min=1)
     """Heads of the from-scratch ViT."""
-    vit_stem: str = "patch"
+    vit_stem: str = _f("patch", choices=('patch', 'conv'))
     """Tokens of the from-scratch ViT: "patch" (one 14 x 14 projection) or "conv" (a small
     convolutional stem down to the same 14-pixel tokens)."""
-    input_hw: tuple[int, int] = (560, 896)
+    input_hw: tuple[int, int] = _f((560, 896), min=14)
     """(height_px, width_px) the images are resized to (multiples of 14)."""
-    dim: int = 256
+    dim: int = _f(256, min=1)
     """Width of the neck, triplane and decoder."""
-    heads: int = 8
+    heads: int = _f(8, min=1)
     """Attention heads of the triplane encoder and decoder."""
-    tpv_u: int = 48
+    tpv_u: int = _f(48, min=1)
     """Triplane cells along u (image x)."""
-    tpv_v: int = 32
+    tpv_v: int = _f(32, min=1)
     """Triplane cells along v (image y)."""
-    tpv_d: int = 64
+    tpv_d: int = _f(64, min=1)
     """Triplane cells along disparity d."""
-    pillar_points: int = 8
+    pillar_points: int = _f(8, min=1)
     """Reference points per cell pillar in the stereo cross-attention."""
-    sample_points: int = 4
+    sample_points: int = _f(4, min=1)
     """Deformable sampling offsets per head and reference point."""
-    encoder_layers: int = 3
+    encoder_layers: int = _f(3, min=0)
     """Triplane encoder layers (stereo cross-attention + cross-plane self-attention)."""
-    decoder_layers: int = 3
+    decoder_layers: int = _f(3, min=1)
     """DETR decoder layers."""
-    n_queries: int = 150
+    n_queries: int = _f(150, min=1)
     """Object queries."""
-    query_init: str = "learned"
+    query_init: str = _f("learned", choices=('learned', 'proposals'))
     """"learned" reference points and queries (the paper), or "proposals": the best cells of a
     dense UV-plane heatmap head initialise them (two-stage; lvs6d.model.proposals)."""
-    proposal_radius: int = 1
+    proposal_radius: int = _f(1, min=0)
     """Proposals: offsets and disparities are trained at the cells within this many cells of each
     centre's cell (0: the centre cell only, as in CenterNet)."""
-    dense_disparity: bool = False
+    dense_disparity: bool = _f(False)
     """Auxiliary task: a head on the UV plane regresses the left depth map's disparity per cell
     (trained with ``loss.w_depth``; needs rendered depth; lvs6d.model.dense_disparity)."""
-    ffn_dim: int = 1024
+    ffn_dim: int = _f(1024, min=1)
     """Hidden width of the feed-forward blocks."""
-    dropout: float = 0.0
+    dropout: float = _f(0.0, min=0.0, max=1.0)
     """Dropout in the detector's transformer blocks."""
-    z_min_m: float = 0.25
+    z_min_m: float = _f(0.25, min=0.001)
     """Nearest depth the disparity axis covers, metres (largest disparity)."""
-    z_max_m: float = 3.0
+    z_max_m: float = _f(3.0, min=0.001)
     """Farthest depth the disparity axis covers, metres (smallest disparity)."""
-    monocular: bool = False
+    monocular: bool = _f(False)
     """Ablation: left view only (the right-view sampling is dropped)."""
-    rotation_head: bool = False
+    rotation_head: bool = _f(False)
     """Add a continuous 6D rotation head (trained against R_cam_from_obj)."""
 
 
@@ -121,37 +139,37 @@ class DetectorConfig:
 class LossConfig:
     """Matching costs and loss weights."""
 
-    cost_class: float = 2.0
+    cost_class: float = _f(2.0, min=0)
     """Focal confidence cost in the matcher."""
-    cost_l1: float = 5.0
+    cost_l1: float = _f(5.0, min=0)
     """L1 cost on (u, v, d, log s) in the matcher."""
-    focal_alpha: float = 0.25
+    focal_alpha: float = _f(0.25, min=0.0, max=1.0)
     """Sigmoid focal loss alpha."""
-    focal_gamma: float = 2.0
+    focal_gamma: float = _f(2.0, min=0)
     """Sigmoid focal loss gamma."""
-    w_class: float = 2.0
+    w_class: float = _f(2.0, min=0)
     """Weight of the focal loss."""
-    w_uvd: float = 5.0
+    w_uvd: float = _f(5.0, min=0)
     """Weight of the L1 on normalised (u, v, d)."""
-    w_scale: float = 2.0
+    w_scale: float = _f(2.0, min=0)
     """Weight of the L1 on log scale."""
-    w_kl: float = 0.1
+    w_kl: float = _f(0.1, min=0)
     """Weight of the KL from the predicted to the ground-truth latent Gaussian."""
-    w_occ: float = 1.0
+    w_occ: float = _f(1.0, min=0)
     """Weight of the occupancy BCE through the frozen VAE decoder."""
-    w_rot: float = 1.0
+    w_rot: float = _f(1.0, min=0)
     """Weight of the rotation loss (rotation_head only)."""
-    w_heat: float = 1.0
+    w_heat: float = _f(1.0, min=0)
     """Weight of the proposal heatmap focal loss (query_init "proposals" only)."""
-    w_offset: float = 1.0
+    w_offset: float = _f(1.0, min=0)
     """Weight of the L1 on the proposals' sub-cell offsets (cells)."""
-    w_disp: float = 5.0
+    w_disp: float = _f(5.0, min=0)
     """Weight of the L1 on the proposals' normalised disparity."""
-    w_depth: float = 1.0
+    w_depth: float = _f(1.0, min=0)
     """Weight of the L1 on the UV plane's dense disparity (detector.dense_disparity only)."""
-    n_occ_queries: int = 512
+    n_occ_queries: int = _f(512, min=1)
     """Occupancy query points per matched object."""
-    aux_loss: bool = True
+    aux_loss: bool = _f(True)
     """Losses on every decoder layer, not only the last."""
 
 
@@ -159,27 +177,27 @@ class LossConfig:
 class TrainConfig:
     """Optimisation of either model."""
 
-    steps: int = 100000
+    steps: int = _f(100000, min=0)
     """Optimiser steps."""
-    batch_size: int = 4
+    batch_size: int = _f(4, min=1)
     """Items per step."""
-    lr: float = 2e-4
+    lr: float = _f(2e-4, min=0)
     """Peak learning rate (AdamW)."""
-    weight_decay: float = 1e-4
+    weight_decay: float = _f(1e-4, min=0)
     """AdamW weight decay."""
-    warmup_steps: int = 500
+    warmup_steps: int = _f(500, min=0)
     """Linear warm-up steps before the cosine decay."""
-    min_lr_ratio: float = 0.01
+    min_lr_ratio: float = _f(0.01, min=0.0, max=1.0)
     """Final learning rate as a fraction of the peak."""
-    grad_clip: float = 1.0
+    grad_clip: float = _f(1.0, min=0)
     """Gradient norm clip (0: none)."""
-    checkpoint_every: int = 1000
+    checkpoint_every: int = _f(1000, min=1)
     """Steps between checkpoints."""
-    log_every: int = 10
+    log_every: int = _f(10, min=1)
     """Steps between progress lines."""
-    num_workers: int = 0
+    num_workers: int = _f(0, min=0)
     """DataLoader workers."""
-    seed: int = 0
+    seed: int = _f(0)
     """Seed of initialisation, data order and sampling."""
 
 
@@ -187,16 +205,16 @@ class TrainConfig:
 class ModelConfig:
     """Everything a UniPR checkpoint needs to rebuild its model."""
 
-    name: str = "paper"
+    name: str = _f("paper")
     """Preset it came from."""
     vae: ShapeVAEConfig = field(default_factory=ShapeVAEConfig)
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     loss: LossConfig = field(default_factory=LossConfig)
     train_vae: TrainConfig = field(default_factory=TrainConfig)
     train: TrainConfig = field(default_factory=TrainConfig)
-    mesh_resolution: int = 64
+    mesh_resolution: int = _f(64, min=2)
     """Marching-cubes grid cells per axis over [-1, 1]^3 at prediction."""
-    score_threshold: float = 0.5
+    score_threshold: float = _f(0.5, min=0.0, max=1.0)
     """Predictions below this confidence are dropped by ``lvs6d predict``."""
 
 
@@ -209,31 +227,60 @@ def config_to_dict(cfg: ModelConfig) -> dict:
     return dataclasses.asdict(cfg)
 
 
-def _section(cls: type, values: Mapping[str, Any], where: str):
-    names = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - set(names))
-    if unknown:
-        raise ValueError(f"model config: unknown key {where}.{unknown[0]} (known: {', '.join(sorted(names))})")
+def _fields(cls: type, values: Mapping[str, Any], where: str, skip: tuple[str, ...] = ()) -> dict[str, Any]:
+    """``values`` checked and converted to ``cls``'s field types (ConfigError naming
+    ``where.key``); the names in ``skip`` are left to the caller."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
     kw = {}
     for k, v in values.items():
-        default = getattr(cls(), k)
-        kw[k] = tuple(v) if isinstance(default, tuple) else type(default)(v)
-    return cls(**kw)
+        key = f"{where}.{k}" if where else k
+        if k not in fields:
+            known = f" (known: {', '.join(sorted(fields))})" if where else ""
+            raise ConfigError(f"{WHERE}: unknown key {key}{known}")
+        kw[k] = v if k in skip else _coerce(f"{WHERE}: {key}", fields[k], hints[k], v)
+    return kw
+
+
+def _section(cls: type, values: Any, where: str):
+    if not isinstance(values, Mapping):
+        raise ConfigError(f"{WHERE}: {where}: expected a mapping, got {values!r}")
+    return cls(**_fields(cls, values, where))
+
+
+def _check_cross_fields(cfg: ModelConfig) -> None:
+    """The rules between fields: attention widths divide by their heads, whole patches, a depth range."""
+    def divides(section: str, dim: str, heads: str) -> None:
+        s = getattr(cfg, section)
+        if getattr(s, dim) % getattr(s, heads):
+            raise ConfigError(f"{WHERE}: {section}.{dim}: {getattr(s, dim)} does not divide by "
+                              f"{section}.{heads} = {getattr(s, heads)}")
+
+    divides("vae", "width", "heads")
+    divides("detector", "dim", "heads")
+    d = cfg.detector
+    if d.backbone == "vit":
+        divides("detector", "vit_dim", "vit_heads")
+    if any(s % PATCH_PX for s in d.input_hw):
+        raise ConfigError(f"{WHERE}: detector.input_hw: {list(d.input_hw)} must be multiples of {PATCH_PX} "
+                          "(whole ViT patches)")
+    if not d.z_min_m < d.z_max_m:
+        raise ConfigError(f"{WHERE}: detector.z_min_m: {d.z_min_m} must be below detector.z_max_m {d.z_max_m}")
+    for name in ("train_vae", "train"):
+        check_seed(getattr(cfg, name).seed, f"{WHERE}: {name}.seed")
 
 
 def config_from_dict(data: Mapping[str, Any]) -> ModelConfig:
-    """The inverse of :func:`config_to_dict`; unknown keys raise ValueError naming them."""
-    top = {}
-    for k, v in data.items():
-        if k in _SECTIONS:
-            top[k] = _section(_SECTIONS[k], v, k)
-        elif k in {f.name for f in dataclasses.fields(ModelConfig)}:
-            top[k] = v
-        else:
-            raise ValueError(f"model config: unknown key {k}")
+    """The inverse of :func:`config_to_dict`, validated: unknown keys, wrong types and values out
+    of range raise :class:`~lvs6d.config.ConfigError` naming the dotted key."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{WHERE}: expected a mapping of sections, got {type(data).__name__}")
+    top = _fields(ModelConfig, data, "", skip=tuple(_SECTIONS))
+    for k in _SECTIONS:
+        if k in top:
+            top[k] = _section(_SECTIONS[k], top[k], k)
     cfg = ModelConfig(**top)
-    for name in ("train_vae", "train"):
-        check_seed(getattr(cfg, name).seed, f"model config: {name}.seed")
+    _check_cross_fields(cfg)
     return cfg
 
 
@@ -245,10 +292,10 @@ def with_overrides(cfg: ModelConfig, overrides: Mapping[str, Any]) -> ModelConfi
         node = d
         for p in parts[:-1]:
             if p not in node or not isinstance(node[p], dict):
-                raise ValueError(f"model config: unknown key {key}")
+                raise ConfigError(f"{WHERE}: unknown key {key}")
             node = node[p]
         if parts[-1] not in node:
-            raise ValueError(f"model config: unknown key {key}")
+            raise ConfigError(f"{WHERE}: unknown key {key}")
         node[parts[-1]] = value
     return config_from_dict(d)
 

@@ -10,7 +10,9 @@ ground-truth objects of the batch (at least 1). Layer i < last adds the same ter
 ``_i``. With proposals (``detector.query_init = "proposals"``), ``loss_heat``, ``loss_offset`` and
 ``loss_disp`` train the dense UV head once per step (:mod:`lvs6d.model.proposals`); with
 ``detector.dense_disparity``, ``loss_depth`` trains the UV plane's dense disparity head
-(:mod:`lvs6d.model.dense_disparity`; the targets need ``depth_m``).
+(:mod:`lvs6d.model.dense_disparity`; the targets need ``depth_m``). The total ``loss`` weighs
+each term by its full name in a ``weight_dict`` (loss name -> weight, as DETR's), which
+:func:`loss_weights` builds from the config.
 """
 
 from __future__ import annotations
@@ -26,6 +28,27 @@ from lvs6d.model.proposals import proposal_losses, proposal_targets
 from lvs6d.model.vae import ShapeVAE, gaussian_kl
 
 
+# The terms every decoder layer has (the auxiliary layers' copies carry a suffix "_i"), and the
+# LossConfig weight of each term.
+LAYER_TERMS = {"loss_focal": "w_class", "loss_uvd": "w_uvd", "loss_scale": "w_scale", "loss_kl": "w_kl",
+               "loss_occ": "w_occ", "loss_rot": "w_rot"}
+# The terms computed once per step, on the last layer's dense outputs.
+DENSE_TERMS = {"loss_heat": "w_heat", "loss_offset": "w_offset", "loss_disp": "w_disp", "loss_depth": "w_depth"}
+
+
+def loss_weights(loss_cfg, decoder_layers: int) -> dict[str, float]:
+    """DETR's ``weight_dict``: every loss name the criterion can return -> its weight, from a
+    :class:`~lvs6d.model.config.LossConfig`; with ``aux_loss``, the copies ``NAME_i`` of the layer
+    terms for the auxiliary decoder layers i = 0 .. ``decoder_layers`` - 2 weigh the same."""
+    base = {name: float(getattr(loss_cfg, w)) for name, w in LAYER_TERMS.items()}
+    weights = dict(base)
+    if loss_cfg.aux_loss:
+        for i in range(decoder_layers - 1):
+            weights.update({f"{name}_{i}": w for name, w in base.items()})
+    weights.update({name: float(getattr(loss_cfg, w)) for name, w in DENSE_TERMS.items()})
+    return weights
+
+
 def sigmoid_focal_loss(logits: torch.Tensor, targets: torch.Tensor, alpha: float, gamma: float) -> torch.Tensor:
     """Elementwise focal loss (Lin et al. 2017): logits, targets (...) -> (...)."""
     p = logits.sigmoid()
@@ -36,18 +59,21 @@ def sigmoid_focal_loss(logits: torch.Tensor, targets: torch.Tensor, alpha: float
 
 
 class SetCriterion(nn.Module):
-    def __init__(self, *, matcher: HungarianMatcher, vae: ShapeVAE, weights: dict[str, float], focal_alpha: float,
-                 focal_gamma: float, aux_loss: bool, image_hw: tuple[int, int],
-                 z_range_m: tuple[float, float], proposal_radius: int) -> None:
+    """DETR's set criterion; ``loss`` (focal_alpha, focal_gamma, aux_loss) and ``detector``
+    (input_hw, z_min_m, z_max_m, proposal_radius) are the model config's sections."""
+
+    def __init__(self, *, matcher: HungarianMatcher, vae: ShapeVAE, weight_dict: dict[str, float], loss,
+                 detector) -> None:
         super().__init__()
-        self.proposal_radius = proposal_radius
-        self.z_range_m = tuple(z_range_m)  # the disparity axis's depth range: dense disparity targets need it
-        self.image_hw = tuple(image_hw)  # the model input (H, W): proposal targets need it
+        self.proposal_radius = detector.proposal_radius
+        # the disparity axis's depth range: dense disparity targets need it
+        self.z_range_m = (detector.z_min_m, detector.z_max_m)
+        self.image_hw = tuple(detector.input_hw)  # the model input (H, W): proposal targets need it
         self.matcher = matcher
         self.vae = vae  # frozen (UniPR freezes it); gradients flow through it to the latent only
-        self.weights = dict(weights)
-        self.alpha, self.gamma = focal_alpha, focal_gamma
-        self.aux_loss = aux_loss
+        self.weight_dict = dict(weight_dict)
+        self.alpha, self.gamma = loss.focal_alpha, loss.focal_gamma
+        self.aux_loss = loss.aux_loss
 
     def layer_losses(self, pred: dict, targets: list[dict], num: float,
                      generator: torch.Generator | None) -> dict[str, torch.Tensor]:
@@ -108,7 +134,10 @@ class SetCriterion(nn.Module):
             out.update(proposal_losses(dense, tgt, num))
         if "dense_disparity" in layers[-1]:
             out["loss_depth"] = self.depth_loss(layers[-1]["dense_disparity"], targets)
-        out["loss"] = sum(self.weights[k.split("_")[1]] * v for k, v in out.items())
+        unweighted = [k for k in out if k not in self.weight_dict]
+        if unweighted:
+            raise KeyError(f"SetCriterion: no weight for {', '.join(unweighted)} in weight_dict")
+        out["loss"] = sum(self.weight_dict[k] * v for k, v in out.items())
         return out
 
 
@@ -116,10 +145,6 @@ def build_criterion(cfg, vae: ShapeVAE) -> SetCriterion:
     """Factory from a :class:`~lvs6d.model.config.ModelConfig` and the frozen VAE."""
     from lvs6d.model.matcher import build_matcher
 
-    L = cfg.loss
-    weights = {"focal": L.w_class, "uvd": L.w_uvd, "scale": L.w_scale, "kl": L.w_kl, "occ": L.w_occ, "rot": L.w_rot,
-               "heat": L.w_heat, "offset": L.w_offset, "disp": L.w_disp, "depth": L.w_depth}
-    return SetCriterion(matcher=build_matcher(L), vae=vae, weights=weights, focal_alpha=L.focal_alpha,
-                        focal_gamma=L.focal_gamma, aux_loss=L.aux_loss, image_hw=cfg.detector.input_hw,
-                        z_range_m=(cfg.detector.z_min_m, cfg.detector.z_max_m),
-                        proposal_radius=cfg.detector.proposal_radius)
+    return SetCriterion(matcher=build_matcher(cfg.loss), vae=vae,
+                        weight_dict=loss_weights(cfg.loss, cfg.detector.decoder_layers), loss=cfg.loss,
+                        detector=cfg.detector)

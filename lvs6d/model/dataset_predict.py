@@ -4,29 +4,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lvs6d.data.records import iter_frames, load_dataset_meta
-from lvs6d.dataset.bop_io import load_png, save_png
+from lvs6d.dataset.bop_io import save_png
+from lvs6d.dataset.reader import iter_frames, load_dataset_meta
 from lvs6d.eval.predictions import PredFrame, Predictions, save_predictions
 from lvs6d.model.outputs import frame_objects
-from lvs6d.model.predict import overlay, predict_pair
+from lvs6d.model.predict import PredictOptions, StereoPair, overlay, predict_pair
 
 # Overlays written for the first frames only (they are for looking at, not for eval).
 N_OVERLAYS = 8
 
 
 def predict_dataset(model, cfg, root: str | Path, split: str, out_dir: str | Path, *, max_frames: int | None = None,
-                    **kw) -> tuple[Path, int, int]:
-    """Predict ``root/split``; returns (predictions path, frames, objects)."""
+                    options: PredictOptions = PredictOptions(), extra: dict | None = None) -> tuple[Path, int, int]:
+    """Predict ``root/split`` (``options``, ``extra``: as :func:`predict_pair`'s); returns
+    (predictions path, frames, objects)."""
     root, out_dir = Path(root), Path(out_dir)
     meta = load_dataset_meta(root)
     frames, n_obj = [], 0
     for ref, rec in iter_frames(root, split):
         if max_frames is not None and len(frames) >= max_frames:
             break
-        left = load_png(rec.rgb_path(ref.im_id, "left"))
-        right = load_png(rec.rgb_path(ref.im_id, "right"))
+        left, right = rec.rgb(ref.im_id, "left"), rec.rgb(ref.im_id, "right")
         K = rec.camera(ref.im_id, "left").K
-        objects = predict_pair(model, cfg, left, right, K, meta.baseline_m, **kw)
+        objects = predict_pair(model, cfg, StereoPair(left, right, K, meta.baseline_m), options, extra=extra)
         frames.append(PredFrame(scene_id=ref.scene_id, im_id=ref.im_id,
                                 objects=tuple(frame_objects(out_dir, objects, ref.scene_id, ref.im_id))))
         if len(frames) <= N_OVERLAYS:

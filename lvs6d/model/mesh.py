@@ -13,14 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from lvs6d.optional import optional_import
+
 
 def _mcubes():
-    try:
-        import mcubes
-    except ImportError as e:
-        raise ImportError("mesh extraction needs PyMCubes: pip install 'lvs6d[model]' "
-                          "(or pip install pymcubes)") from e
-    return mcubes
+    return optional_import("mcubes", purpose="mesh extraction", package="PyMCubes", extra="model",
+                           pip="pymcubes")
 
 
 @dataclass(frozen=True)

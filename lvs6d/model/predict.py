@@ -11,14 +11,16 @@ the projected box when a local open_clip checkpoint is given.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
 
 from lvs6d.data.resize import resize_image, resize_K
 from lvs6d.model.mesh import extract_mesh
+from lvs6d.optional import optional_import
 
 # A detection whose centre lies within this fraction of the larger of the two radii of a
 # higher-scoring one is taken for a duplicate. A trained DETR rarely needs it; a briefly
@@ -88,10 +90,7 @@ class CategoryNamer:
 
 def clip_namer(checkpoint: str, model_name: str, categories: list[str]):
     """``f(crop_rgb) -> category`` with an open_clip model from a local checkpoint (zero-shot)."""
-    try:
-        import open_clip
-    except ImportError as e:
-        raise ImportError("--clip-checkpoint needs open_clip: pip install open_clip_torch") from e
+    open_clip = optional_import("open_clip", purpose="--clip-checkpoint", pip="open_clip_torch")
     from PIL import Image
 
     model, _, preprocess = open_clip.create_model_and_transforms(model_name, pretrained=checkpoint)
@@ -114,17 +113,50 @@ def project(points_m: np.ndarray, K: np.ndarray) -> np.ndarray:
     return (points_m[:, :2] / z) @ K[:2, :2].T + K[:2, 2]
 
 
-@torch.no_grad()
-def predict_pair(model, cfg, left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.ndarray, baseline_m: float, *,
-                 extra: dict | None = None, score_threshold: float | None = None, max_objects: int = 100,
-                 mesh_resolution: int | None = None, with_meshes: bool = True, namer=None,
-                 device: str = "cpu") -> list[PredictedObject]:
-    """Detect and reconstruct the objects of one rectified pair.
+@dataclass(frozen=True, eq=False)
+class StereoPair:
+    """One rectified stereo pair to predict on.
 
-    left_rgb, right_rgb (H, W, 3) uint8 of the same size; K (3, 3) of those images (pixels,
-    OpenCV centres); baseline metres (the right camera at +baseline along the left x axis).
-    Objects come sorted by descending score.
+    left_rgb, right_rgb (H, W, 3) uint8 of the same size; K (3, 3) float intrinsics of those
+    images (pixels, OpenCV centres); baseline_m metres (the right camera at +baseline_m along
+    the left camera's x axis).
     """
+
+    left_rgb: np.ndarray
+    right_rgb: np.ndarray
+    K: np.ndarray
+    baseline_m: float
+
+
+@dataclass(frozen=True)
+class PredictOptions:
+    """How :func:`predict_pair` filters and reconstructs the detections."""
+
+    score_threshold: float | None = None
+    """Detections below this confidence are dropped (None: the config's ``score_threshold``)."""
+    max_objects: int = 100
+    """At most this many objects, the highest scores first (after duplicate removal)."""
+    mesh_resolution: int | None = None
+    """Marching-cubes cells per axis (None: the config's ``mesh_resolution``)."""
+    with_meshes: bool = True
+    """Extract each object's mesh (False: empty meshes, the radius from the scale)."""
+    namer: Callable | None = None
+    """``f(crop_rgb) -> category`` (e.g. :func:`clip_namer`); None: the nearest training latent."""
+    device: str = "cpu"
+    """Torch device the model runs on."""
+
+
+@torch.no_grad()
+def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = PredictOptions(), *,
+                 extra: dict | None = None) -> list[PredictedObject]:
+    """Detect and reconstruct the objects of one rectified :class:`StereoPair`.
+
+    ``extra``: the checkpoint's extra dict (its latent bank names the categories unless
+    ``options.namer`` does). Objects come sorted by descending score.
+    """
+    left_rgb, right_rgb, K, baseline_m = pair.left_rgb, pair.right_rgb, pair.K, pair.baseline_m
+    score_threshold, max_objects, namer, device = (options.score_threshold, options.max_objects, options.namer,
+                                                   options.device)
     if left_rgb.shape != right_rgb.shape:
         raise ValueError(f"left {left_rgb.shape[:2]} and right {right_rgb.shape[:2]} images differ in size")
     H, W = left_rgb.shape[:2]
@@ -145,12 +177,12 @@ def predict_pair(model, cfg, left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.
     kept = suppress_duplicates(centres, scales, order, max_objects)
     namer = namer or CategoryNamer(extra or {})
     pose_aware, cube = cfg.vae.pose_aware, cfg.vae.normalisation == "cube"
-    res = mesh_resolution or cfg.mesh_resolution
+    res = options.mesh_resolution or cfg.mesh_resolution
     out = []
     for i in kept:
         R = None if det.R_cam_from_obj is None else det.R_cam_from_obj[0, i].cpu().numpy().astype(np.float64)
         c, s = centres[i], float(scales[i])
-        if with_meshes:
+        if options.with_meshes:
             m = extract_mesh(model.vae, det.latent[0, i], res)
             Rc = np.eye(3) if pose_aware or R is None else R
             verts = c + s * (m.vertices @ Rc.T)
@@ -201,9 +233,11 @@ def overlay(left_rgb: np.ndarray, objects: list[PredictedObject], K: np.ndarray,
 
 
 def build_predictor(checkpoint: str | Path, device: str = "cpu"):
-    """Factory: ``f(left, right, K, baseline, **kw) -> [PredictedObject]`` from a UniPR checkpoint."""
+    """Factory: ``f(pair, options=PredictOptions()) -> [PredictedObject]`` from a UniPR checkpoint
+    (run on ``device``, whatever ``options.device`` says)."""
     from lvs6d.model.checkpoint import load_unipr
 
     model, cfg, state = load_unipr(checkpoint)
     model.to(device)
-    return lambda l, r, K, b, **kw: predict_pair(model, cfg, l, r, K, b, extra=state["extra"], device=device, **kw)
+    return lambda pair, options=PredictOptions(): predict_pair(model, cfg, pair, replace(options, device=device),
+                                                               extra=state["extra"])

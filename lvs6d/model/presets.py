@@ -29,9 +29,8 @@ PAPER = ModelConfig(
 # Small enough to train on a 2-core CPU: 210 x 336 input (15 x 24 patches), a 4-block ViT of
 # width 96 with a convolutional stem, a 24 x 16 x 24 triplane of width 64, 2 + 2 layers, 20
 # queries initialised from dense UV proposals, dense disparity supervision; 1,000 VAE and
-# 3,800 detector steps (about 3 and 24 minutes on 2 cores: benchmarks/train_tiny.py). The VAE
-# is nearly flat after 800 steps (test IoU 0.21 against 0.22 after 2,500), so its minutes go
-# to the detector.
+# 3,800 detector steps (benchmarks/train_tiny.py measures the minutes and the accuracy). The
+# VAE's test IoU barely improves past a few hundred steps, so the minutes go to the detector.
 TINY = ModelConfig(
     name="tiny",
     vae=ShapeVAEConfig(width=64, heads=4, n_surface=2048, n_subsample=256, n_latent_tokens=32,
@@ -41,19 +40,18 @@ TINY = ModelConfig(
                             n_queries=20, ffn_dim=128, vit_dim=96, vit_depth=4, vit_heads=3,
                             query_init="proposals", vit_stem="conv", dense_disparity=True),
     # Latent losses down (KL 0.1 -> 0.01, occupancy 1 -> 0.3): the ground-truth posteriors of a
-    # trained VAE are narrow (std ~0.13), so the KL's gradient (error / variance) swamped the
-    # shared features' localisation. Centres after the 25-minute run (benchmarks/train_tiny.py):
-    # 14.5 cm at (0.1, 1), 10.7 cm at (0.01, 1), 9.1 cm at (0.01, 0.3).
+    # trained VAE are narrow, so the KL's gradient (error / variance) swamps the shared
+    # features' localisation; the lower weights gave the smaller centre errors in
+    # benchmarks/train_tiny.py.
     loss=LossConfig(n_occ_queries=256, w_kl=0.01, w_occ=0.3),
     train_vae=TrainConfig(steps=1000, batch_size=8, lr=1e-3, warmup_steps=100, checkpoint_every=500,
                           log_every=50),
     train=TrainConfig(steps=3800, batch_size=2, lr=5e-4, warmup_steps=100, checkpoint_every=500,
                       log_every=20),
     mesh_resolution=40,
-    # After 27 minutes the matched queries score 0.35-0.5 (focal loss, short training): at the
-    # default 0.5, `lvs6d predict` would show almost nothing. On the test split, within 10 cm,
-    # class-agnostic: 0.3 gives precision 0.49 / recall 0.65, 0.35 gives 0.60 / 0.59, 0.4 gives
-    # 0.66 / 0.45 (benchmarks/train_tiny.py with 120 training scenes).
+    # A briefly trained detector (focal loss) scores its matched queries below 0.5: at the
+    # default 0.5, `lvs6d predict` would show almost nothing. 0.35 balances precision and recall
+    # on the test split (benchmarks/train_tiny.py reports both).
     score_threshold=0.35,
 )
 

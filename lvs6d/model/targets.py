@@ -18,6 +18,7 @@ the similarity: ``center_t = center_m + r Rc offset``, ``scale_t = r / s``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -115,11 +116,31 @@ def encode_latents(vae, points: list[np.ndarray], keys: list[tuple[int, int, int
     return mean, logvar
 
 
+@dataclass(frozen=True)
+class TargetSpec:
+    """What the targets are expressed in: the model input ``image_hw`` (height_px, width_px) and
+    the disparity axis's depths ``z_min_m`` .. ``z_max_m`` (metres) for (u, v, d); the shape frame
+    (``pose_aware``, ``normalisation`` "sphere" or "cube"); ``n_occ_queries`` per object."""
+
+    image_hw: tuple[int, int]
+    z_min_m: float
+    z_max_m: float
+    pose_aware: bool
+    normalisation: str
+    n_occ_queries: int
+
+    @classmethod
+    def of(cls, cfg) -> "TargetSpec":
+        """The spec a :class:`~lvs6d.model.config.ModelConfig` trains with."""
+        d = cfg.detector
+        return cls(image_hw=d.input_hw, z_min_m=d.z_min_m, z_max_m=d.z_max_m, pose_aware=cfg.vae.pose_aware,
+                   normalisation=cfg.vae.normalisation, n_occ_queries=cfg.loss.n_occ_queries)
+
+
 @torch.no_grad()
-def build_targets(batch: dict, *, vae, bank: ShapeQueryBank | None, image_hw: tuple[int, int], z_min_m: float,
-                  z_max_m: float, pose_aware: bool, normalisation: str, n_occ_queries: int,
-                  rng: np.random.Generator, latent_cache: LatentCache | None = None) -> list[dict]:
-    """One dict per image: ``uvd`` (N, 3), ``log_scale`` (N,), ``center_m`` (N, 3) and ``scale_m``
+def build_targets(batch: dict, spec: TargetSpec, *, vae, bank: ShapeQueryBank | None, rng: np.random.Generator,
+                  latent_cache: LatentCache | None = None) -> list[dict]:
+    """One dict per image (in ``spec``'s frames): ``uvd`` (N, 3), ``log_scale`` (N,), ``center_m`` (N, 3) and ``scale_m``
     (N,) (the shape-frame targets, metres, left camera), ``latent_mean`` / ``latent_logvar``
     (N, C_kl), ``occ_points`` (N, n_occ, 3) shape frame, ``occ_labels`` (N, n_occ) float,
     ``R_cam_from_obj`` (N, 3, 3), ``category_id`` (N,), ``K`` (3, 3) and ``baseline_m`` () of the image, and
@@ -127,6 +148,8 @@ def build_targets(batch: dict, *, vae, bank: ShapeQueryBank | None, image_hw: tu
     ``bank`` None gives no occupancy queries (zero-size tensors). The ground-truth latents of all
     the batch's objects come from one encoder call, or from ``latent_cache`` (keyed by the
     batch's ``scene_id``, ``im_id`` and the objects' ``gt_id``) where they were encoded before."""
+    image_hw, z_min_m, z_max_m = spec.image_hw, spec.z_min_m, spec.z_max_m
+    pose_aware, normalisation, n_occ_queries = spec.pose_aware, spec.normalisation, spec.n_occ_queries
     device = batch["K"].device
     out = []
     all_pts: list[np.ndarray] = []
@@ -180,12 +203,10 @@ def build_targets(batch: dict, *, vae, bank: ShapeQueryBank | None, image_hw: tu
 def build_target_builder(cfg, vae, bank: ShapeQueryBank | None, latent_cache: LatentCache | None = None):
     """Factory: ``f(batch, rng) -> targets`` for a :class:`~lvs6d.model.config.ModelConfig`
     (``latent_cache``: reuse the ground-truth latents of frames seen before; one split, one VAE)."""
-    d = cfg.detector
+    spec = TargetSpec.of(cfg)
 
     def f(batch, rng):
-        return build_targets(batch, vae=vae, bank=bank, image_hw=d.input_hw, z_min_m=d.z_min_m, z_max_m=d.z_max_m,
-                             pose_aware=cfg.vae.pose_aware, normalisation=cfg.vae.normalisation,
-                             n_occ_queries=cfg.loss.n_occ_queries, rng=rng, latent_cache=latent_cache)
+        return build_targets(batch, spec, vae=vae, bank=bank, rng=rng, latent_cache=latent_cache)
     return f
 
 

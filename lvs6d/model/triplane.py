@@ -15,6 +15,8 @@ runs
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -124,16 +126,30 @@ class TriplaneEncoderLayer(nn.Module):
         return self.cross_plane(x, pos)
 
 
+@dataclass(frozen=True)
+class TriplaneGrid:
+    """The triplane's cells: ``tpv_u`` x ``tpv_v`` x ``tpv_d`` along image x, image y and
+    disparity; ``pillar_points`` reference points per cell pillar; the disparity axis covers
+    depths ``z_min_m`` .. ``z_max_m`` metres (largest .. smallest disparity)."""
+
+    tpv_u: int
+    tpv_v: int
+    tpv_d: int
+    pillar_points: int
+    z_min_m: float
+    z_max_m: float
+
+
 class TriplaneEncoder(nn.Module):
     """Learned triplane cells refined from the stereo features; see the module docstring."""
 
-    def __init__(self, *, dim: int, heads: int, ffn_dim: int, tpv_u: int, tpv_v: int, tpv_d: int,
-                 pillar_points: int, sample_points: int, layers: int, monocular: bool, z_min_m: float,
-                 z_max_m: float, dropout: float = 0.0) -> None:
+    def __init__(self, *, grid: TriplaneGrid, dim: int, heads: int, ffn_dim: int, sample_points: int, layers: int,
+                 monocular: bool, dropout: float = 0.0) -> None:
         super().__init__()
+        tpv_u, tpv_v, tpv_d, pillar_points = grid.tpv_u, grid.tpv_v, grid.tpv_d, grid.pillar_points
         self.shape_uvd = (tpv_u, tpv_v, tpv_d)
         self.monocular = monocular
-        self.z_range_m = (z_min_m, z_max_m)
+        self.z_range_m = (grid.z_min_m, grid.z_max_m)
         cells, pillars = plane_layout(tpv_u, tpv_v, tpv_d, pillar_points)
         self.register_buffer("cells", cells, persistent=False)                  # (N, 3)
         self.register_buffer("pillars", pillars, persistent=False)              # (N, P, 3)
@@ -197,7 +213,8 @@ def sample_planes(planes: list[torch.Tensor], uvd: torch.Tensor) -> torch.Tensor
 
 def build_triplane_encoder(cfg) -> TriplaneEncoder:
     """Factory from a :class:`~lvs6d.model.config.DetectorConfig`."""
-    return TriplaneEncoder(dim=cfg.dim, heads=cfg.heads, ffn_dim=cfg.ffn_dim, tpv_u=cfg.tpv_u, tpv_v=cfg.tpv_v,
-                           tpv_d=cfg.tpv_d, pillar_points=cfg.pillar_points, sample_points=cfg.sample_points,
-                           layers=cfg.encoder_layers, monocular=cfg.monocular, z_min_m=cfg.z_min_m,
-                           z_max_m=cfg.z_max_m, dropout=cfg.dropout)
+    grid = TriplaneGrid(tpv_u=cfg.tpv_u, tpv_v=cfg.tpv_v, tpv_d=cfg.tpv_d, pillar_points=cfg.pillar_points,
+                        z_min_m=cfg.z_min_m, z_max_m=cfg.z_max_m)
+    return TriplaneEncoder(grid=grid, dim=cfg.dim, heads=cfg.heads, ffn_dim=cfg.ffn_dim,
+                           sample_points=cfg.sample_points, layers=cfg.encoder_layers, monocular=cfg.monocular,
+                           dropout=cfg.dropout)

@@ -44,21 +44,43 @@ class Detections:
     uvd: torch.Tensor
 
 
-class UniPR(nn.Module):
-    """The detector and its frozen VAE; see the module docstring."""
+@dataclass(frozen=True, eq=False)
+class DetectorParts:
+    """The detector's trained modules, everything but the frozen VAE (see :func:`build_unipr`).
 
-    def __init__(self, *, backbone: nn.Module, neck: nn.Module, triplane: nn.Module, decoder: nn.Module,
-                 heads: nn.Module, vae: ShapeVAE, input_hw: tuple[int, int], z_min_m: float, z_max_m: float,
-                 monocular: bool, proposals: nn.Module | None = None,
-                 dense_disparity: nn.Module | None = None) -> None:
+    backbone: images -> patch features; neck: -> ``dim`` channels; triplane: the stereo triplane
+    encoder; decoder: the DETR decoder; heads: the per-query prediction heads; proposals: the
+    dense UV-plane proposal head (query_init "proposals") or None; dense_disparity: the auxiliary
+    disparity head or None.
+    """
+
+    backbone: nn.Module
+    neck: nn.Module
+    triplane: nn.Module
+    decoder: nn.Module
+    heads: nn.Module
+    proposals: nn.Module | None = None
+    dense_disparity: nn.Module | None = None
+
+
+class UniPR(nn.Module):
+    """The detector and its frozen VAE; see the module docstring.
+
+    ``detector`` (a :class:`~lvs6d.model.config.DetectorConfig`) gives the input size
+    (``input_hw``), the disparity axis's depth range (``z_min_m``, ``z_max_m``) and ``monocular``.
+    """
+
+    def __init__(self, *, parts: DetectorParts, vae: ShapeVAE, detector) -> None:
         super().__init__()
-        self.proposals = proposals
-        self.dense_disparity = dense_disparity
-        self.backbone, self.neck, self.triplane, self.decoder, self.heads = backbone, neck, triplane, decoder, heads
+        # Registration order fixes the state dict's key order (checkpoints): keep it.
+        self.proposals = parts.proposals
+        self.dense_disparity = parts.dense_disparity
+        self.backbone, self.neck, self.triplane = parts.backbone, parts.neck, parts.triplane
+        self.decoder, self.heads = parts.decoder, parts.heads
         self.vae = vae
-        self.input_hw = tuple(input_hw)
-        self.z_range_m = (z_min_m, z_max_m)
-        self.monocular = monocular
+        self.input_hw = tuple(detector.input_hw)
+        self.z_range_m = (detector.z_min_m, detector.z_max_m)
+        self.monocular = detector.monocular
         self.freeze_vae()
 
     def freeze_vae(self) -> None:
@@ -123,7 +145,10 @@ def build_unipr(cfg, vae: ShapeVAE | None = None) -> UniPR:
     (a fresh one of ``cfg.vae`` when None, e.g. before loading a checkpoint)."""
     d = cfg.detector
     backbone = build_backbone(d)
-    return UniPR(backbone=backbone, neck=build_neck(d, backbone.out_dim), triplane=build_triplane_encoder(d),
-                 decoder=build_decoder(d), heads=build_heads(cfg), vae=vae if vae is not None else build_shape_vae(cfg.vae),
-                 input_hw=d.input_hw, z_min_m=d.z_min_m, z_max_m=d.z_max_m, monocular=d.monocular,
-                 proposals=build_proposals(d), dense_disparity=build_dense_disparity(d))
+    # Built in this order (parameter initialisation draws from torch's global generator in turn).
+    neck, triplane, decoder, heads = (build_neck(d, backbone.out_dim), build_triplane_encoder(d), build_decoder(d),
+                                      build_heads(cfg))
+    vae = vae if vae is not None else build_shape_vae(cfg.vae)
+    parts = DetectorParts(backbone=backbone, neck=neck, triplane=triplane, decoder=decoder, heads=heads,
+                          proposals=build_proposals(d), dense_disparity=build_dense_disparity(d))
+    return UniPR(parts=parts, vae=vae, detector=d)

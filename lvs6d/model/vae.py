@@ -74,18 +74,19 @@ class VAELosses:
 class ShapeVAE(nn.Module):
     """Shape VAE with one latent per object; see the module docstring."""
 
-    def __init__(self, *, width: int, heads: int, n_fourier: int, n_subsample: int, subsample: str,
-                 latent_dim: int, n_latent_tokens: int, decoder_depth: int, kl_weight: float,
-                 near_weight: float, logvar_init: float = -4.0) -> None:
+    def __init__(self, cfg) -> None:
+        """``cfg``: a :class:`~lvs6d.model.config.ShapeVAEConfig` (the fields the network and its
+        loss use: widths, tokens, depths, subsampling, the KL and near-surface weights)."""
         super().__init__()
-        if subsample not in ("fps", "random"):
-            raise ValueError(f"subsample must be 'fps' or 'random', got {subsample!r}")
-        self.n_subsample = n_subsample
-        self.subsample = subsample
+        width, heads, latent_dim, n_latent_tokens = cfg.width, cfg.heads, cfg.latent_dim, cfg.n_latent_tokens
+        if cfg.subsample not in ("fps", "random"):
+            raise ValueError(f"subsample must be 'fps' or 'random', got {cfg.subsample!r}")
+        self.n_subsample = cfg.n_subsample
+        self.subsample = cfg.subsample
         self.latent_dim = latent_dim
-        self.kl_weight = kl_weight
-        self.near_weight = near_weight
-        self.embed = PointEmbedding(width=width, n_fourier=n_fourier)
+        self.kl_weight = cfg.kl_weight
+        self.near_weight = cfg.near_weight
+        self.embed = PointEmbedding(width=width, n_fourier=cfg.n_fourier)
         self.encode_points = CrossAttentionBlock(dim=width, heads=heads, ffn_dim=4 * width)
         self.object_token = nn.Parameter(torch.randn(1, 1, width) * 0.02)
         self.encode_object = CrossAttentionBlock(dim=width, heads=heads, ffn_dim=4 * width)
@@ -93,12 +94,12 @@ class ShapeVAE(nn.Module):
         self.to_mean = nn.Linear(width, latent_dim)
         self.to_logvar = nn.Linear(width, latent_dim)
         nn.init.zeros_(self.to_logvar.weight)
-        nn.init.constant_(self.to_logvar.bias, logvar_init)
+        nn.init.constant_(self.to_logvar.bias, cfg.logvar_init)
         self.n_latent_tokens = n_latent_tokens
         self.expand = nn.Linear(latent_dim, n_latent_tokens * width)
         self.token_pos = nn.Parameter(torch.randn(1, n_latent_tokens, width) * 0.02)
         self.blocks = nn.ModuleList(SelfAttentionBlock(dim=width, heads=heads, ffn_dim=4 * width)
-                                    for _ in range(decoder_depth))
+                                    for _ in range(cfg.decoder_depth))
         self.decode_queries = CrossAttentionBlock(dim=width, heads=heads, ffn_dim=4 * width)
         self.to_logit = nn.Sequential(nn.LayerNorm(width), nn.Linear(width, width), nn.GELU(), nn.Linear(width, 1))
 
@@ -168,7 +169,4 @@ class ShapeVAE(nn.Module):
 
 def build_shape_vae(cfg) -> ShapeVAE:
     """Factory from a :class:`~lvs6d.model.config.ShapeVAEConfig`."""
-    return ShapeVAE(width=cfg.width, heads=cfg.heads, n_fourier=cfg.n_fourier, n_subsample=cfg.n_subsample,
-                    subsample=cfg.subsample, latent_dim=cfg.latent_dim, n_latent_tokens=cfg.n_latent_tokens,
-                    decoder_depth=cfg.decoder_depth, kl_weight=cfg.kl_weight, near_weight=cfg.near_weight,
-                    logvar_init=cfg.logvar_init)
+    return ShapeVAE(cfg)

@@ -12,27 +12,22 @@ import sys
 
 import numpy as np
 
+from lvs6d.optional import optional_import, try_import
 from lvs6d.render.blender_payload import CyclesSettings
 
 
 def _oiio():
     """OpenImageIO's Python module from inside the bpy wheel (bpy does not put it on sys.path)."""
-    try:
-        import OpenImageIO
-        return OpenImageIO
-    except ImportError:
-        pass
+    oiio = try_import("OpenImageIO")
+    if oiio is not None:
+        return oiio
     import bpy
     site = os.path.join(bpy.utils.resource_path("LOCAL"), "python", "lib",
                         f"python{sys.version_info.major}.{sys.version_info.minor}", "site-packages")
     if site not in sys.path:
         sys.path.append(site)
-    try:
-        import OpenImageIO
-    except ImportError as e:
-        raise RuntimeError(f"the bpy wheel has no OpenImageIO module under {site} ({e}): "
-                           f"pip install 'lvs6d[blender]' (bpy==5.0.1)") from None
-    return OpenImageIO
+    return optional_import("OpenImageIO", purpose=f"reading EXR files (the bpy wheel's, under {site})",
+                           extra="blender", pip="bpy==5.0.1")
 
 
 def read_exr(path: str) -> dict[str, np.ndarray]:
@@ -104,22 +99,30 @@ def configure_render(scene, s: CyclesSettings, device: str) -> None:
     if s.denoise:
         c.denoiser = "OPENIMAGEDENOISE"
         c.denoising_input_passes = "RGB_ALBEDO_NORMAL"
-        # FAST: the albedo and normal guides are used as rendered, not denoised first.
-        # Measured (docs/blender.md): ACCURATE costs ~6x more for an error 0.08 codes lower.
-        c.denoising_prefilter = "FAST"
-        c.denoising_quality = "HIGH"
+        # Prefilter FAST: the albedo and normal guides are used as rendered, not denoised first
+        # (ACCURATE denoises them too). Costs against quality: docs/blender.md.
+        c.denoising_prefilter = s.denoise_prefilter
+        c.denoising_quality = s.denoise_quality
         c.denoising_use_gpu = device != "CPU"
+    c.adaptive_min_samples = int(s.min_samples)
     c.max_bounces = int(s.max_bounces)
-    for name in ("diffuse_bounces", "glossy_bounces", "transmission_bounces", "transparent_max_bounces"):
+    for name in ("transmission_bounces", "transparent_max_bounces"):
         setattr(c, name, int(s.max_bounces))
+    c.diffuse_bounces = int(s.max_bounces if s.diffuse_bounces < 0 else s.diffuse_bounces)
+    c.glossy_bounces = int(s.max_bounces if s.glossy_bounces < 0 else s.glossy_bounces)
     c.volume_bounces = 0
-    c.caustics_reflective = c.caustics_refractive = False   # noise for no visible gain here
+    # Off by default: noise for no visible gain on a tabletop (benchmarks/cycles_quality.py).
+    c.caustics_reflective = c.caustics_refractive = bool(s.caustics)
+    c.use_auto_tile = True
+    c.tile_size = int(s.tile_px)
     c.pixel_filter_type = "BLACKMAN_HARRIS"
     c.filter_width = float(s.filter_px)
     r.threads_mode = "FIXED" if s.threads > 0 else "AUTO"
     if s.threads > 0:
         r.threads = int(s.threads)
-    r.use_persistent_data = True      # keep the synced scene (BVH, images) between views
+    # Keep the synced scene (BVH, compiled shaders, images) between views and frames: only the
+    # first render after a build pays for them (measured in docs/blender.md).
+    r.use_persistent_data = bool(s.persistent_data)
     r.use_compositing = r.use_sequencer = False
     r.resolution_percentage = 100
     r.dither_intensity = 0.0

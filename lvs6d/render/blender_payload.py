@@ -28,11 +28,31 @@ class CyclesSettings:
     adaptive_threshold: float = 0.01  # Cycles' noise threshold; 0 = every pixel gets all samples
     denoise: bool = True              # OpenImageDenoise on the final image (albedo + normal guided)
     max_bounces: int = 4              # light bounces of any kind along a path
+    diffuse_bounces: int = -1         # diffuse bounces; -1 = max_bounces
+    glossy_bounces: int = -1          # glossy bounces; -1 = max_bounces
+    denoise_prefilter: str = "FAST"   # OIDN guide prefilter: "NONE" | "FAST" | "ACCURATE"
+    denoise_quality: str = "HIGH"     # OIDN quality: "HIGH" | "BALANCED" | "FAST"
+    min_samples: int = 0              # adaptive sampling: samples before a pixel may stop; 0 = Cycles' own
+    caustics: bool = False            # reflective and refractive caustics
+    persistent_data: bool = True      # keep Cycles' synced scene (BVH, shaders, images) between renders
+    tile_px: int = 2048               # Cycles render tile, pixels a side
     device: str = "auto"              # "auto" | "cpu" | "cuda" | "optix"
     threads: int = 0                  # CPU render threads; 0 = one per core
     filter_px: float = 1.5            # Blackman-Harris pixel filter width, pixels (0.01: none)
     near_m: float = 0.05              # camera clip start, metres (the ground-truth pass's near)
     far_m: float = 10.0               # camera clip end, metres
+
+    def __post_init__(self):
+        choices = {"denoise_prefilter": ("NONE", "FAST", "ACCURATE"),
+                   "denoise_quality": ("HIGH", "BALANCED", "FAST"),
+                   "device": ("auto", "cpu", "cuda", "optix")}
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"CyclesSettings.{name}={getattr(self, name)!r}: not one of {', '.join(allowed)}")
+        for name, low in (("samples", 1), ("max_bounces", 0), ("diffuse_bounces", -1), ("glossy_bounces", -1),
+                          ("min_samples", 0), ("tile_px", 8), ("threads", 0)):
+            if int(getattr(self, name)) < low:
+                raise ValueError(f"CyclesSettings.{name}={getattr(self, name)!r}: must be >= {low}")
 
 
 @dataclass(frozen=True, eq=False)

@@ -2,15 +2,15 @@
 
 "auto" is Blender (Cycles, photoreal) when ``bpy`` is importable and pyrender (OpenGL
 rasteriser) otherwise; "blender" without bpy fails at once, naming the extra to install. Only
-``importlib.util.find_spec`` looks for bpy here: nothing in this process imports it (the Blender
-backend runs it in a worker subprocess).
+:func:`lvs6d.optional.is_available` (``importlib.util.find_spec``) looks for bpy here: nothing in
+this process imports it (the Blender backend runs it in a worker subprocess).
 """
 
 from __future__ import annotations
 
-import importlib.util
 import logging
 
+from lvs6d.optional import is_available
 from lvs6d.render.base import Renderer
 
 log = logging.getLogger(__name__)
@@ -25,10 +25,7 @@ class BackendUnavailableError(NotImplementedError):
 
 def _bpy_available() -> bool:
     """Whether ``bpy`` (Blender as a Python module) is importable, without importing it."""
-    try:
-        return importlib.util.find_spec("bpy") is not None
-    except (ImportError, ValueError):
-        return False
+    return is_available("bpy")
 
 
 def resolve_renderer_name(name: str) -> str:

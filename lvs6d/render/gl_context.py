@@ -41,6 +41,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from lvs6d.optional import optional_import
+
 log = logging.getLogger(__name__)
 
 PLATFORMS: tuple[str, ...] = ("osmesa", "egl")
@@ -143,10 +145,8 @@ def _keep_egl_display_alive() -> None:
 def _start_in_process(name: str) -> None:
     """Create and delete a tiny pyrender context; raise :class:`GLPlatformError` on failure."""
     patch_numpy_for_pyrender()
-    try:
-        import pyrender
-    except ImportError as exc:
-        raise GLPlatformError(f"pyrender is not installed ({exc}): pip install pyrender PyOpenGL") from exc
+    pyrender = optional_import("pyrender", purpose="OpenGL rendering", pip="pyrender PyOpenGL",
+                               error=GLPlatformError)
     if name == "egl":
         _keep_egl_display_alive()
     try:

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
@@ -279,25 +278,6 @@ class GroundTruthPass:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-@lru_cache(maxsize=4)
-def shared_pass(gl: str = "auto", near_m: float = 0.05, far_m: float = 10.0) -> GroundTruthPass:
-    """A process-wide :class:`GroundTruthPass` per (gl, near_m, far_m), reused across calls."""
-    return GroundTruthPass(gl=gl, near_m=near_m, far_m=far_m)
-
-
-def compute_view_gt(scene: Scene, assets: Mapping[int, ObjectAsset], T_world_from_cam: np.ndarray,
-                    intrinsics: Intrinsics, *, gl: str = "auto", near_m: float = 0.05,
-                    far_m: float = 10.0) -> ViewGroundTruth:
-    """:meth:`GroundTruthPass.view` on the shared pass (see there for the arrays)."""
-    return shared_pass(gl, float(near_m), float(far_m)).view(scene, assets, T_world_from_cam, intrinsics)
-
-
-def compute_frame_gt(scene: Scene, frame_index: int, assets: Mapping[int, ObjectAsset], *,
-                     gl: str = "auto", near_m: float = 0.05, far_m: float = 10.0) -> FrameGroundTruth:
-    """:meth:`GroundTruthPass.frame` on the shared pass."""
-    return shared_pass(gl, float(near_m), float(far_m)).frame(scene, frame_index, assets)
 
 
 def build_groundtruth_pass(render_cfg, camera_cfg) -> GroundTruthPass:

@@ -372,7 +372,3 @@ class PyrenderRenderer(Renderer):
             vp.delete()
         self._viewports.clear()
 
-
-def build_pyrender_renderer(render_cfg, camera_cfg) -> PyrenderRenderer:
-    """A :class:`PyrenderRenderer` from ``RenderConfig`` (gl) and ``CameraConfig`` (near, far)."""
-    return PyrenderRenderer(gl=render_cfg.gl, near_m=camera_cfg.near_m, far_m=camera_cfg.far_m)

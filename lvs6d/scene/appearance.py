@@ -106,7 +106,7 @@ def sample_hdri_environment(rng: np.random.Generator, library, split: str,
     the key light's direction (world, after the yaw) and colour, all sRGB at this strength.
     """
     from lvs6d.hdri.io import yaw_matrix
-    from lvs6d.render.color import linear_to_srgb
+    from lvs6d.color import linear_to_srgb
 
     names = list(library.names_for(split))
     while names:

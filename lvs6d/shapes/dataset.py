@@ -26,8 +26,8 @@ from typing import Sequence
 
 import numpy as np
 
-from lvs6d.dataset.bop_io import load_json
-from lvs6d.dataset.layout import DATASET_FILES
+from lvs6d.dataset.files import dataset_file, load_objects
+from lvs6d.optional import optional_import
 from lvs6d.shapes.inout import ShapeSamples, load_shape_samples
 from lvs6d.shapes.normalise import cube_similarity
 from lvs6d.shapes.sampling import sample_rotation
@@ -41,12 +41,9 @@ _OBJ_RE = re.compile(r"obj_(\d+)\.npz")
 
 
 def _torch():
-    try:
-        import torch
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ImportError("ShapeSampleDataset items are torch tensors: pip install torch==2.13.0 "
-                          "(or use item_arrays() for NumPy arrays)") from e
-    return torch
+    return optional_import("torch", purpose="ShapeSampleDataset items (torch tensors)", package="PyTorch",
+                           extra="model", pip="torch==2.13.0",
+                           alternative="or use item_arrays() for NumPy arrays")
 
 
 def _pick(n_have: int, n_want: int, rng: np.random.Generator) -> np.ndarray:
@@ -192,10 +189,10 @@ def shape_sample_paths(dataset_dir: str | os.PathLike, objects: str = "all") -> 
         return paths
     if objects not in ("train", "test"):
         raise ValueError(f"objects must be train, test or all, got {objects!r}")
-    table = Path(dataset_dir) / DATASET_FILES["objects"]
+    table = dataset_file(dataset_dir, "objects")
     try:
-        split_of = {k: v.get("split") for k, v in load_json(table, keys_to_int=True).items()}
-    except (OSError, ValueError, AttributeError) as e:
+        split_of = {k: v.split for k, v in load_objects(dataset_dir).items()}
+    except (OSError, ValueError) as e:
         raise ValueError(f"{table}: cannot read the objects' splits ({e}); use objects='all'") from e
     keep = [p for p in paths if split_of.get(int(_OBJ_RE.fullmatch(p.name).group(1))) == objects]
     if not keep:

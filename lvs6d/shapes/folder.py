@@ -9,22 +9,23 @@ reported with its file name; the others are still written.
 
 from __future__ import annotations
 
-import json
 import multiprocessing
 import os
 import re
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from lvs6d.dataset.files import dataset_file, load_objects, model_path
+from lvs6d.dataset.files import load_model_m as load_model_file_m
+from lvs6d.dataset.records import ObjectInfo
 from lvs6d.shapes.generate import prepare_shape, sample_prepared
 from lvs6d.shapes.inout import save_shape_samples, shape_path
 
-MODEL_PATH_TPL = "models/obj_{obj_id:06d}.ply"
 _MODEL_RE = re.compile(r"obj_(\d{6})\.ply")
 
 # Tag of the shape-sample stream in the seed sequence, so that (seed, obj_id) here never
@@ -49,13 +50,13 @@ class ModelEntry:
     obj_id : int
     path : Path
         Its PLY file (millimetres).
-    info : dict
-        Its ``objects.json`` record ({} if absent); read only.
+    info : ObjectInfo or None
+        Its ``objects.json`` record (None without one).
     """
 
     obj_id: int
     path: Path
-    info: dict = field(default_factory=dict)
+    info: ObjectInfo | None = None
 
 
 @dataclass(frozen=True)
@@ -130,20 +131,20 @@ def list_models(dataset_dir: str | os.PathLike) -> list[ModelEntry]:
     root = Path(dataset_dir)
     if not (root / "models").is_dir():
         raise ShapeSampleError(f"{root / 'models'}: no models folder (is {root} a dataset folder?)")
-    infos: dict[int, dict] = {}
-    objects_json = root / "objects.json"
+    infos: dict[int, ObjectInfo] = {}
+    objects_json = dataset_file(root, "objects")
     if objects_json.exists():
         try:
-            infos = {int(k): dict(v) for k, v in json.loads(objects_json.read_text()).items()}
-        except (ValueError, TypeError, AttributeError) as e:
+            infos = load_objects(root)
+        except ValueError as e:
             raise ShapeSampleError(f"{objects_json}: cannot read: {e}") from e
     found = {int(m.group(1)): p for p in (root / "models").iterdir()
              if (m := _MODEL_RE.fullmatch(p.name))}
     missing = sorted(set(infos) - set(found))
     if missing:
-        raise ShapeSampleError(f"{root / MODEL_PATH_TPL.format(obj_id=missing[0])}: listed in "
+        raise ShapeSampleError(f"{model_path(root, missing[0])}: listed in "
                                f"objects.json but missing ({len(missing)} missing in all)")
-    return [ModelEntry(obj_id=i, path=found[i], info=infos.get(i, {})) for i in sorted(found)]
+    return [ModelEntry(obj_id=i, path=found[i], info=infos.get(i)) for i in sorted(found)]
 
 
 def load_model_m(path: str | os.PathLike):
@@ -159,19 +160,10 @@ def load_model_m(path: str | os.PathLike):
     trimesh.Trimesh
         Vertices in metres, model frame; no visuals.
     """
-    import trimesh
-
-    path = Path(path)
     try:
-        mesh = trimesh.load(path, force="mesh", process=False)
-    except Exception as e:  # trimesh raises many types on a bad file
-        raise ShapeSampleError(f"{path}: cannot read the model: {type(e).__name__}: {e}") from e
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise ShapeSampleError(f"{path}: not a triangle mesh (no faces)")
-    v = np.asarray(mesh.vertices, dtype=np.float64)
-    if not np.all(np.isfinite(v)):
-        raise ShapeSampleError(f"{path}: vertices are not finite")
-    return trimesh.Trimesh(v * 1e-3, np.asarray(mesh.faces), process=False, validate=False)
+        return load_model_file_m(path).to_trimesh()
+    except (OSError, ValueError) as e:  # the message names the file
+        raise ShapeSampleError(str(e)) from e
 
 
 def run_job(job: ShapeJob) -> ShapeResult:
@@ -190,11 +182,11 @@ def run_job(job: ShapeJob) -> ShapeResult:
         return ShapeResult(job.model.obj_id, job.out_path, "failed", error=msg,
                            seconds=time.perf_counter() - t0)
     notes = []
-    flag = job.model.info.get("watertight")
+    flag = job.model.info.watertight if job.model.info else None
     if flag is True and not shape.check.closed:
         notes.append(f"objects.json says watertight, but {shape.check.n_open_edges} edges are "
                      f"open: used '{shape.field.method}'")
-    r_info = job.model.info.get("sphere_radius_mm")
+    r_info = job.model.info.sphere_radius_mm if job.model.info else None
     if r_info and abs(samples.radius_mm - float(r_info)) > RADIUS_RTOL * float(r_info):
         notes.append(f"radius {samples.radius_mm:.3f} mm differs from objects.json's "
                      f"sphere_radius_mm {float(r_info):.3f}")
@@ -243,7 +235,7 @@ def write_shapes(dataset_dir: str | os.PathLike, *, seed: int = 0, workers: int 
         wanted = {int(i) for i in obj_ids}
         unknown = sorted(wanted - {m.obj_id for m in models})
         if unknown:
-            raise ShapeSampleError(f"{Path(dataset_dir) / MODEL_PATH_TPL.format(obj_id=unknown[0])}: no such model")
+            raise ShapeSampleError(f"{model_path(dataset_dir, unknown[0])}: no such model")
         models = [m for m in models if m.obj_id in wanted]
     results: list[ShapeResult] = []
     jobs = []

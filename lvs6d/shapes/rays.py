@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lvs6d.optional import is_available, optional_import
 from lvs6d.shapes.mesh_check import vertex_components
 
 # One fixed, "generic" ray direction (unit; no simple ratio between components, so no
@@ -40,20 +41,14 @@ CHUNK_POINTS = 1 << 20
 
 
 def _open3d():
-    try:
-        import open3d as o3d
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "the 'rays' occupancy method needs Open3D: pip install open3d-cpu==0.20.0 "
-            "(on Debian also: apt-get install libusb-1.0-0); or use method='winding'") from e
-    return o3d
+    return optional_import("open3d", purpose="the 'rays' occupancy method", package="Open3D",
+                           pip="open3d-cpu==0.20.0 (on Debian also: apt-get install libusb-1.0-0)",
+                           alternative="or use method='winding'")
 
 
 def has_open3d() -> bool:
     """Whether Open3D is installed (without importing it)."""
-    import importlib.util
-
-    return importlib.util.find_spec("open3d") is not None
+    return is_available("open3d")
 
 
 def face_components(faces: np.ndarray, n_vertices: int) -> np.ndarray:

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lvs6d.optional import is_available, optional_import
+
 # Threshold on |w|: the non-zero rule of the ray test, made continuous.
 WINDING_THRESHOLD = 0.5
 
@@ -25,20 +27,13 @@ EXACT_BLOCK_ELEMENTS = 1 << 20
 
 
 def _igl():
-    try:
-        import igl
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "the 'winding' occupancy method needs libigl: pip install libigl==2.6.3; "
-            "or use method='exact' on small meshes") from e
-    return igl
+    return optional_import("igl", purpose="the 'winding' occupancy method", package="libigl",
+                           pip="libigl==2.6.3", alternative="or use method='exact' on small meshes")
 
 
 def has_igl() -> bool:
     """Whether libigl is installed (without importing it)."""
-    import importlib.util
-
-    return importlib.util.find_spec("igl") is not None
+    return is_available("igl")
 
 
 def winding_occupancy(winding: np.ndarray) -> np.ndarray:

@@ -46,8 +46,8 @@ def load_predicted_scene(pred_path: str | Path, dataset_root: str | Path, scene_
     """The predicted objects of one frame (default: the first frame of the file)."""
     import trimesh
 
+    from lvs6d.dataset import files as F
     from lvs6d.dataset import layout as L
-    from lvs6d.dataset.bop_io import load_json
     from lvs6d.eval.predictions import load_predictions
 
     preds = load_predictions(pred_path)
@@ -67,10 +67,9 @@ def load_predicted_scene(pred_path: str | Path, dataset_root: str | Path, scene_
         table, pose = SimTable(), "estimated from the predicted meshes"
     else:
         sdir = L.scene_dir(Path(dataset_root), preds.split, fr.scene_id)
-        cams = load_json(sdir / L.SCENE_JSON["scene_camera"].format(sfx=""))
-        T_wc = T_world_from_cam(cams[str(fr.im_id)])
-        info_path = sdir / L.SCENE_INFO
-        table = table_from_info(load_json(info_path)) if info_path.is_file() else SimTable()
+        T_wc = T_world_from_cam(F.load_scene_camera(sdir, "left")[int(fr.im_id)])
+        has_info = F.scene_json_path(sdir, "scene_info").is_file()
+        table = table_from_info(F.load_scene_info(sdir).to_json()) if has_info else SimTable()
         pose = "dataset camera pose"
     objs = [predicted_object(f"pred{k:02d}_{o.category}", o.category, mesh, o.center_m, o.R_cam_from_obj, T_wc)
             for k, o, mesh in kept]

@@ -75,10 +75,14 @@ def table_from_info(info: dict) -> SimTable:
                     color_rgb=tuple(float(v) for v in t.get("color_rgb", (0.55, 0.4, 0.3))))
 
 
-def T_world_from_cam(cam: dict) -> np.ndarray:
-    """(4, 4) float64, metres: the camera-to-world pose of one ``scene_camera.json`` entry."""
-    R = np.asarray(cam["cam_R_w2c"], np.float64).reshape(3, 3)
-    t = np.asarray(cam["cam_t_w2c"], np.float64) / 1000.0  # mm -> m
+def T_world_from_cam(cam) -> np.ndarray:
+    """(4, 4) float64, metres: the camera-to-world pose of one ``scene_camera.json`` entry
+    (a :class:`lvs6d.dataset.records.CameraEntry`, or its JSON dict)."""
+    if isinstance(cam, dict):
+        from lvs6d.dataset.records import CameraEntry
+        cam = CameraEntry.from_json(cam, "scene_camera entry")
+    R = cam.R_w2c
+    t = cam.t_w2c_mm / 1000.0  # mm -> m
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R.T, -R.T @ t
     return T
@@ -90,40 +94,32 @@ def load_gt_scene(root: str | Path, split: str, scene_id: int, im_id: int | None
     Poses come from ``scene_gt.json`` and ``scene_camera.json`` of ``im_id`` (default: the
     first image), composed into the world frame; the table from ``scene_info.json``.
     """
-    import trimesh
-
+    from lvs6d.dataset import files as F
     from lvs6d.dataset import layout as L
-    from lvs6d.dataset.bop_io import load_json, load_ply
 
     root = Path(root)
     sdir = L.scene_dir(root, split, scene_id)
-    gt = load_json(sdir / L.SCENE_JSON["scene_gt"].format(sfx=""))
-    cams = load_json(sdir / L.SCENE_JSON["scene_camera"].format(sfx=""))
-    info = load_json(sdir / L.SCENE_INFO)
-    objects_json = load_json(root / L.DATASET_FILES["objects"])
-    key = str(im_id) if im_id is not None else sorted(gt, key=int)[0]
+    gt = F.load_scene_gt(sdir, "left")
+    cams = F.load_scene_camera(sdir, "left")
+    info = F.load_scene_info(sdir)
+    objects = F.load_objects(root)
+    key = int(im_id) if im_id is not None else sorted(gt)[0]
     if key not in gt:
         raise ValueError(f"{sdir}: no image {key} in scene_gt.json")
     T_wc = T_world_from_cam(cams[key])
     objs, meshes = [], {}
     for gt_id, g in enumerate(gt[key]):
-        oid = int(g["obj_id"])
+        oid = g.obj_id
         if oid not in meshes:
-            m = load_ply(root / L.MODEL_TPL.format(obj_id=oid))
-            v = np.asarray(m.vertices, np.float64) / 1000.0  # mm -> m
-            mm = trimesh.Trimesh(vertices=v, faces=np.asarray(m.faces), process=False)
-            vc = getattr(m.visual, "vertex_colors", None)
-            if vc is not None and len(vc) == len(v):
-                mm.visual = trimesh.visual.ColorVisuals(mm, vertex_colors=np.asarray(vc, np.uint8))
-            meshes[oid] = mm
+            meshes[oid] = F.load_model_m(root, oid).to_trimesh(colors=True)
         T_co = np.eye(4)
-        T_co[:3, :3] = np.asarray(g["cam_R_m2c"], np.float64).reshape(3, 3)
-        T_co[:3, 3] = np.asarray(g["cam_t_m2c"], np.float64) / 1000.0
-        cat = check_name(objects_json.get(str(oid), {}).get("category", "unknown"),
-                         f"{root / L.DATASET_FILES['objects']}: object {oid} category")  # file and XML names
+        T_co[:3, :3] = g.R_m2c
+        T_co[:3, 3] = g.t_m2c_mm / 1000.0
+        cat = check_name(objects[oid].category if oid in objects else "unknown",
+                         f"{F.dataset_file(root, 'objects')}: object {oid} category")  # file and XML names
         objs.append(SimObject(name=f"obj{gt_id:02d}_{cat}_{oid:06d}", category=cat, mesh=meshes[oid],
                               T_world_from_obj=T_wc @ T_co, obj_id=oid))
-    return SimScene(table=table_from_info(info), objects=tuple(objs),
+    return SimScene(table=table_from_info(info.to_json()), objects=tuple(objs),
                     source={"kind": "gt", "dataset": str(root), "split": split, "scene_id": scene_id,
                             "im_id": int(key)})
 

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lvs6d.optional import optional_import
+
 DURATION_S = 2.0
 MAX_TRANSLATION_MM = 5.0   # mm, per object, body origin (the model frame origin)
 MAX_ROTATION_DEG = 2.0     # degrees, per object, angle of R_start^T R_end
@@ -41,11 +43,7 @@ class SettleReport:
 
 
 def _import_mujoco():
-    try:
-        import mujoco
-    except ImportError as e:
-        raise RuntimeError("the settle check needs MuJoCo: pip install mujoco") from e
-    return mujoco
+    return optional_import("mujoco", purpose="the settle check", package="MuJoCo", extra="sim", pip="mujoco")
 
 
 def load_model(xml_path: str | Path):

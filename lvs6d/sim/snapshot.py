@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lvs6d.optional import optional_import
+
 
 def choose_gl_backend() -> str:
     """Set ``MUJOCO_GL=osmesa`` when unset and there is no display; return the backend in use.
@@ -27,10 +29,7 @@ def render_snapshot(xml_path: str | Path, width: int = 640, height: int = 480, s
                     distance_m: float = 0.9, elevation_deg: float = -35.0, azimuth_deg: float = 135.0) -> np.ndarray:
     """(H, W, 3) uint8 RGB of the scene after ``settle_s`` seconds, free camera on the world origin."""
     choose_gl_backend()
-    try:
-        import mujoco
-    except ImportError as e:
-        raise RuntimeError("snapshots need MuJoCo: pip install mujoco") from e
+    mujoco = optional_import("mujoco", purpose="a snapshot", package="MuJoCo", extra="sim", pip="mujoco")
     model = mujoco.MjModel.from_xml_path(str(xml_path))
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, height)

@@ -14,6 +14,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from lvs6d.optional import optional_import
 from lvs6d.sim.materials import Friction
 
 SCENE_FILE = "scene.urdf"
@@ -82,10 +83,8 @@ def load_in_pybullet(out_dir: str | Path, client=None) -> dict[str, int]:
 
     Returns {name: body unique id}; "table" for the table.
     """
-    try:
-        import pybullet as pb
-    except ImportError as e:
-        raise RuntimeError("loading URDF scenes needs PyBullet: pip install pybullet") from e
+    pb = optional_import("pybullet", purpose="loading URDF scenes", package="PyBullet", extra="sim",
+                         pip="pybullet")
     out = Path(out_dir)
     cid = pb.connect(pb.DIRECT) if client is None else client
     ids = {"table": pb.loadURDF(str(out / SCENE_FILE), useFixedBase=True, physicsClientId=cid)}

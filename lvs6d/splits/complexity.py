@@ -45,6 +45,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lvs6d.optional import optional_import
+
 INSTANCE_MEASURES = ("concavity", "irregularity", "thinness", "part_diversity")
 MEASURES = INSTANCE_MEASURES + ("spread",)
 # Equal weights: each measure captures a different way a shape is hard to reconstruct, and
@@ -124,11 +126,8 @@ def _curvature_in_balls(vertices: np.ndarray, edges: np.ndarray, signed_weight: 
 def _inward_thickness(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray,
                       normals: np.ndarray, offset: float) -> np.ndarray:
     """(N,) float64 m: distance from each point along -normal to the next surface (inf: none)."""
-    try:
-        import open3d as o3d
-    except ImportError as e:  # pragma: no cover - open3d is a core dependency
-        raise ImportError("complexity scores need Open3D for ray casting: "
-                          "pip install open3d-cpu==0.20.0") from e
+    o3d = optional_import("open3d", purpose="complexity scores (ray casting)", package="Open3D",
+                          pip="open3d-cpu==0.20.0")
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(vertices.astype(np.float32)),
                         o3d.core.Tensor(faces.astype(np.uint32)))

@@ -9,22 +9,23 @@ section of ``dataset_info.json["config"]`` and the environments of the done scen
 - ``splits/hdri.json``: {hdri name: "train" | "test"} (empty for procedural environments);
 - the ``subset`` field of ``categories.json`` and the ``split`` field of ``objects.json``.
 
-Every file is written atomically (:func:`lvs6d.dataset.bop_io.save_json`), and the input
-dicts are copied, never changed in place.
+Every file is written atomically (through :mod:`lvs6d.dataset.files`), and the input
+records are copied, never changed in place.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
 
 from lvs6d.catalogue.base import ObjectKey
+from lvs6d.dataset import files as F
 from lvs6d.dataset import layout as L
-from lvs6d.dataset.bop_io import load_json, load_ply, save_json
+from lvs6d.dataset.bop_io import save_json
+from lvs6d.dataset.records import ObjectInfo
 from lvs6d.splits.assign import assign_subsets
 from lvs6d.splits.complexity import (CURVATURE_RADIUS, N_SAMPLES, WEIGHTS, CategoryComplexity,
                                      ShapeMeasures, measure_rng, measure_shape, score_categories)
@@ -58,22 +59,15 @@ class DatasetSplits:
 def done_scenes(root: str | Path) -> list[tuple[str, int]]:
     """(split, scene_id) of every complete scene (with ``_DONE``), sorted."""
     root = Path(root)
-    out = []
-    for split_dir in sorted(p for p in root.iterdir() if p.is_dir()):
-        if split_dir.name in ("models", "shapes", SPLITS_DIR) or split_dir.name.startswith("."):
-            continue
-        for sdir in sorted(split_dir.iterdir()):
-            if sdir.is_dir() and sdir.name.isdigit() and (sdir / L.DONE_FILE).is_file():
-                out.append((split_dir.name, int(sdir.name)))
-    return out
+    return [(split, scene_id) for split in F.split_folders(root) for scene_id in F.complete_scenes(root, split)]
 
 
 def dataset_splits_config(root: str | Path):
     """The :class:`lvs6d.config.SplitsConfig` of a dataset (defaults for missing keys)."""
     from lvs6d.config import config_from_dict
 
-    info = load_json(Path(root) / L.DATASET_FILES["dataset_info"])
-    section = (info.get("config") or {}).get("splits") or {}
+    info = F.load_dataset_info(root)
+    section = (info.config or {}).get("splits") or {}
     return config_from_dict({"splits": section}).splits
 
 
@@ -81,28 +75,17 @@ def hdri_names(root: str | Path) -> list[str]:
     """File names of the HDRIs the done scenes use (``scene_info.json`` environment), sorted."""
     names = set()
     for split, scene_id in done_scenes(root):
-        info = load_json(L.scene_dir(Path(root), split, scene_id) / L.SCENE_INFO)
-        path = (info.get("environment") or {}).get("hdri_path")
+        info = F.load_scene_info(L.scene_dir(Path(root), split, scene_id))
+        path = (info.environment or {}).get("hdri_path")
         if path:
             names.add(Path(path).name)
     return sorted(names)
 
 
-def load_model_m(path: str | Path):
-    """A BOP model (mm) as a trimesh.Trimesh in metres, model frame, geometry only."""
-    import trimesh
-
-    m = load_ply(path)
-    if len(m.faces) == 0:
-        raise ValueError(f"{path}: model has no faces")
-    return trimesh.Trimesh(np.asarray(m.vertices, np.float64) * 1e-3, np.asarray(m.faces),
-                           process=False, validate=False)
-
-
-def measure_models(root: str | Path, objects: Mapping[str, dict], *, seed: int,
+def measure_models(root: str | Path, objects: Mapping[int, ObjectInfo], *, seed: int,
                    n_samples: int = N_SAMPLES,
                    on_model: Callable[[int, int], None] | None = None) -> dict[str, list[ShapeMeasures]]:
-    """Measure every model listed in ``objects`` (obj_id -> entry); by category.
+    """Measure every model listed in ``objects`` (int obj_id -> objects.json entry); by category.
 
     The samples of model OBJID come from ``measure_rng(seed, "obj_OBJID")``.
     on_model(done, total) is called after each model.
@@ -110,13 +93,13 @@ def measure_models(root: str | Path, objects: Mapping[str, dict], *, seed: int,
     per: dict[str, list[ShapeMeasures]] = {}
     ids = sorted(int(k) for k in objects)
     for i, obj_id in enumerate(ids):
-        entry = objects[str(obj_id)]
-        mesh = load_model_m(Path(root) / L.MODEL_TPL.format(obj_id=obj_id))
+        entry = objects[obj_id]
+        mesh = F.load_model_m(root, obj_id).to_trimesh()
         try:
             m = measure_shape(mesh, measure_rng(seed, f"obj_{obj_id:06d}"), n_samples=n_samples)
         except ValueError as e:
             raise ValueError(f"obj {obj_id:06d}: {e}") from None
-        per.setdefault(entry["category"], []).append(m)
+        per.setdefault(entry.category, []).append(m)
         if on_model:
             on_model(i + 1, len(ids))
     return per
@@ -139,7 +122,7 @@ def compute_splits(root: str | Path, *, splits_cfg, seed: int = 0, n_samples: in
         Surface samples per model.
     """
     root = Path(root)
-    objects = load_json(root / L.DATASET_FILES["objects"])
+    objects = F.load_objects(root)
     t0 = time.perf_counter()
     per = measure_models(root, objects, seed=seed, n_samples=n_samples, on_model=on_model)
     cats = score_categories(per, weights=weights)
@@ -147,8 +130,7 @@ def compute_splits(root: str | Path, *, splits_cfg, seed: int = 0, n_samples: in
     subsets = assign_subsets({c: v.score for c, v in cats.items()}, method=splits_cfg.subset_method,
                              easy_max_score=splits_cfg.easy_max_score,
                              hard_min_score=splits_cfg.hard_min_score)
-    keys = {int(k): ObjectKey(o.get("source", ""), o["category"], str(o["instance"]))
-            for k, o in objects.items()}
+    keys = {int(k): ObjectKey(o.source or "", o.category, str(o.instance)) for k, o in objects.items()}
     by_key = instance_split(list(keys.values()), unseen_fraction=splits_cfg.unseen_fraction,
                             seed=splits_cfg.seed)
     instances = {obj_id: by_key[k] for obj_id, k in sorted(keys.items())}
@@ -177,21 +159,14 @@ def categories_record(result: DatasetSplits) -> dict:
 def write_splits(root: str | Path, result: DatasetSplits) -> list[Path]:
     """Write ``splits/`` and update ``categories.json`` / ``objects.json``; returns the paths."""
     root = Path(root)
-    cats_path = root / L.DATASET_FILES["categories"]
-    objs_path = root / L.DATASET_FILES["objects"]
-    categories = [dict(c) for c in load_json(cats_path)]
-    objects = {k: dict(v) for k, v in load_json(objs_path).items()}
-    for c in categories:
-        c["subset"] = result.subsets.get(c["name"])  # a category without models stays null
-    for k, o in objects.items():
-        o["split"] = result.instances[int(k)]
-    paths = [root / p for p in SPLIT_FILES.values()] + [cats_path, objs_path]
+    # a category without models stays null
+    categories = [replace(c, subset=result.subsets.get(c.name)) for c in F.load_categories(root)]
+    objects = {k: replace(o, split=result.instances[int(k)]) for k, o in F.load_objects(root).items()}
+    paths = [root / p for p in SPLIT_FILES.values()]
     save_json(paths[0], categories_record(result))
     save_json(paths[1], {str(k): v for k, v in result.instances.items()})
     save_json(paths[2], result.hdri)
-    save_json(cats_path, categories)
-    save_json(objs_path, objects)
-    return paths
+    return paths + [F.save_categories(root, categories), F.save_objects(root, objects)]
 
 
 def build_dataset_splits(root: str | Path, *, overrides: Mapping[str, object] | None = None,

@@ -89,11 +89,11 @@ def test_clusters_near_visible_objects(stereo_640, tmp_path):
     vis = fr.visible_gt(200)
     hits, cat_ok = 0, 0
     for _, g in vis:
-        d = np.linalg.norm(centres - np.asarray(g["center_m"]), axis=1)
+        d = np.linalg.norm(centres - np.asarray(g.center_m), axis=1)
         j = int(np.argmin(d))
         if d[j] < 0.05:  # metres; measured <= 1 cm for all 5 objects of this scene
             hits += 1
-            cat_ok += objs[j]["category"] == g["category"]
+            cat_ok += objs[j]["category"] == g.category
     assert hits >= 0.5 * len(vis)
     assert cat_ok == hits
     for o in objs:  # hull meshes in the camera frame, around their box centre

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from lvs6d.model.criterion import build_criterion, sigmoid_focal_loss
@@ -53,3 +54,27 @@ def test_focal_loss_down_weights_easy_examples():
     assert loss[0] < loss[1] / 100 and loss[2] < loss[3] / 100
     ce = torch.nn.functional.binary_cross_entropy_with_logits(torch.zeros(1), torch.ones(1))
     assert torch.allclose(loss[1], 0.25 * 0.25 * ce)  # alpha (1 - p)^2 CE at p = 0.5
+
+
+def test_the_total_weighs_each_term_by_its_full_name(test_cfg):
+    from dataclasses import replace
+
+    from lvs6d.model.criterion import loss_weights
+
+    L = replace(test_cfg.loss, w_class=3.0, w_uvd=0.5, w_kl=7.0, w_rot=0.25)
+    cfg = replace(test_cfg, loss=L)
+    crit = build_criterion(cfg, build_shape_vae(cfg.vae).eval())
+    g = torch.Generator().manual_seed(1)
+    out = crit(_layers(cfg, 2, g, rot=True), _targets(cfg, [2, 1], g), torch.Generator().manual_seed(0))
+    terms = set(out) - {"loss"}
+    # every term the criterion returned has its weight, under its own name (aux copies included)
+    assert terms <= set(crit.weight_dict) and "loss_focal_0" in terms
+    assert crit.weight_dict["loss_focal"] == crit.weight_dict["loss_focal_0"] == 3.0
+    assert crit.weight_dict["loss_kl_0"] == 7.0 and crit.weight_dict["loss_rot"] == 0.25
+    expected = sum(crit.weight_dict[k] * out[k] for k in out if k != "loss")
+    assert torch.allclose(out["loss"], expected)
+    assert not any(k.endswith("_1") for k in loss_weights(L, 2))          # 2 layers: one auxiliary copy
+    assert not any(k.endswith("_0") for k in loss_weights(replace(L, aux_loss=False), 2))
+    crit.weight_dict.pop("loss_uvd")
+    with pytest.raises(KeyError, match="no weight for loss_uvd"):
+        crit(_layers(cfg, 2, g, rot=True), _targets(cfg, [2, 1], g))

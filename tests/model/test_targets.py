@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from lvs6d.model.targets import ShapeQueryBank, build_targets
+from lvs6d.model.targets import ShapeQueryBank, TargetSpec, build_targets
 from lvs6d.model.uvd import uvd_to_camera
 from lvs6d.model.vae import build_shape_vae
 
@@ -27,9 +27,9 @@ def test_shape_frame_maps_back_to_the_camera(tiny_dataset, test_cfg, pose_aware,
         return real_encode(points, generator)
 
     monkeypatch.setattr(vae, "encode", encode)
-    t = build_targets(batch, vae=vae, bank=ShapeQueryBank(tiny_dataset), image_hw=hw, z_min_m=0.25, z_max_m=3.0,
-                      pose_aware=pose_aware, normalisation=normalisation, n_occ_queries=200,
-                      rng=np.random.default_rng(0))[0]
+    spec = TargetSpec(image_hw=hw, z_min_m=0.25, z_max_m=3.0, pose_aware=pose_aware, normalisation=normalisation,
+                      n_occ_queries=200)
+    t = build_targets(batch, spec, vae=vae, bank=ShapeQueryBank(tiny_dataset), rng=np.random.default_rng(0))[0]
     obj = batch["objects"][0]
     n = len(obj["obj_id"])
     assert n > 0 and t["latent_mean"].shape == (n, test_cfg.vae.latent_dim)
@@ -59,11 +59,12 @@ def test_latent_cache_gives_what_the_encoder_gives(tiny_dataset, test_cfg, monke
     ds = StereoSceneDataset(tiny_dataset, resize=hw, n_shape_points=256)
     items = [ds[i] for i in range(min(3, len(ds)))]
     vae = build_shape_vae(test_cfg.vae).eval()
-    kw = dict(vae=vae, bank=None, image_hw=hw, z_min_m=0.25, z_max_m=3.0, pose_aware=True, normalisation="sphere",
-              n_occ_queries=0, rng=np.random.default_rng(0))
-    alone = [build_targets(collate_stereo([it]), **kw)[0] for it in items]
+    spec = TargetSpec(image_hw=hw, z_min_m=0.25, z_max_m=3.0, pose_aware=True, normalisation="sphere",
+                      n_occ_queries=0)
+    kw = dict(vae=vae, bank=None, rng=np.random.default_rng(0))
+    alone = [build_targets(collate_stereo([it]), spec, **kw)[0] for it in items]
     cache = LatentCache()
-    batched = build_targets(collate_stereo(items), latent_cache=cache, **kw)
+    batched = build_targets(collate_stereo(items), spec, latent_cache=cache, **kw)
     n_objects = sum(len(t["uvd"]) for t in batched)
     assert n_objects > 1 and len(cache) == n_objects
     for a, b in zip(alone, batched):
@@ -71,7 +72,7 @@ def test_latent_cache_gives_what_the_encoder_gives(tiny_dataset, test_cfg, monke
         assert torch.allclose(a["latent_logvar"], b["latent_logvar"], atol=1e-5)
     calls = []
     monkeypatch.setattr(vae, "encode", lambda *a, **k: calls.append(1))
-    again = build_targets(collate_stereo(items[::-1]), latent_cache=cache, **kw)
+    again = build_targets(collate_stereo(items[::-1]), spec, latent_cache=cache, **kw)
     assert not calls
     for a, b in zip(batched[::-1], again):
         assert torch.equal(a["latent_mean"], b["latent_mean"]) and torch.equal(a["latent_logvar"], b["latent_logvar"])

@@ -285,15 +285,23 @@ def test_missing_asset_is_a_clear_error(gt_pass):
         _view(gt_pass, scene, {})
 
 
-def test_module_functions_match_the_pass(gt_pass, gl_platform):
-    from lvs6d.render.groundtruth import compute_frame_gt, compute_view_gt
+def test_the_configured_pass_gives_each_cameras_view(gt_pass, gl_platform):
+    """build_groundtruth_pass (what the pipeline uses): its frame() is view() from each camera."""
+    from dataclasses import replace
+
+    from lvs6d.config import Config
+    from lvs6d.render.groundtruth import build_groundtruth_pass
     scene, assets = _occlusion_scene()
-    a = compute_frame_gt(scene, 0, assets, gl=gl_platform)
-    b = gt_pass.frame(scene, 0, assets)
-    for va, vb in ((a.left, b.left), (a.right, b.right)):
+    cfg = Config()
+    with build_groundtruth_pass(replace(cfg.render, gl=gl_platform),
+                                replace(cfg.camera, near_m=0.05, far_m=10.0)) as configured:
+        a = configured.frame(scene, 0, assets)
+    rig, frame = scene.rig, scene.frames[0]
+    assert not np.allclose(frame.T_world_from_cam(rig, "left"), frame.T_world_from_cam(rig, "right"))
+    for side, va in (("left", a.left), ("right", a.right)):
+        vb = gt_pass.view(scene, assets, frame.T_world_from_cam(rig, side), rig.intrinsics)
+        assert va.visible_masks.any(axis=(1, 2)).all()   # every object shows in both views
         assert np.array_equal(va.depth_m, vb.depth_m)
         assert np.array_equal(va.visible_masks, vb.visible_masks)
         assert np.array_equal(va.amodal_masks, vb.amodal_masks)
         assert va.gt_info == vb.gt_info
-    v = compute_view_gt(scene, assets, up_camera(), scene.rig.intrinsics, gl=gl_platform)
-    assert v.gt_info == b.left.gt_info

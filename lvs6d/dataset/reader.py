@@ -1,10 +1,12 @@
-"""The JSON annotations of a dataset folder as typed records (``docs/format.md``), read lazily.
+"""The typed reader of a dataset folder (``docs/format.md``): dataset meta, frame index, scenes.
 
-Everything here reads the small JSON files only, never an image: :func:`list_frames` builds the
-(split, scene, im_id) index from ``scene_gt.json``; :func:`load_scene_records` reads one
-scene's JSON files; :meth:`SceneRecords.objects` and :meth:`SceneRecords.camera` turn one
-frame's entries into arrays. The torch dataset and the COCO / UniPR exports share them, so
-they agree on every field.
+Built on the paired load / save functions of :mod:`lvs6d.dataset.files` and the records of
+:mod:`lvs6d.dataset.records`. :func:`load_dataset_meta` reads the dataset-level files;
+:func:`list_frames` builds the (split, scene, im_id) index from ``scene_gt.json``;
+:func:`load_scene_records` reads one scene's JSON files; :meth:`SceneRecords.objects` and
+:meth:`SceneRecords.camera` turn one frame's entries into arrays. Every reader of this
+package (the torch dataset, exports, eval, baselines, sim, commands) goes through here or
+:mod:`lvs6d.dataset.files`, so they agree on every field.
 
 Boxes: BOP's ``bbox_visib`` is [x, y, w, h] with w = x_max - x_min over pixel indices (a
 one-pixel mask has w = 0). :func:`bop_to_xyxy` turns it into the *pixel-edge* convention of
@@ -20,8 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from lvs6d.dataset import files as F
 from lvs6d.dataset import layout
-from lvs6d.dataset.bop_io import load_json
+from lvs6d.dataset.records import CameraEntry, Category, ObjectInfo
 from lvs6d.untrusted import check_name
 
 VIEWS = layout.VIEWS
@@ -48,9 +51,9 @@ class DatasetMeta:
         Stereo baseline, metres (right camera centre at +baseline along the left camera's x).
     depth_scale : float
         Depth PNG value * depth_scale = millimetres.
-    categories : tuple of dict
-        ``categories.json`` entries ({id, name, subset}), in file order.
-    objects : dict
+    categories : tuple of Category
+        ``categories.json`` entries, in file order.
+    objects : dict of int -> ObjectInfo
         ``objects.json`` keyed by int obj_id.
     created : str
         ``dataset_info.json`` "created" (UTC ISO-8601), "" if absent.
@@ -61,14 +64,14 @@ class DatasetMeta:
     height_px: int
     baseline_m: float
     depth_scale: float
-    categories: tuple
-    objects: dict
+    categories: tuple[Category, ...]
+    objects: dict[int, ObjectInfo]
     created: str
 
     @property
     def category_ids(self) -> dict[str, int]:
         """Category name -> id (``categories.json``)."""
-        return {c["name"]: int(c["id"]) for c in self.categories}
+        return {c.name: int(c.id) for c in self.categories}
 
 
 def load_dataset_meta(root: str | Path) -> DatasetMeta:
@@ -76,31 +79,22 @@ def load_dataset_meta(root: str | Path) -> DatasetMeta:
     root = Path(root)
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such dataset folder")
-    cam = load_json(root / layout.DATASET_FILES["camera"])
-    stereo = load_json(root / layout.DATASET_FILES["camera_stereo"])
-    cat_path, obj_path = root / layout.DATASET_FILES["categories"], root / layout.DATASET_FILES["objects"]
-    cats = load_json(cat_path)
-    objects = load_json(obj_path, keys_to_int=True)
+    cam = F.load_camera(root)
+    stereo = F.load_camera_stereo(root)
+    cats = F.load_categories(root)
+    objects = F.load_objects(root)
     # Category names become file names downstream (exports): refuse any that is not a plain name.
+    cat_path, obj_path = F.dataset_file(root, "categories"), F.dataset_file(root, "objects")
     for c in cats:
-        check_name(c.get("name") if isinstance(c, dict) else c, f"{cat_path}: category name")
+        check_name(c.name, f"{cat_path}: category name")
     for obj_id, o in objects.items():
-        check_name(o.get("category") if isinstance(o, dict) else o, f"{obj_path}: object {obj_id} category")
-    info_path = root / layout.DATASET_FILES["dataset_info"]
-    created = str(load_json(info_path).get("created", "")) if info_path.is_file() else ""
-    return DatasetMeta(root=root, width_px=int(cam["width"]), height_px=int(cam["height"]),
-                       baseline_m=float(stereo["baseline_mm"]) / 1000.0,
-                       depth_scale=float(cam.get("depth_scale", 0.1)), categories=tuple(cats),
+        check_name(o.category, f"{obj_path}: object {obj_id} category")
+    created = ""
+    if F.dataset_file(root, "dataset_info").is_file():
+        created = str(F.load_dataset_info(root).created or "")
+    return DatasetMeta(root=root, width_px=cam.width_px, height_px=cam.height_px,
+                       baseline_m=stereo.baseline_m, depth_scale=cam.depth_scale, categories=cats,
                        objects=objects, created=created)
-
-
-def list_scene_ids(root: str | Path, split: str) -> list[int]:
-    """Complete scenes (with ``_DONE``) of ``root/split``, sorted; incomplete ones are skipped."""
-    d = Path(root) / split
-    if not d.is_dir():
-        raise FileNotFoundError(f"{d}: no such split folder")
-    ids = [int(p.name) for p in d.iterdir() if p.is_dir() and p.name.isdigit()]
-    return sorted(i for i in ids if layout.is_done(Path(root), split, i))
 
 
 def list_frames(root: str | Path, split: str) -> tuple[list[FrameRef], set[int]]:
@@ -114,35 +108,15 @@ def list_frames(root: str | Path, split: str) -> tuple[list[FrameRef], set[int]]
         Every obj_id annotated in those frames.
     """
     frames, obj_ids = [], set()
-    for scene_id in list_scene_ids(root, split):
-        sdir = layout.scene_dir(Path(root), split, scene_id)
-        gt = load_json(sdir / layout.SCENE_JSON["scene_gt"].format(sfx=""), keys_to_int=True)
+    for scene_id in F.complete_scenes(root, split):
+        gt = F.load_scene_gt(layout.scene_dir(Path(root), split, scene_id))
         for im_id in sorted(gt):
             frames.append(FrameRef(split, scene_id, im_id))
-            obj_ids.update(int(g["obj_id"]) for g in gt[im_id])
+            obj_ids.update(g.obj_id for g in gt[im_id])
     return frames, obj_ids
 
 
-@dataclass(frozen=True, eq=False)
-class FrameCamera:
-    """One view's camera in one frame (BOP ``scene_camera`` entry as arrays).
-
-    Attributes
-    ----------
-    K : (3, 3) float64
-        Intrinsics, pixels, OpenCV pixel centres.
-    R_w2c : (3, 3) float64
-        World -> camera rotation.
-    t_w2c_mm : (3,) float64
-        World -> camera translation, millimetres: X_cam = R_w2c @ X_world + t_w2c_mm.
-    depth_scale : float
-        Depth PNG value * depth_scale = millimetres.
-    """
-
-    K: np.ndarray
-    R_w2c: np.ndarray
-    t_w2c_mm: np.ndarray
-    depth_scale: float
+FrameCamera = CameraEntry  # one view's camera in one frame: .K, .R_w2c, .t_w2c_mm, .depth_scale
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,22 +171,18 @@ def bop_to_xyxy(bbox_visib: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class SceneRecords:
-    """The JSON files of one scene folder, keyed by view and int im_id (as read)."""
+    """The JSON files of one scene folder as typed records, keyed by view and int im_id."""
 
     split: str
     scene_id: int
     scene_dir: Path
-    scene_camera: dict     # view -> im_id -> entry
-    scene_gt: dict         # view -> im_id -> list of entries
-    scene_gt_info: dict    # view -> im_id -> list of entries
-    scene_gt_lvs6d: dict   # im_id -> list of entries (left camera frame)
+    scene_camera: dict     # view -> im_id -> CameraEntry
+    scene_gt: dict         # view -> im_id -> tuple of GtEntry
+    scene_gt_info: dict    # view -> im_id -> tuple of GtInfoEntry
+    scene_gt_lvs6d: dict   # im_id -> tuple of Lvs6dEntry (left camera frame)
 
-    def camera(self, im_id: int, view: str = "left") -> FrameCamera:
-        c = self.scene_camera[view][int(im_id)]
-        return FrameCamera(K=np.asarray(c["cam_K"], np.float64).reshape(3, 3),
-                           R_w2c=np.asarray(c["cam_R_w2c"], np.float64).reshape(3, 3),
-                           t_w2c_mm=np.asarray(c["cam_t_w2c"], np.float64).reshape(3),
-                           depth_scale=float(c.get("depth_scale", 0.1)))
+    def camera(self, im_id: int, view: str = "left") -> CameraEntry:
+        return self.scene_camera[view][int(im_id)]
 
     def objects(self, im_id: int) -> FrameObjects:
         im_id = int(im_id)
@@ -223,53 +193,60 @@ class SceneRecords:
                 raise ValueError(f"{self.scene_dir}: im_id {im_id}: scene_gt / scene_gt_info / "
                                  f"scene_gt_lvs6d lists differ in length ({view} view)")
         per_view = {
-            "t_m2c_mm": {v: np.asarray([g["cam_t_m2c"] for g in self.scene_gt[v][im_id]],
+            "t_m2c_mm": {v: np.asarray([g.cam_t_m2c_mm for g in self.scene_gt[v][im_id]],
                                        np.float64).reshape(n, 3) for v in VIEWS},
-            "bbox_visib": {v: np.asarray([g["bbox_visib"] for g in self.scene_gt_info[v][im_id]],
+            "bbox_visib": {v: np.asarray([g.bbox_visib for g in self.scene_gt_info[v][im_id]],
                                          np.int64).reshape(n, 4) for v in VIEWS},
-            "px_count_visib": {v: np.asarray([g["px_count_visib"] for g in self.scene_gt_info[v][im_id]],
+            "px_count_visib": {v: np.asarray([g.px_count_visib for g in self.scene_gt_info[v][im_id]],
                                              np.int64).reshape(n) for v in VIEWS},
-            "visib_fract": {v: np.asarray([g["visib_fract"] for g in self.scene_gt_info[v][im_id]],
+            "visib_fract": {v: np.asarray([g.visib_fract for g in self.scene_gt_info[v][im_id]],
                                           np.float64).reshape(n) for v in VIEWS},
         }
         return FrameObjects(
             gt_id=np.arange(n, dtype=np.int64),
-            obj_id=np.asarray([e["obj_id"] for e in lv], np.int64).reshape(n),
-            category=tuple(str(e["category"]) for e in lv),
-            center_m=np.asarray([e["center_m"] for e in lv], np.float64).reshape(n, 3),
-            scale_m=np.asarray([e["scale_m"] for e in lv], np.float64).reshape(n),
-            R_cam_from_obj=np.asarray([e["R_cam_from_obj"] for e in lv], np.float64).reshape(n, 3, 3),
-            size_m=np.asarray([e["size_m"] for e in lv], np.float64).reshape(n, 3),
+            obj_id=np.asarray([e.obj_id for e in lv], np.int64).reshape(n),
+            category=tuple(e.category for e in lv),
+            center_m=np.asarray([e.center_m for e in lv], np.float64).reshape(n, 3),
+            scale_m=np.asarray([e.scale_m for e in lv], np.float64).reshape(n),
+            R_cam_from_obj=np.asarray([e.R_cam_from_obj for e in lv], np.float64).reshape(n, 3, 3),
+            size_m=np.asarray([e.size_m for e in lv], np.float64).reshape(n, 3),
             **per_view)
 
+    def rgb(self, im_id: int, view: str = "left") -> np.ndarray:
+        """(H, W, 3) uint8 sRGB image."""
+        return F.load_rgb(self.scene_dir, im_id, view)
+
+    def depth_m(self, im_id: int, view: str = "left") -> np.ndarray:
+        """(H, W) float64 depth, metres (0 = no surface), with that view's depth_scale."""
+        return F.load_depth_m(self.scene_dir, im_id, self.camera(im_id, view).depth_scale, view)
+
+    def mask_visib(self, im_id: int, gt_id: int, view: str = "left") -> np.ndarray:
+        """(H, W) bool visible mask of object ``gt_id``."""
+        return F.load_mask(self.scene_dir, im_id, gt_id, view, visible=True)
+
     def rgb_path(self, im_id: int, view: str) -> Path:
-        return self.scene_dir / layout.RGB_TPL.format(sfx=layout.suffix(view), im_id=int(im_id))
+        return F.rgb_path(self.scene_dir, im_id, view)
 
     def depth_path(self, im_id: int, view: str) -> Path:
-        return self.scene_dir / layout.DEPTH_TPL.format(sfx=layout.suffix(view), im_id=int(im_id))
+        return F.depth_path(self.scene_dir, im_id, view)
 
     def mask_visib_path(self, im_id: int, gt_id: int, view: str) -> Path:
-        return self.scene_dir / layout.MASK_VISIB_TPL.format(sfx=layout.suffix(view), im_id=int(im_id),
-                                                             gt_id=int(gt_id))
+        return F.mask_path(self.scene_dir, im_id, gt_id, view, visible=True)
 
 
 def load_scene_records(root: str | Path, split: str, scene_id: int) -> SceneRecords:
     """Read the JSON files of ``root/split/SCENE`` (both views)."""
     sdir = layout.scene_dir(Path(root), split, scene_id)
-
-    def view_json(kind: str) -> dict:
-        return {v: load_json(sdir / layout.SCENE_JSON[kind].format(sfx=layout.suffix(v)), keys_to_int=True)
-                for v in VIEWS}
-
     return SceneRecords(split=split, scene_id=int(scene_id), scene_dir=sdir,
-                        scene_camera=view_json("scene_camera"), scene_gt=view_json("scene_gt"),
-                        scene_gt_info=view_json("scene_gt_info"),
-                        scene_gt_lvs6d=load_json(sdir / layout.SCENE_LVS6D, keys_to_int=True))
+                        scene_camera={v: F.load_scene_camera(sdir, v) for v in VIEWS},
+                        scene_gt={v: F.load_scene_gt(sdir, v) for v in VIEWS},
+                        scene_gt_info={v: F.load_scene_gt_info(sdir, v) for v in VIEWS},
+                        scene_gt_lvs6d=F.load_scene_gt_lvs6d(sdir))
 
 
 def iter_frames(root: str | Path, split: str):
     """Yield (FrameRef, SceneRecords) for every frame of a split, one scene's JSON at a time."""
-    for scene_id in list_scene_ids(root, split):
+    for scene_id in F.complete_scenes(root, split):
         rec = load_scene_records(root, split, scene_id)
         for im_id in sorted(rec.scene_gt["left"]):
             yield FrameRef(split, scene_id, im_id), rec

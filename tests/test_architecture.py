@@ -1,0 +1,163 @@
+"""The layering of docs/architecture.md holds for the real imports of every lvs6d module.
+
+A static check: every module under lvs6d/ is parsed with :mod:`ast` and each of its imports
+(top level, inside functions, relative, ``importlib.import_module("lvs6d...")``) is checked
+against the layer table read from docs/architecture.md, so the doc and the code cannot drift
+apart. A module belongs to the most specific unit of the table (``dataset.writer`` before
+``dataset``) and may import its own unit and the units of lower layers only.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "lvs6d"
+DOC = ROOT / "docs" / "architecture.md"
+BEGIN, END = "<!-- layers:begin -->", "<!-- layers:end -->"
+
+
+def read_layers(text: str, source: str = "docs/architecture.md") -> dict[str, int]:
+    """Unit (dotted path under lvs6d, "lvs6d" for the package's own __init__) -> layer number,
+    from the Markdown table between the layer markers: rows ``| N | `unit`, `unit` | ... |``."""
+    if BEGIN not in text or END not in text:
+        raise ValueError(f"{source}: no layer table (between {BEGIN} and {END})")
+    block = text.split(BEGIN, 1)[1].split(END, 1)[0]
+    layers: dict[str, int] = {}
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) < 2 or not cells[0].isdigit():
+            continue
+        units = re.findall(r"`([^`]+)`", cells[1])
+        if not units:
+            raise ValueError(f"{source}: layer {cells[0]} lists no `unit`")
+        for unit in units:
+            if unit in layers:
+                raise ValueError(f"{source}: unit {unit!r} is in two layers")
+            layers[unit] = int(cells[0])
+    if not layers:
+        raise ValueError(f"{source}: the layer table has no rows")
+    return layers
+
+
+def module_name(path: Path, package: Path) -> str:
+    rel = path.relative_to(package.parent).with_suffix("").parts
+    return ".".join(rel[:-1] if rel[-1] == "__init__" else rel)
+
+
+def _is_module(name: str, package: Path) -> bool:
+    base = package.parent.joinpath(*name.split("."))
+    # A folder of modules without __init__.py is a (namespace) package too.
+    return base.with_suffix(".py").is_file() or (base.is_dir() and any(base.glob("*.py")))
+
+
+def imports_of(path: Path, package: Path) -> list[tuple[int, str]]:
+    """(line, imported module) for every lvs6d import of the file, wherever it is."""
+    mod = module_name(path, package)
+    here = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+    top = package.name
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                parts = here.split(".")
+                base = ".".join(parts[:len(parts) - node.level + 1] + ([node.module] if node.module else []))
+            else:
+                base = node.module or ""
+            for a in node.names:   # from lvs6d.x import y: y may be a module of its own
+                sub = f"{base}.{a.name}"
+                found.append((node.lineno, sub if _is_module(sub, package) else base))
+        elif (isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", None))
+              == "import_module" and node.args):
+            arg = node.args[0]
+            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+                found.append((node.lineno, arg.value))
+            elif isinstance(arg, ast.JoinedStr) and arg.values and isinstance(arg.values[0], ast.Constant):
+                prefix = str(arg.values[0].value)     # f"lvs6d.commands.{name}" -> lvs6d.commands
+                found.append((node.lineno, prefix.rpartition(".")[0] if "." in prefix else prefix))
+    return sorted({(line, name) for line, name in found if name == top or name.startswith(top + ".")})
+
+
+def unit_of(module: str, layers: dict[str, int], top: str = "lvs6d") -> str | None:
+    """The most specific unit of ``module`` (a dotted name under ``top``), None if none."""
+    if module == top:
+        return top if top in layers else None
+    parts = module.split(".")[1:]
+    for n in range(len(parts), 0, -1):
+        unit = ".".join(parts[:n])
+        if unit in layers:
+            return unit
+    return None
+
+
+def check(package: Path, layers: dict[str, int]) -> tuple[list[str], list[str]]:
+    """(modules in no layer, imports against the layers), as messages naming file and line."""
+    unplaced, against = [], []
+    for path in sorted(package.rglob("*.py")):
+        rel = path.relative_to(package.parent)
+        mod = module_name(path, package)
+        unit = unit_of(mod, layers, package.name)
+        if unit is None:
+            unplaced.append(f"{rel}: module {mod} is in no layer of docs/architecture.md")
+            continue
+        for line, target in imports_of(path, package):
+            dest = unit_of(target, layers, package.name)
+            if dest is None or dest == unit:
+                continue       # unplaced targets are reported as modules of their own
+            if layers[dest] >= layers[unit]:
+                against.append(f"{rel}:{line}: {unit} (layer {layers[unit]}) imports {target} "
+                               f"({dest}, layer {layers[dest]})")
+    return unplaced, against
+
+
+@pytest.fixture(scope="module")
+def layers() -> dict[str, int]:
+    return read_layers(DOC.read_text())
+
+
+def test_every_module_is_in_a_layer(layers):
+    unplaced, _ = check(PACKAGE, layers)
+    assert not unplaced, "\n".join(unplaced)
+
+
+def test_imports_follow_the_layers(layers):
+    _, against = check(PACKAGE, layers)
+    assert not against, "imports against docs/architecture.md's layers:\n" + "\n".join(against)
+
+
+def test_every_unit_of_the_doc_exists(layers):
+    missing = [u for u in layers if u != "lvs6d" and not _is_module(f"lvs6d.{u}", PACKAGE)]
+    assert not missing, f"docs/architecture.md lists units that are no module of lvs6d: {missing}"
+
+
+def test_the_checker_finds_upward_and_hidden_imports(tmp_path):
+    """The checker itself: imports inside functions, relative ones and import_module strings
+    are seen, the most specific unit wins, and an upward or same-layer import is reported."""
+    pkg = tmp_path / "lvs6d"
+    for rel, text in {"__init__.py": "", "low.py": "def f():\n    from lvs6d import high\n",
+                      "high/__init__.py": "from .core import x\n", "high/core.py": "from .. import low\nx = 1\n",
+                      "high/top.py": "import importlib\nimportlib.import_module(f'lvs6d.low.{1}')\n"
+                                     "from lvs6d.high import core\n",
+                      "side.py": "import lvs6d.mid\n", "mid.py": ""}.items():
+        (pkg / rel).parent.mkdir(parents=True, exist_ok=True)
+        (pkg / rel).write_text(text)
+    assert imports_of(pkg / "low.py", pkg) == [(2, "lvs6d.high")]
+    assert imports_of(pkg / "high" / "core.py", pkg) == [(1, "lvs6d.low")]
+    assert imports_of(pkg / "high" / "top.py", pkg) == [(2, "lvs6d.low"), (3, "lvs6d.high.core")]
+    table = ("<!-- layers:begin -->\n| layer | units |\n|---|---|\n| 0 | `lvs6d`, `low` |\n"
+             "| 1 | `high`, `mid`, `side` |\n| 2 | `high.top` |\n<!-- layers:end -->\n")
+    layers = read_layers(table)
+    assert unit_of("lvs6d.high.top", layers) == "high.top" and unit_of("lvs6d.high.core", layers) == "high"
+    unplaced, against = check(pkg, layers)
+    assert unplaced == []
+    assert [a.split(":")[0] for a in against] == ["lvs6d/low.py", "lvs6d/side.py"]
+    with pytest.raises(ValueError, match="in two layers"):
+        read_layers(table.replace("`mid`", "`low`"))
+    with pytest.raises(ValueError, match="no layer table"):
+        read_layers("# no table")
