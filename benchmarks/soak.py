@@ -29,7 +29,7 @@ from lvs6d.commands.render import resolution_overrides  # noqa: E402
 from lvs6d.config import build_config  # noqa: E402
 from lvs6d.dataset.validate import validate_dataset  # noqa: E402
 from lvs6d.executors import build_executor  # noqa: E402
-from lvs6d.pipeline import render_dataset  # noqa: E402
+from lvs6d.pipeline import RunParts, render_dataset  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 GROWTH_LIMIT = 0.10
@@ -62,7 +62,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "soak"
         rep = render_dataset(out, cfg, a.seed, a.scenes, progress=progress,
-                             executor=build_executor("local", workers=a.workers))
+                             parts=RunParts(executor=build_executor("local", workers=a.workers)))
         vrep = validate_dataset(out)
         valid = vrep.ok
         for e in vrep.errors[:5]:

@@ -33,7 +33,7 @@ from lvs6d.commands.render import resolution_overrides
 from lvs6d.config import build_config
 from lvs6d.dataset.digest import dataset_digest
 from lvs6d.executors import build_executor
-from lvs6d.pipeline import render_dataset
+from lvs6d.pipeline import RunParts, render_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -70,12 +70,12 @@ def main() -> int:
 
     rows, ref = [], None
     with tempfile.TemporaryDirectory() as tmp:
-        render_dataset(Path(tmp) / "warm-up", cfg, a.seed, a.scenes, executor=_executor("local", 2))
+        render_dataset(Path(tmp) / "warm-up", cfg, a.seed, a.scenes, parts=RunParts(executor=_executor("local", 2)))
         for name in a.rows:
             kind, n = ROWS[name]
             out = Path(tmp) / name
             t0 = time.perf_counter()
-            rep = render_dataset(out, cfg, a.seed, a.scenes, executor=_executor(kind, n))
+            rep = render_dataset(out, cfg, a.seed, a.scenes, parts=RunParts(executor=_executor(kind, n)))
             wall = time.perf_counter() - t0
             d = dataset_digest(out)
             ref = ref or d

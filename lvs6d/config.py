@@ -117,6 +117,13 @@ class ObjectsConfig:
                               choices=("untextured", "skip"))
     cache_dir: str = _f("", "cache of prepared scanned assets, keyed by content hash "
                             "(empty: $LVS6D_CACHE_DIR/assets, default ~/.cache/lvs6d/assets)")
+    transparent_fraction: float = _f(0.0, "share of objects rendered as glass or clear plastic (Cycles transmission; "
+                                          "pyrender: alpha blended), drawn per object", 0.0, 1.0)
+    metal_fraction: float = _f(0.0, "share of objects rendered as polished or brushed metal", 0.0, 1.0)
+    glossy_fraction: float = _f(0.0, "share of objects rendered as glazed (clear-coated) ceramic", 0.0, 1.0)
+    material_categories: bool = _f(False, "procedural: add the glass, plastic and metal categories (drinking_glass, "
+                                          "wine_glass, glass_jar, plastic_bottle, frying_pan, saucepan), each "
+                                          "rendered in its own material")
 
 
 @dataclass(frozen=True)
@@ -135,11 +142,22 @@ class RenderConfig:
                                          "below it (0: every pixel takes all samples)", 0.0, 1.0)
     denoise: bool = _f(True, "Blender: OpenImageDenoise (albedo and normal guided) on each image")
     max_bounces: int = _f(4, "Blender: most light bounces along a path (diffuse, glossy, transmission)", 0, 1024)
+    diffuse_bounces: int = _f(-1, "Blender: most diffuse bounces (-1: max_bounces)", -1, 1024)
+    glossy_bounces: int = _f(-1, "Blender: most glossy bounces (-1: max_bounces)", -1, 1024)
+    min_samples: int = _f(0, "Blender: adaptive sampling, samples before a pixel may stop (0: Cycles' own)",
+                          0, 100000)
+    caustics: bool = _f(False, "Blender: reflective and refractive caustics (noisy; off as in most datasets)")
+    denoise_prefilter: str = _f("FAST", "Blender: OIDN prefilter of its albedo / normal guides",
+                                choices=("NONE", "FAST", "ACCURATE"))
+    denoise_quality: str = _f("HIGH", "Blender: OIDN quality", choices=("HIGH", "BALANCED", "FAST"))
     device: str = _f("auto", "Blender: Cycles device; auto = OptiX, else CUDA when a GPU is found, else CPU",
                      choices=("auto", "cpu", "cuda", "optix"))
     blender_threads: int = _f(0, "Blender: CPU render threads (0: one per core)", 0, 1024)
     blender_restart_every: int = _f(10, "Blender: restart the worker process after this many scenes "
                                         "(its memory grows; 0: never)", 0, 1000000)
+    blender_persistent_data: bool = _f(True, "Blender: keep Cycles' synced scene (BVH, shaders, images) between "
+                                             "the views and frames of a scene")
+    blender_tile_px: int = _f(2048, "Blender: render tile size, pixels a side", 8, 65536)
     blender_filter_px: float = _f(1.5, "Blender: pixel filter width (Blackman-Harris), pixels; 0.01 samples "
                                        "pixel centres only (no anti-aliasing)", 0.01, 10.0)
     blender_timeout_s: float = _f(3600.0, "Blender: longest wait for one scene build or stereo pair before the "
@@ -153,6 +171,33 @@ class OutputConfig:
     split: str = _f("train", "split folder the scenes are written to", choices=("train", "val", "test"))
     depth_scale: float = _f(0.1, "BOP depth_scale: stored uint16 value * depth_scale = mm", 0.001, 10.0)
     png_compression: int = _f(1, "zlib level of PNG files (1: fastest that still compresses well)", 0, 9)
+    stereo_gt: bool = _f(False, "write disparity maps (16-bit PNG, value / disparity_scale = pixels) and "
+                                "occlusion masks of both views")
+    disparity_scale: float = _f(64.0, "stored disparity PNG value / disparity_scale = pixels (64: up to 1023.98 px, "
+                                      "steps of 1/64 px)", 1.0, 65535.0)
+
+
+@dataclass(frozen=True)
+class EffectsConfig:
+    """A real camera's flaws applied to the rendered images, drawn per image and recorded
+    (``lvs6d/render/camera_effects.py``); off by default. Ground truth stays exact."""
+
+    enabled: bool = _f(False, "apply the camera effects below to every rendered image")
+    exposure_ev: tuple[float, float] = _f((-0.5, 0.5), "range of the exposure offset, stops", -5.0, 5.0)
+    white_balance: float = _f(0.08, "largest relative change of the red and blue gains", 0.0, 0.5)
+    shot_noise: tuple[float, float] = _f((0.0005, 0.004), "range of the shot-noise variance per unit linear "
+                                         "signal", 0.0, 0.1)
+    read_noise: tuple[float, float] = _f((0.001, 0.004), "range of the read-noise std. dev., linear units", 0.0, 0.1)
+    vignetting: tuple[float, float] = _f((0.05, 0.35), "range of the relative fall-off at the farthest corner",
+                                         0.0, 0.9)
+    defocus_sigma_px: tuple[float, float] = _f((0.0, 0.8), "range of the Gaussian defocus blur's std. dev., pixels",
+                                               0.0, 10.0)
+    jpeg_quality: tuple[int, int] = _f((0, 0), "range of the JPEG quality of each image (encoded, decoded, stored "
+                                               "as PNG); 0, 0: no JPEG", 0, 100)
+    rectification_dy_px: float = _f(0.0, "largest vertical offset of the right view (imperfect rectification), "
+                                         "pixels", 0.0, 10.0)
+    rectification_rotation_deg: float = _f(0.0, "largest in-plane rotation of the right view about the principal "
+                                                "point, degrees", 0.0, 5.0)
 
 
 @dataclass(frozen=True)
@@ -177,6 +222,7 @@ class Config:
     render: RenderConfig = field(default_factory=RenderConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     splits: SplitsConfig = field(default_factory=SplitsConfig)
+    effects: EffectsConfig = field(default_factory=EffectsConfig)
 
     def to_dict(self) -> dict:
         """Plain nested dict (tuples as lists), as written to ``dataset_info.json``."""
@@ -195,11 +241,13 @@ SECTIONS: dict[str, type] = {
     "render": RenderConfig,
     "output": OutputConfig,
     "splits": SplitsConfig,
+    "effects": EffectsConfig,
 }
 
 
-def _coerce(key: str, f: dataclasses.Field, hint: Any, value: Any) -> Any:
-    """Convert ``value`` to the field's type and check its range; raise naming ``key``."""
+def coerce_field(key: str, f: dataclasses.Field, hint: Any, value: Any) -> Any:
+    """Convert ``value`` to the field's type and check its range; raise :class:`ConfigError`
+    naming ``key``. Shared by the run config and :mod:`lvs6d.model.config`."""
     meta = f.metadata
     origin = typing.get_origin(hint)
     if origin is tuple:
@@ -273,7 +321,7 @@ def _build_section(name: str, cls: type, values: Mapping[str, Any]) -> Any:
     for k, v in values.items():
         if k not in fields:
             raise ConfigError(f"{name}.{k}: unknown key (known: {', '.join(fields)})")
-        kwargs[k] = _coerce(f"{name}.{k}", fields[k], hints[k], v)
+        kwargs[k] = coerce_field(f"{name}.{k}", fields[k], hints[k], v)
     return cls(**kwargs)
 
 
@@ -299,6 +347,14 @@ def _check_cross_fields(cfg: Config) -> None:
     if cfg.splits.easy_max_score > cfg.splits.hard_min_score:
         raise ConfigError(f"splits.easy_max_score: {cfg.splits.easy_max_score} exceeds "
                           f"splits.hard_min_score {cfg.splits.hard_min_score}")
+    o = cfg.objects
+    if o.transparent_fraction + o.metal_fraction + o.glossy_fraction > 1.0 + 1e-9:
+        raise ConfigError(f"objects.transparent_fraction: with objects.metal_fraction and objects.glossy_fraction "
+                          f"it sums to {o.transparent_fraction + o.metal_fraction + o.glossy_fraction:g} "
+                          "(at most 1: they are shares of the objects)")
+    lo, hi = cfg.effects.jpeg_quality
+    if (lo, hi) != (0, 0) and lo < 1:
+        raise ConfigError(f"effects.jpeg_quality: [{lo}, {hi}]: qualities are 1..100 ([0, 0]: no JPEG)")
     if cfg.camera.near_m >= cfg.camera.far_m:
         raise ConfigError(f"camera.near_m: {cfg.camera.near_m} must be below camera.far_m {cfg.camera.far_m}")
     # Sources named but not located: fail before a run writes anything.

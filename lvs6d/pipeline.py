@@ -71,7 +71,9 @@ def stale_temp_ids(root: Path, split: str, pending: PendingScenes) -> list[int]:
 def render_scene(root: Path, cfg, seed: int, scene_index: int, catalogue: Catalogue, renderer,
                  compute_frame_gt: Callable, on_pair: Callable[[], None] | None = None) -> dict:
     """Sample, render and write scene ``scene_index``; returns its per-stage timings (s)."""
-    from lvs6d.scene.sampler import sample_scene
+    from lvs6d.render.camera_effects import apply_pair_effects, build_camera_effects, sample_pair_effects
+    from lvs6d.render.stereo_gt import stereo_ground_truth
+    from lvs6d.scene.sampler import sample_scene, scene_streams
 
     if L.is_done(root, cfg.output.split, scene_index):
         # A retried task whose first attempt finished after all (Ray): nothing to do.
@@ -81,15 +83,24 @@ def render_scene(root: Path, cfg, seed: int, scene_index: int, catalogue: Catalo
     scene = sample_scene(cfg, catalogue, seed, scene_index)
     assets = {o.obj_id: catalogue.load(o.key) for o in scene.objects}
     t["sampling"] = time.perf_counter() - t0
+    effects_ranges = build_camera_effects(cfg.effects)
+    effects_rng = scene_streams(seed, scene_index, cfg.output.split)["effects"]
+    K = scene.rig.intrinsics
     with SceneWriter(root, cfg.output.split, scene_index, depth_scale=cfg.output.depth_scale,
-                     png_compression=cfg.output.png_compression) as w:
+                     png_compression=cfg.output.png_compression,
+                     disparity_scale=cfg.output.disparity_scale) as w:
         for im_id in range(len(scene.frames)):
             a = time.perf_counter()
             rgb = renderer.render_pair(scene, im_id, assets)
+            # Camera effects (effects.enabled; None: the images as rendered, nothing drawn).
+            effects = sample_pair_effects(effects_rng, effects_ranges, K.cx, K.cy)
+            left, right = apply_pair_effects(rgb.left, rgb.right, effects, cx=K.cx, cy=K.cy)
             b = time.perf_counter()
             gt = compute_frame_gt(scene, im_id, assets)
+            stereo = (stereo_ground_truth(gt.left.depth_m, gt.right.depth_m, K.fx, scene.rig.baseline_m)
+                      if cfg.output.stereo_gt else None)
             c = time.perf_counter()
-            w.write_frame(scene, im_id, rgb.left, rgb.right, gt, assets)
+            w.write_frame(scene, im_id, left, right, gt, assets, stereo=stereo, effects=effects)
             d = time.perf_counter()
             t["rgb"] += b - a
             t["ground_truth"] += c - b
@@ -170,9 +181,28 @@ def _problems(catalogue: Catalogue) -> list[str]:
             + [f"{path}: {reason} (skipped)" for path, reason in sorted(known_hdri_problems().items())])
 
 
+@dataclass(frozen=True)
+class RunParts:
+    """The collaborators a render run uses; each one left None is built from the run's config.
+
+    Attributes
+    ----------
+    renderer : Renderer or None
+        The backend of the in-process scenes (:func:`lvs6d.render.build_renderer`).
+    catalogue : Catalogue or None
+        The object sources (:func:`lvs6d.catalogue.build_catalogue` of ``cfg.objects``).
+    executor : Executor or None
+        Where scenes run (:func:`lvs6d.executors.build_executor`); None: in this process.
+    """
+
+    renderer: object = None
+    catalogue: Catalogue | None = None
+    executor: object = None
+
+
 def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[int, int] = (0, 1),
-                   renderer=None, catalogue: Catalogue | None = None, shapes: bool = False,
-                   progress: Callable[[int, int], None] | None = None, executor=None) -> RunReport:
+                   shapes: bool = False, progress: Callable[[int, int], None] | None = None,
+                   parts: RunParts = RunParts()) -> RunReport:
     """Render the scenes of one shard of a run into ``root`` (resuming where it stopped).
 
     shapes : also write ``shapes/obj_OBJID.npz`` for the objects of each scene as it is done
@@ -180,9 +210,10 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
         process, one scene at a time, so workers never race on a shared object's file.
     progress(pairs_done, pairs_total) is called after every stereo pair, whichever worker
         rendered it.
-    executor : where scenes run (:func:`lvs6d.executors.build_executor`); default in this
-        process, with ``renderer``. Out-of-process workers build their own renderers; this
-        process writes the dataset-level files first, then hands out the scene indices.
+    parts : the renderer, catalogue and executor (:class:`RunParts`). The executor is where
+        scenes run (:func:`lvs6d.executors.build_executor`); default in this process, with the
+        renderer. Out-of-process workers build their own renderers; this process writes the
+        dataset-level files first, then hands out the scene indices.
 
     Before anything else this process claims the shard's scenes (:mod:`lvs6d.dataset.runlock`)
     and holds the claim until it returns: while another live run holds any of them, it raises
@@ -190,13 +221,12 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
     """
     from lvs6d.dataset.runlock import build_run_lock
     with build_run_lock(Path(root), cfg.output.split, shard_indices(n_scenes, shard), shard=shard):
-        return _render_claimed(root, cfg, seed, n_scenes, shard=shard, renderer=renderer, catalogue=catalogue,
-                               shapes=shapes, progress=progress, executor=executor)
+        return _render_claimed(root, cfg, seed, n_scenes, shard=shard, shapes=shapes, progress=progress,
+                               parts=parts)
 
 
-def _render_claimed(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[int, int], renderer,
-                    catalogue: Catalogue | None, shapes: bool, progress: Callable[[int, int], None] | None,
-                    executor) -> RunReport:
+def _render_claimed(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[int, int], shapes: bool,
+                    progress: Callable[[int, int], None] | None, parts: RunParts) -> RunReport:
     """:func:`render_dataset`, once this process holds the run lock on the shard's scenes."""
     from lvs6d.catalogue import build_catalogue
     from lvs6d.executors import InlineExecutor, report_pair
@@ -204,6 +234,7 @@ def _render_claimed(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[i
     from lvs6d.render.groundtruth import build_groundtruth_pass
 
     root = Path(root)
+    renderer, catalogue, executor = parts.renderer, parts.catalogue, parts.executor
     executor = executor or InlineExecutor()
     inline = isinstance(executor, InlineExecutor)
     catalogue = catalogue or build_catalogue(cfg.objects)

@@ -53,8 +53,3 @@ def path_under(root: str | Path, relative: str | Path, where: str) -> Path:
         raise UnsafeNameError(f"{where}: {str(relative)!r} leads outside {base}")
     return target
 
-
-def safe_join(root: str | Path, *names: str, where: str) -> Path:
-    """``root / name / ...`` where every name is checked with :func:`check_name`."""
-    return Path(root).joinpath(*(check_name(n, where) for n in names))
-

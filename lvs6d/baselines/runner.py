@@ -22,6 +22,25 @@ BASELINES: dict[str, Callable] = {
 
 
 @dataclass(frozen=True)
+class BaselineOptions:
+    """How a baseline predicts (what its factory in :data:`BASELINES` takes).
+
+    Attributes
+    ----------
+    category_from_gt : bool
+        SGBM: take each object's category from the ground truth (else the method guesses it).
+    min_visib_px : int
+        Oracle: predict only objects with at least this many visible pixels (BOP px_count_visib).
+    write_meshes : bool
+        Write each predicted object's mesh under ``meshes/<out stem>/``.
+    """
+
+    category_from_gt: bool = False
+    min_visib_px: int = 200
+    write_meshes: bool = True
+
+
+@dataclass(frozen=True)
 class BaselineRun:
     """What a run wrote.
 
@@ -65,10 +84,9 @@ def save_document(path: Path, doc: dict) -> None:
 
 
 def run_baseline(root: str | Path, method: str, out: str | Path, *, split: str = "test",
-                 category_from_gt: bool = False, min_visib_px: int = 200,
-                 max_frames: int | None = None, write_meshes: bool = True,
+                 options: BaselineOptions = BaselineOptions(), max_frames: int | None = None,
                  progress: Callable[[str], None] | None = None) -> BaselineRun:
-    """Run ``method`` over ``split`` of the dataset at ``root`` and write ``out``.
+    """Run ``method`` over ``split`` of the dataset at ``root`` with ``options`` and write ``out``.
 
     Meshes go to ``meshes/<out stem>/`` beside ``out``; their paths in the file are relative
     to it.
@@ -76,7 +94,8 @@ def run_baseline(root: str | Path, method: str, out: str | Path, *, split: str =
     if method not in BASELINES:
         raise ValueError(f"unknown baseline {method!r}; choose from {sorted(BASELINES)}")
     root, out = Path(root), Path(out)
-    baseline = BASELINES[method](category_from_gt, min_visib_px, write_meshes)
+    category_from_gt = options.category_from_gt
+    baseline = BASELINES[method](category_from_gt, options.min_visib_px, options.write_meshes)
     mesh_subdir = f"meshes/{out.stem}"
     t0 = time.perf_counter()
     frames, n_obj = [], 0

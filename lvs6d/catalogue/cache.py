@@ -21,11 +21,12 @@ import json
 import os
 import shutil
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+
+from lvs6d.mesh_visual import decode_visual
 
 PREPARE_VERSION = 2     # bump when lvs6d.catalogue.prepare changes what it produces
 _CHUNK = 1 << 20
@@ -63,15 +64,6 @@ def content_key(files: Sequence[str | Path], options: dict) -> str:
             while chunk := f.read(_CHUNK):
                 h.update(chunk)
     return h.hexdigest()
-
-
-@dataclass(frozen=True)
-class CacheEntry:
-    """What the cache holds for one key: ``meta`` (status "ok" | "bad", reason, sizes...) and,
-    for "ok", the mesh (trimesh.Trimesh, metres, model frame)."""
-
-    meta: dict
-    mesh: object | None
 
 
 class AssetCache:
@@ -115,7 +107,10 @@ class AssetCache:
         return mesh
 
     def put(self, key: str, meta: dict, mesh=None) -> None:
-        """Write an entry atomically (a temporary folder renamed into place)."""
+        """Write an entry atomically (a temporary folder renamed into place); a texture is kept as
+        an RGB PNG (what :meth:`load_mesh` gives back)."""
+        from PIL import Image
+
         final = self._dir(key)
         final.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{key[:12]}.", dir=final.parent))
@@ -123,14 +118,14 @@ class AssetCache:
             if mesh is not None:
                 arrays = {"vertices": np.asarray(mesh.vertices, dtype=np.float64),
                           "faces": np.asarray(mesh.faces, dtype=np.int32)}
-                kind = getattr(mesh.visual, "kind", None)
-                if kind == "texture":
-                    arrays["uv"] = np.asarray(mesh.visual.uv, dtype=np.float32)
+                visual = decode_visual(mesh)
+                if visual.kind == "texture":
+                    arrays["uv"] = visual.uv
                     buf = io.BytesIO()
-                    mesh.visual.material.image.save(buf, format="PNG")
+                    Image.fromarray(visual.texture_srgb).save(buf, format="PNG")
                     (tmp / "texture.png").write_bytes(buf.getvalue())
-                elif kind == "vertex":
-                    arrays["vertex_colors"] = np.asarray(mesh.visual.vertex_colors, dtype=np.uint8)
+                elif visual.kind == "vertex":
+                    arrays["vertex_colors"] = visual.vertex_colors_srgba
                 np.savez(tmp / "mesh.npz", **arrays)
             (tmp / "meta.json").write_text(json.dumps(meta, indent=1, sort_keys=True))
             try:

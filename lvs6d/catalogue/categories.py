@@ -169,9 +169,9 @@ class CategoryTable:
         """(min, max) plausible largest bounding-box extent of ``category``, metres."""
         if category in self.sizes_m:
             return self.sizes_m[category]
-        from lvs6d.catalogue.generators import GENERATORS
-        if category in GENERATORS:
-            return tuple(float(x) for x in GENERATORS[category].size_range_m)
+        from lvs6d.catalogue.generators import ALL_GENERATORS
+        if category in ALL_GENERATORS:
+            return tuple(float(x) for x in ALL_GENERATORS[category].size_range_m)
         return self.fallback_size_m
 
 

@@ -58,7 +58,7 @@ def build_combined_catalogue(objects_cfg) -> CombinedCatalogue:
     """
     import dataclasses
 
-    from lvs6d.catalogue.generators import GENERATORS
+    from lvs6d.catalogue.generators import ALL_GENERATORS
     from lvs6d.catalogue.procedural import build_procedural_catalogue
     from lvs6d.catalogue.scanned import build_scanned_catalogue
 
@@ -70,7 +70,7 @@ def build_combined_catalogue(objects_cfg) -> CombinedCatalogue:
     parts = []
     for s in sources:
         if s == "procedural":
-            cats = tuple(c for c in objects_cfg.categories if c in GENERATORS)
+            cats = tuple(c for c in objects_cfg.categories if c in ALL_GENERATORS)
             if objects_cfg.categories and not cats:
                 continue
             parts.append(build_procedural_catalogue(dataclasses.replace(objects_cfg, categories=cats)))

@@ -17,7 +17,7 @@ from typing import Protocol
 import numpy as np
 
 from lvs6d.catalogue.base import Catalogue, ObjectAsset, ObjectKey
-from lvs6d.catalogue.generators import GENERATORS
+from lvs6d.catalogue.generators import ALL_GENERATORS, GENERATORS, MATERIAL_GENERATORS
 
 SOURCE = "procedural"
 
@@ -42,7 +42,10 @@ class ProceduralCatalogue(Catalogue):
     instances_per_category : int
         Instances listed per category (>= 1).
     categories : Sequence[str]
-        Categories to list; empty means every registered one. Unknown names raise ValueError.
+        Categories to list; empty means every one of ``GENERATORS`` (plus
+        ``MATERIAL_GENERATORS`` with ``material_categories``). Unknown names raise ValueError.
+    material_categories : bool
+        Add the glass, plastic and metal categories (``objects.material_categories``).
     cache_size : int
         Loaded assets kept in memory (LRU; the default holds the whole default catalogue).
 
@@ -50,19 +53,20 @@ class ProceduralCatalogue(Catalogue):
     """
 
     def __init__(self, *, seed: int, instances_per_category: int, categories: Sequence[str] = (),
-                 cache_size: int = 512) -> None:
+                 cache_size: int = 512, material_categories: bool = False) -> None:
         if int(seed) < 0:
             raise ValueError(f"seed must be >= 0, got {seed}")
         if int(instances_per_category) < 1:
             raise ValueError(f"instances_per_category must be >= 1, got {instances_per_category}")
         if isinstance(categories, str):
             categories = (categories,)
-        unknown = sorted(set(categories) - set(GENERATORS))
+        unknown = sorted(set(categories) - set(ALL_GENERATORS))
         if unknown:
-            raise ValueError(f"unknown procedural categories {unknown}; known: {sorted(GENERATORS)}")
+            raise ValueError(f"unknown procedural categories {unknown}; known: {sorted(ALL_GENERATORS)}")
         self.seed = int(seed)
         self.instances_per_category = int(instances_per_category)
-        self._categories = sorted(set(categories) if categories else set(GENERATORS))
+        chosen = set(categories) if categories else set(GENERATORS)
+        self._categories = sorted(chosen | (set(MATERIAL_GENERATORS) if material_categories else set()))
         self._keys = [ObjectKey(SOURCE, c, instance_name(i))
                       for c in self._categories for i in range(self.instances_per_category)]
         self._key_set = frozenset(self._keys)
@@ -81,7 +85,7 @@ class ProceduralCatalogue(Catalogue):
         return self._cached_build(key)
 
     def _build(self, key: ObjectKey) -> ObjectAsset:
-        spec = GENERATORS[key.category]
+        spec = ALL_GENERATORS[key.category]
         obj = spec.make(instance_rng(self.seed, key.category, int(key.instance)))
         mesh = obj.mesh.copy()
         lo, hi = mesh.bounds
@@ -113,10 +117,12 @@ class _ObjectsConfigLike(Protocol):
     catalogue_seed: int
     instances_per_category: int
     categories: Sequence[str]
+    material_categories: bool
 
 
 def build_procedural_catalogue(cfg: _ObjectsConfigLike) -> ProceduralCatalogue:
     """The catalogue described by an :class:`lvs6d.config.ObjectsConfig`."""
     return ProceduralCatalogue(seed=cfg.catalogue_seed,
                                instances_per_category=cfg.instances_per_category,
-                               categories=tuple(cfg.categories))
+                               categories=tuple(cfg.categories),
+                               material_categories=bool(cfg.material_categories))

@@ -115,8 +115,10 @@ class ScannedCatalogue(Catalogue):
     ----------
     source : str
         The source name in the keys ("gso", "omni", "folder").
-    entries : Sequence[ScanEntry]
-        The assets found (any order; keys must be unique).
+    found : Discovery
+        What the layout module found: the assets (any order; keys must be unique), the mesh
+        files and model folders the layout left out, with why (reported, never read), and how
+        the root was read, in words, for ``lvs6d assets check``.
     options : PrepareOptions
         Unit, face budget, missing-texture policy; ``size_range_m`` is replaced per entry by
         ``table.size_range_m(category)``.
@@ -130,16 +132,11 @@ class ScannedCatalogue(Catalogue):
         The source's folder, for messages (:meth:`no_usable_asset_message`).
     categories : sequence of str
         The category filter the entries were found with (empty: all), for messages.
-    unused : sequence of UnusedFile
-        The mesh files and model folders the layout left out, with why (reported, never read).
-    layout : str
-        How the root was read, in words, for ``lvs6d assets check``.
     """
 
-    def __init__(self, *, source: str, entries: Sequence[ScanEntry], options: PrepareOptions,
-                 table: CategoryTable, cache: AssetCache, cache_size: int = 64,
-                 root: str | Path = "", categories: Sequence[str] = (), unused: Sequence[UnusedFile] = (),
-                 layout: str = ""):
+    def __init__(self, *, source: str, found: Discovery, options: PrepareOptions, table: CategoryTable,
+                 cache: AssetCache, cache_size: int = 64, root: str | Path = "", categories: Sequence[str] = ()):
+        entries, unused, layout = found.entries, found.unused, found.layout
         keys = [e.key for e in entries]
         if len(set(keys)) != len(keys):
             raise ValueError(f"{source}: duplicate object keys among {len(keys)} entries")
@@ -341,7 +338,6 @@ def build_scanned_catalogue(objects_cfg, source: str, categories: Sequence[str] 
         found = discover_folder(root, table, cats)
     else:
         raise ValueError(f"unknown scanned source {source!r}; known: {SCANNED_SOURCES}")
-    return ScannedCatalogue(source=source, entries=found.entries,
+    return ScannedCatalogue(source=source, found=found,
                             options=build_prepare_options(objects_cfg, source, table.fallback_size_m),
-                            table=table, cache=build_asset_cache(objects_cfg), root=root, categories=cats,
-                            unused=found.unused, layout=found.layout)
+                            table=table, cache=build_asset_cache(objects_cfg), root=root, categories=cats)

@@ -30,15 +30,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lvs6d.baselines.runner import method_name, run_baseline
+    from lvs6d.baselines.runner import BaselineOptions, method_name, run_baseline
 
     out = args.out or str(Path(args.dir) / "predictions"
                           / f"{method_name(args.method, args.category_from_gt)}_{args.split}.json")
     quiet = getattr(args, "quiet", False)
-    res = run_baseline(args.dir, args.method, out, split=args.split,
-                       category_from_gt=args.category_from_gt,
-                       min_visib_px=getattr(args, "min_visib_px", 200),
-                       max_frames=args.max_frames, write_meshes=not getattr(args, "no_meshes", False),
-                       progress=None if quiet else print)
+    options = BaselineOptions(category_from_gt=args.category_from_gt,
+                              min_visib_px=getattr(args, "min_visib_px", 200),
+                              write_meshes=not getattr(args, "no_meshes", False))
+    res = run_baseline(args.dir, args.method, out, split=args.split, options=options,
+                       max_frames=args.max_frames, progress=None if quiet else print)
     print(f"{args.method}: {res.frames} frames, {res.objects} objects in {res.seconds:.1f} s -> {res.path}")
     return 0

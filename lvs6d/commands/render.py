@@ -89,7 +89,7 @@ def remove_if_unwritten(root: Path) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     from lvs6d.config import check_seed
-    from lvs6d.pipeline import render_dataset
+    from lvs6d.pipeline import RunParts, render_dataset
 
     check_seed(args.seed)   # before anything is written: dataset_info.json records it
     extra: dict = {}
@@ -135,8 +135,8 @@ def run(args: argparse.Namespace) -> int:
             f"{workers or 'one per CPU'} worker{'' if workers == 1 else 's'} ({args.executor}), out {args.out}")
     try:
         if args.quiet:
-            report = render_dataset(out, cfg, args.seed, args.scenes, shard=shard, renderer=renderer,
-                                    catalogue=catalogue, shapes=args.shapes, executor=executor)
+            report = render_dataset(out, cfg, args.seed, args.scenes, shard=shard, shapes=args.shapes,
+                                    parts=RunParts(renderer=renderer, catalogue=catalogue, executor=executor))
         else:
             from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                        TimeElapsedColumn, TimeRemainingColumn)
@@ -149,9 +149,9 @@ def run(args: argparse.Namespace) -> int:
                     el = bar.tasks[task].elapsed or 1e-9
                     bar.update(task, completed=done, total=total, rate=f"{done / el:.2f}")
 
-                report = render_dataset(out, cfg, args.seed, args.scenes, shard=shard,
-                                        renderer=renderer, catalogue=catalogue, shapes=args.shapes,
-                                        progress=progress, executor=executor)
+                report = render_dataset(out, cfg, args.seed, args.scenes, shard=shard, shapes=args.shapes,
+                                        progress=progress,
+                                        parts=RunParts(renderer=renderer, catalogue=catalogue, executor=executor))
     except BaseException:
         if created:
             remove_if_unwritten(out)

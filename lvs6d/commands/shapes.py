@@ -40,9 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _preview(args: argparse.Namespace) -> int:
     from lvs6d.dataset.files import model_path
+    from lvs6d.dataset.shape_samples import load_shape_samples, shape_path, shapes_dir
     from lvs6d.shapes.folder import ShapeSampleError, load_model_m
     from lvs6d.shapes.generate import prepare_shape
-    from lvs6d.shapes.inout import load_shape_samples, shape_path
     from lvs6d.shapes.preview import save_preview
 
     obj_id = int(args.preview)
@@ -52,7 +52,7 @@ def _preview(args: argparse.Namespace) -> int:
     shape = prepare_shape(load_model_m(model), method=args.method)
     samples = load_shape_samples(shape_path(args.dir, obj_id))
     out = Path(args.preview_out) if args.preview_out else (
-        Path(args.dir) / "shapes" / f"obj_{obj_id:06d}_preview.png")
+        shapes_dir(args.dir) / f"obj_{obj_id:06d}_preview.png")
     save_preview(out, samples, shape, title=f"obj {obj_id:06d}")
     print(f"preview: {out}")
     return 0
@@ -60,7 +60,7 @@ def _preview(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from lvs6d.config import check_seed
-    from lvs6d.shapes.folder import ShapeSampleError, write_shapes
+    from lvs6d.shapes.folder import ShapeSampleError, ShapeSampling, write_shapes
 
     check_seed(args.seed)
     if args.workers < 1:
@@ -78,8 +78,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         results = write_shapes(
             args.dir, seed=args.seed, workers=1 if args.preview is not None else args.workers,
-            n_surface=args.n_surface, n_uniform=args.n_uniform, n_near_per_level=args.n_near,
-            method=args.method, overwrite=args.overwrite,
+            sampling=ShapeSampling(n_surface=args.n_surface, n_uniform=args.n_uniform,
+                                   n_near_per_level=args.n_near, method=args.method),
+            overwrite=args.overwrite,
             obj_ids=[args.preview] if args.preview is not None else None, on_result=report)
         failed = [r for r in results if r.status == "failed"]
         written = sum(r.status == "written" for r in results)

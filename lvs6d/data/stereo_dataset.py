@@ -20,9 +20,9 @@ import numpy as np
 from lvs6d.data.collate import collate_stereo  # noqa: F401  (re-exported: the dataset's collate_fn)
 from lvs6d.data.optional_torch import require_torch
 from lvs6d.data.resize import resize_image, resize_K, resize_nearest, scale_boxes_xyxy
-from lvs6d.dataset.layout import SHAPE_TPL
 from lvs6d.dataset.reader import (FrameRef, SceneRecords, bop_to_xyxy, list_frames, load_dataset_meta,
                                   load_scene_records)
+from lvs6d.dataset.shape_samples import load_shape_arrays, shape_path, shapes_dir
 
 # Scenes whose JSON a worker keeps in memory (frames of a scene are usually read together).
 SCENE_CACHE_SIZE = 8
@@ -133,13 +133,12 @@ class StereoSceneDataset:
     # -- files -------------------------------------------------------------------------------
 
     def _check_shapes(self, obj_ids) -> None:
-        shapes_dir = self.root / "shapes"
+        folder = shapes_dir(self.root)
         hint = (f"run `lvs6d shapes {self.root}` first, or pass with_shape_points=False")
-        if not shapes_dir.is_dir():
-            raise FileNotFoundError(f"{shapes_dir}: missing (StereoSceneDataset serves shape points "
+        if not folder.is_dir():
+            raise FileNotFoundError(f"{folder}: missing (StereoSceneDataset serves shape points "
                                     f"from shapes/obj_OBJID.npz); {hint}")
-        missing = [self.root / SHAPE_TPL.format(obj_id=i) for i in sorted(obj_ids)
-                   if not (self.root / SHAPE_TPL.format(obj_id=i)).is_file()]
+        missing = [shape_path(self.root, i) for i in sorted(obj_ids) if not shape_path(self.root, i).is_file()]
         if missing:
             more = f" and {len(missing) - 1} more" if len(missing) > 1 else ""
             raise FileNotFoundError(f"{missing[0]}: missing shape samples{more}; {hint}")
@@ -158,10 +157,9 @@ class StereoSceneDataset:
     def _surface_points(self, obj_id: int) -> np.ndarray:
         """(P, 3) float32, the first P stored surface points, model spherical space."""
         if obj_id not in self._points:
-            path = self.root / SHAPE_TPL.format(obj_id=obj_id)
-            with np.load(path, allow_pickle=False) as z:  # reads this one key only
-                pts = z["surface_points"]
-            if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < self.n_shape_points:
+            path = shape_path(self.root, obj_id)
+            pts = load_shape_arrays(path, ("surface_points",))["surface_points"]  # this one key only
+            if len(pts) < self.n_shape_points:
                 raise ValueError(f"{path}: surface_points has shape {pts.shape}; need at least "
                                  f"n_shape_points={self.n_shape_points} rows of 3")
             self._points[obj_id] = np.ascontiguousarray(pts[:self.n_shape_points], np.float32)

@@ -12,6 +12,7 @@ import numpy as np
 
 from lvs6d.catalogue.base import ObjectAsset
 from lvs6d.scene.data import Scene
+from lvs6d.scene.materials import asset_material
 from lvs6d.scene.sampler import scene_entropy
 from lvs6d.scene.transforms import invert
 
@@ -53,15 +54,19 @@ def lvs6d_records(scene: Scene, frame_index: int, assets: Mapping[int, ObjectAss
     """``scene_gt_lvs6d.json`` entries (left camera frame), aligned with ``scene_gt.json``.
 
     center_m is the model origin (AABB centre) in the left camera, scale_m the bounding-sphere
-    radius about it: UniPR's position and scale.
+    radius about it: UniPR's position and scale. material is how the object was shaded
+    (:class:`lvs6d.scene.materials.MaterialSpec`; kind "asset": its asset's own roughness and
+    metalness).
     """
     out = []
     for i, (o, T) in enumerate(zip(scene.objects, T_cam_from_objs(scene, frame_index, "left"))):
         a = assets[o.obj_id]
+        material = o.material or asset_material(a.material.roughness, a.material.metallic)
         out.append({"obj_id": int(o.obj_id), "category": o.key.category, "instance": o.key.instance,
                     "center_m": _v(T[:3, 3]), "scale_m": a.sphere_radius_m,
                     "R_cam_from_obj": _r9(T[:3, :3]), "size_m": _v(a.size_m),
-                    "visib_fract": float(visib_left[i]), "visib_fract_right": float(visib_right[i])})
+                    "visib_fract": float(visib_left[i]), "visib_fract_right": float(visib_right[i]),
+                    "material": material.to_dict()})
     return out
 
 

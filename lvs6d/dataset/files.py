@@ -12,6 +12,7 @@ with the scene's ``depth_scale``; masks as bool. A missing or malformed file rai
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
@@ -22,6 +23,7 @@ from lvs6d.dataset import bop_io
 from lvs6d.dataset import layout as L
 from lvs6d.dataset.records import (CameraEntry, CameraInfo, Category, DatasetInfo, GtEntry, GtInfoEntry,
                                    Lvs6dEntry, ModelInfo, ObjectInfo, SceneInfo, StereoInfo)
+from lvs6d.mesh_visual import decode_visual, vertex_colors_srgb
 
 # -- scene listing ----------------------------------------------------------------------------
 
@@ -267,6 +269,21 @@ def model_path(root: str | Path, obj_id: int) -> Path:
     return Path(root) / L.MODEL_TPL.format(obj_id=int(obj_id))
 
 
+# File name of a model as MODEL_TPL writes it (six-digit obj_id).
+_MODEL_NAME_RE = re.compile(r"obj_(\d{6})\.ply")
+
+
+def list_model_files(root: str | Path) -> dict[int, Path]:
+    """``{obj_id: path}`` of every ``models/obj_OBJID.ply`` of ``root``, by obj_id; other names
+    (``models_info.json``, ...) are left out. Raises FileNotFoundError naming the folder when
+    ``root`` has no ``models/`` folder."""
+    folder = Path(root) / Path(L.MODEL_TPL).parent
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder}: no models folder (is {root} a dataset folder?)")
+    found = {int(m.group(1)): p for p in folder.iterdir() if (m := _MODEL_NAME_RE.fullmatch(p.name))}
+    return dict(sorted(found.items()))
+
+
 def load_model_m(root: str | Path, obj_id: int | None = None) -> ModelM:
     """Read ``models/obj_OBJID.ply`` of ``root`` (or the PLY at ``root`` when ``obj_id`` is None)
     into metres. Raises ValueError naming the file when it is unreadable, has no faces or has
@@ -281,26 +298,17 @@ def load_model_m(root: str | Path, obj_id: int | None = None) -> ModelM:
     v_mm = np.asarray(m.vertices, np.float64)
     if not np.all(np.isfinite(v_mm)):
         raise ValueError(f"{path}: vertices are not finite")
-    vc = None
-    if getattr(m.visual, "kind", None) == "vertex":
-        c = np.asarray(m.visual.vertex_colors, np.uint8)
-        vc = c if len(c) == len(v_mm) else None
+    c = decode_visual(m).vertex_colors_srgba
+    vc = c if c is not None and len(c) == len(v_mm) else None
     return ModelM(path=path, vertices_m=v_mm * 1e-3, vertices_mm=v_mm,
                   faces=np.asarray(m.faces, np.int64), vertex_colors=vc)
 
 
 def mesh_vertex_colors(mesh) -> np.ndarray | None:
     """(V, 3) uint8 sRGB per-vertex colours of a trimesh: its vertex colours, or its texture
-    sampled at each vertex's UV; None for a mesh without appearance (or an unsampleable texture)."""
-    kind = getattr(mesh.visual, "kind", None)
-    if kind == "vertex":
-        return np.asarray(mesh.visual.vertex_colors)[:, :3]
-    if kind == "texture":
-        try:
-            return np.asarray(mesh.visual.to_color().vertex_colors)[:, :3]
-        except Exception:  # noqa: BLE001 - a texture that cannot be sampled: geometry only
-            return None
-    return None
+    sampled at each vertex's UV; None for a mesh without appearance (or an unsampleable texture).
+    Decoded by :func:`lvs6d.mesh_visual.vertex_colors_srgb`."""
+    return vertex_colors_srgb(mesh)
 
 
 def save_model_m(root: str | Path, obj_id: int, vertices_m: np.ndarray, faces: np.ndarray,
@@ -365,4 +373,66 @@ def save_mask(scene_dir: Path, im_id: int, gt_id: int, mask: np.ndarray, view: s
               visible: bool = True, compression: int = 1) -> Path:
     path = mask_path(scene_dir, im_id, gt_id, view, visible)
     bop_io.save_png(path, np.asarray(mask).astype(np.uint8) * 255, compression)
+    return path
+
+
+# -- stereo ground truth and camera effects (output.stereo_gt, effects.enabled) ---------------
+
+def disparity_path(scene_dir: Path, im_id: int, view: str = "left") -> Path:
+    return Path(scene_dir) / L.DISPARITY_TPL.format(sfx=L.suffix(view), im_id=int(im_id))
+
+
+def occlusion_path(scene_dir: Path, im_id: int, view: str = "left") -> Path:
+    return Path(scene_dir) / L.OCCLUSION_TPL.format(sfx=L.suffix(view), im_id=int(im_id))
+
+
+def load_disparity(scene_dir: Path, im_id: int, disparity_scale: float, view: str = "left") -> np.ndarray:
+    """(H, W) float32 disparity of one view, pixels (0 = no ground truth)."""
+    from lvs6d.dataset import disparity_io
+    return disparity_io.load_disparity(disparity_path(scene_dir, im_id, view), disparity_scale)
+
+
+def save_disparity(scene_dir: Path, im_id: int, disparity_px: np.ndarray, disparity_scale: float,
+                   view: str = "left", compression: int = 1) -> Path:
+    from lvs6d.dataset import disparity_io
+    path = disparity_path(scene_dir, im_id, view)
+    disparity_io.save_disparity(path, disparity_px, disparity_scale, compression)
+    return path
+
+
+def load_occlusion(scene_dir: Path, im_id: int, view: str = "left") -> np.ndarray:
+    """(H, W) bool: pixels of ``view`` whose point the other view does not see."""
+    from lvs6d.dataset import disparity_io
+    return disparity_io.load_occlusion(occlusion_path(scene_dir, im_id, view))
+
+
+def save_occlusion(scene_dir: Path, im_id: int, occluded: np.ndarray, view: str = "left",
+                   compression: int = 1) -> Path:
+    from lvs6d.dataset import disparity_io
+    path = occlusion_path(scene_dir, im_id, view)
+    disparity_io.save_occlusion(path, occluded, compression)
+    return path
+
+
+def load_camera_effects(scene_dir: Path) -> dict[int, dict]:
+    """``scene_camera_effects.json``: im_id -> {"left": ..., "right": ..., "rectification": ...}
+    (:func:`lvs6d.render.camera_effects.sample_pair_effects`'s record)."""
+    path = Path(scene_dir) / L.SCENE_EFFECTS
+    data = bop_io.load_json(path)
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a JSON object of im_id -> record")
+    out = {}
+    for k, v in data.items():
+        if not (isinstance(v, dict) and {"left", "right", "rectification"} <= set(v)):
+            raise ValueError(f"{path}: image {k}: expected left, right and rectification records")
+        try:
+            out[int(k)] = v
+        except ValueError:
+            raise ValueError(f"{path}: key {k!r} is not an image id") from None
+    return out
+
+
+def save_camera_effects(scene_dir: Path, records: Mapping[int, dict]) -> Path:
+    path = Path(scene_dir) / L.SCENE_EFFECTS
+    bop_io.save_json(path, {str(k): v for k, v in records.items()})
     return path

@@ -43,6 +43,12 @@ RGB_TPL = "rgb{sfx}/{im_id:06d}.png"
 DEPTH_TPL = "depth{sfx}/{im_id:06d}.png"
 MASK_TPL = "mask{sfx}/{im_id:06d}_{gt_id:06d}.png"
 MASK_VISIB_TPL = "mask_visib{sfx}/{im_id:06d}_{gt_id:06d}.png"
+# With output.stereo_gt: disparity (16-bit PNG, value / disparity_scale = pixels) and
+# occlusion masks (8-bit, 255 = not seen in the other view) per view.
+DISPARITY_TPL = "disparity{sfx}/{im_id:06d}.png"
+OCCLUSION_TPL = "occlusion{sfx}/{im_id:06d}.png"
+# With effects.enabled: the camera effects applied to each image (both views of a pair).
+SCENE_EFFECTS = "scene_camera_effects.json"
 
 
 def suffix(view: str) -> str:
@@ -59,12 +65,6 @@ def scene_dir(root: Path, split: str, scene_id: int) -> Path:
 def temp_scene_dir(root: Path, split: str, scene_id: int, tag: str) -> Path:
     """The folder a scene is written into before it is renamed into place."""
     return Path(root) / split / f".{scene_id:06d}.tmp-{tag}"
-
-
-def temp_scene_dirs(root: Path, split: str, scene_id: int) -> list[Path]:
-    """Leftover temporary folders of one scene (from an interrupted run)."""
-    d = Path(root) / split
-    return sorted(d.glob(f".{scene_id:06d}.tmp-*")) if d.is_dir() else []
 
 
 def is_done(root: Path, split: str, scene_id: int) -> bool:

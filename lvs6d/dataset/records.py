@@ -176,6 +176,16 @@ class GtInfoEntry(_Record):
                    visib_fract=_opt(d, "visib_fract", float))
 
 
+def _material(d, where: str) -> dict | None:
+    """The ``material`` record of an entry, checked (None when absent)."""
+    m = d.get("material") if isinstance(d, dict) else None
+    if m is None:
+        return None
+    if not isinstance(m, dict) or not isinstance(m.get("kind"), str):
+        raise ValueError(f"{where}: material: expected an object with a 'kind', got {m!r}")
+    return m
+
+
 @dataclass(frozen=True)
 class Lvs6dEntry(_Record):
     """One ``scene_gt_lvs6d.json`` entry (left camera frame, metres), aligned with ``scene_gt``.
@@ -184,6 +194,9 @@ class Lvs6dEntry(_Record):
     scale_m : bounding-sphere radius, metres. size_m : 3 floats, AABB extents, metres.
     R_cam_from_obj : 9 floats, row-major model -> camera rotation.
     visib_fract, visib_fract_right : visible fraction in each view (None if absent).
+    material : how the object was shaded, the record of
+        :meth:`lvs6d.scene.materials.MaterialSpec.to_dict` (kind, ior, roughness, ...), as read;
+        None in a dataset written before materials were recorded.
     """
 
     obj_id: int
@@ -195,6 +208,7 @@ class Lvs6dEntry(_Record):
     instance: str | None = None
     visib_fract: float | None = None
     visib_fract_right: float | None = None
+    material: dict | None = None
 
     @property
     def R(self) -> np.ndarray:
@@ -207,7 +221,8 @@ class Lvs6dEntry(_Record):
                    center_m=_nums(d, "center_m", where, 3), scale_m=_num(d, "scale_m", where),
                    R_cam_from_obj=_nums(d, "R_cam_from_obj", where, 9), size_m=_nums(d, "size_m", where, 3),
                    instance=_opt(d, "instance", str), visib_fract=_opt(d, "visib_fract", float),
-                   visib_fract_right=_opt(d, "visib_fract_right", float))
+                   visib_fract_right=_opt(d, "visib_fract_right", float),
+                   material=_material(d, where))
 
 
 @dataclass(frozen=True)
@@ -240,7 +255,8 @@ class SceneInfo(_Record):
 @dataclass(frozen=True)
 class DatasetInfo(_Record):
     """``dataset_info.json``: format, version, run config (nested, as read), seed, renderer,
-    image size (pixels), baseline (m), depth_scale (PNG value * depth_scale = mm), creation time."""
+    image size (pixels), baseline (m), depth_scale (PNG value * depth_scale = mm), creation time,
+    disparity_scale (disparity PNG value / disparity_scale = pixels; only with output.stereo_gt)."""
 
     format: str
     format_version: int
@@ -254,6 +270,7 @@ class DatasetInfo(_Record):
     baseline_m: float | None = None
     depth_scale: float | None = None
     created: str | None = None
+    disparity_scale: float | None = None     # with output.stereo_gt: PNG value / scale = pixels
     _KEYS = {"width_px": "width", "height_px": "height"}
 
     @classmethod
@@ -264,7 +281,8 @@ class DatasetInfo(_Record):
                    lvs6d_version=d.get("lvs6d_version"), config=d.get("config"),
                    config_sha256=d.get("config_sha256"), seed=d.get("seed"), renderer=d.get("renderer"),
                    width_px=d.get("width"), height_px=d.get("height"), baseline_m=d.get("baseline_m"),
-                   depth_scale=d.get("depth_scale"), created=d.get("created"))
+                   depth_scale=d.get("depth_scale"), created=d.get("created"),
+                   disparity_scale=d.get("disparity_scale"))
 
 
 @dataclass(frozen=True)

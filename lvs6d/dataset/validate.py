@@ -5,6 +5,10 @@ is the left moved by the baseline along its x), mask areas against ``scene_gt_in
 masks inside amodal ones, the lvs6d records against the BOP poses, and re-projects model
 points with the annotated poses: a model point that lands in the image must fall in its
 amodal mask, and one whose depth matches the depth image must fall in its visible mask.
+With ``output.stereo_gt``: each view's disparity equals fx * baseline / Z of its depth image
+(to the two files' rounding) and its occlusion mask is consistent with the two disparity maps;
+every object's ``material`` record is well formed; with ``effects.enabled`` every image has
+its camera-effects record.
 """
 
 from __future__ import annotations
@@ -35,6 +39,13 @@ MIN_REPROJECTION_AGREEMENT = 0.99
 # fall between pixel centres, so the mask is right and still misses many surface points.
 MIN_TESTED_MASK_PX = 64
 POINTS_PER_OBJECT = 300
+# Occlusion masks: share of pixels whose mask state must match the left-right test done here
+# (the writer's rule looks at both pixels around the match, this one at the nearest).
+MIN_OCCLUSION_AGREEMENT = 0.99
+OCCLUSION_TOL_PX = 1.0
+MATERIAL_KINDS = ("asset", "glass", "plastic", "metal", "ceramic")   # lvs6d.scene.materials
+EFFECT_KEYS = ("exposure_ev", "white_balance_rgb", "shot_noise", "read_noise", "vignetting",
+               "defocus_sigma_px", "jpeg_quality", "noise_seed")
 
 
 @dataclass
@@ -199,10 +210,125 @@ def check_scene(root: Path, sdir: Path, meta: dict, models: _Models, rep: Valida
             elif not _close(rec["scale_m"] * 1000.0, o["sphere_radius_mm"], 1e-6):
                 rep.error(f"{where}: obj {gl['obj_id']}: scale_m differs from objects.json sphere_radius_mm")
         for view in L.VIEWS:
-            check_image(sdir, im_id, view, cams[view], gts[view], infos[view], depth_scale, models, rep)
+            check_image(sdir, im_id, view, ImageRecords(cams[view], gts[view], infos[view], depth_scale),
+                        models, rep)
+        for rec in lv[im_key]:
+            check_material(where, rec, rep)
+        if info.get("disparity_scale") is not None:
+            check_stereo_gt(sdir, im_id, cams["left"], info, rep)
+    if (info.get("config", {}).get("effects") or {}).get("enabled"):
+        check_camera_effects(sdir, list(js["left"]["scene_camera"]), rep)
 
 
-def check_image(sdir, im_id, view, cam, gts, infos, depth_scale, models, rep) -> None:
+def check_material(where: str, rec: dict, rep: ValidationReport) -> None:
+    """An object's ``material`` record (scene_gt_lvs6d.json): a known kind, values in range."""
+    m = rec.get("material")
+    if m is None:
+        return
+    obj = f"{where}: obj {rec.get('obj_id')}: material"
+    if not isinstance(m, dict) or m.get("kind") not in MATERIAL_KINDS:
+        rep.error(f"{obj}: kind must be one of {', '.join(MATERIAL_KINDS)}, got {m!r:.80}")
+        return
+    for key, lo, hi in (("roughness", 0, 1), ("metallic", 0, 1), ("transmission", 0, 1), ("ior", 1, 3),
+                        ("alpha", 0, 1)):
+        v = m.get(key)
+        if not isinstance(v, (int, float)) or not lo <= v <= hi:
+            rep.error(f"{obj}: {key} must be a number in [{lo}, {hi}], got {v!r}")
+            return
+    if (m["transmission"] > 0) != (m["kind"] in ("glass", "plastic")):
+        rep.error(f"{obj}: transmission {m['transmission']} does not fit kind {m['kind']}")
+
+
+def check_stereo_gt(sdir: Path, im_id: int, cam: dict, info: dict, rep: ValidationReport) -> None:
+    """Disparity = fx * baseline / Z of the depth image in each view; occlusion masks agree with
+    a left-right test of the two disparity maps."""
+    scale, depth_scale = float(info["disparity_scale"]), float(info["depth_scale"])
+    fb = float(np.asarray(cam["cam_K"], float)[0]) * float(info["baseline_m"])
+    disp, occ = {}, {}
+    for view in L.VIEWS:
+        where = f"{sdir.name}/{im_id:06d}{L.suffix(view)}"
+        try:
+            z = F.load_depth_m(sdir, im_id, depth_scale, view)
+            d = F.load_disparity(sdir, im_id, scale, view).astype(np.float64)
+            o = F.load_occlusion(sdir, im_id, view)
+        except (FileNotFoundError, ValueError) as e:
+            rep.error(str(e))
+            return
+        if d.shape != z.shape or o.shape != z.shape:
+            rep.error(f"{where}: disparity {d.shape} / occlusion {o.shape} differ from the depth's {z.shape}")
+            return
+        has = z > 0
+        zs = np.where(has, z, 1.0)
+        expect = np.where(has, fb / zs, 0.0)
+        # rounding of both files: half a disparity step, and half a depth step seen as disparity
+        tol = 0.5 / scale + expect * (0.5e-3 * depth_scale) / zs + 1e-4
+        stored = d > 0
+        bad = stored & (np.abs(d - expect) > tol)
+        if (stored & ~has).any():
+            rep.error(f"{where}: disparity at {int((stored & ~has).sum())} pixels without depth")
+        if bad.any():
+            rep.error(f"{where}: disparity differs from fx * baseline / depth at {int(bad.sum())} pixels "
+                      f"(worst {np.abs(d - expect)[bad].max():.4f} px)")
+        missing = has & ~stored & (expect * scale <= 65535)
+        if missing.any():
+            rep.error(f"{where}: no disparity at {int(missing.sum())} pixels with depth in range")
+        if (o & ~has).any():
+            rep.error(f"{where}: occlusion mask marks {int((o & ~has).sum())} pixels without a surface")
+        disp[view], occ[view] = d, o
+    w = disp["left"].shape[1]
+    cols = np.arange(w)[None, :]
+    for view, other, sign in (("left", "right", -1.0), ("right", "left", 1.0)):
+        d = disp[view]
+        x = cols + sign * d
+        xi = np.clip(np.rint(x), 0, w - 1).astype(np.intp)
+        hidden = (x < -0.5) | (x > w - 0.5) | (np.take_along_axis(disp[other], xi, axis=1) > d + OCCLUSION_TOL_PX)
+        has = d > 0
+        agree = float((occ[view] == hidden)[has].mean()) if has.any() else 1.0
+        if agree < MIN_OCCLUSION_AGREEMENT:
+            rep.error(f"{sdir.name}/{im_id:06d}{L.suffix(view)}: occlusion mask agrees with the left-right "
+                      f"disparity test at {100 * agree:.1f}% of pixels (need {100 * MIN_OCCLUSION_AGREEMENT:.0f}%)")
+
+
+def check_camera_effects(sdir: Path, im_keys: list, rep: ValidationReport) -> None:
+    """effects.enabled: ``scene_camera_effects.json`` holds a full record of every image."""
+    try:
+        recs = F.load_camera_effects(sdir)
+    except (FileNotFoundError, ValueError) as e:
+        rep.error(str(e))
+        return
+    path = sdir / L.SCENE_EFFECTS
+    for k in im_keys:
+        r = recs.get(int(k))
+        if r is None:
+            rep.error(f"{path}: no record of image {k}")
+            continue
+        for view in L.VIEWS:
+            missing = [key for key in EFFECT_KEYS if key not in r[view]]
+            if missing:
+                rep.error(f"{path}: image {k} {view}: missing {', '.join(missing)}")
+        A = r["rectification"].get("A_recorded_from_ideal")
+        if not (isinstance(A, list) and len(A) == 6 and all(isinstance(v, (int, float)) for v in A)):
+            rep.error(f"{path}: image {k}: rectification.A_recorded_from_ideal must be 6 numbers")
+
+
+@dataclass(frozen=True)
+class ImageRecords:
+    """The annotations of one view of one image, as read from the scene's JSON files.
+
+    cam : its scene_camera entry (dict). gts, infos : its scene_gt and scene_gt_info entries
+    (lists of dicts, in GTID order). depth_scale : PNG value * depth_scale = millimetres.
+    """
+
+    cam: dict
+    gts: list
+    infos: list
+    depth_scale: float
+
+
+def check_image(sdir, im_id, view, records: ImageRecords, models, rep) -> None:
+    """Check the images, depth and masks of one view of one image against ``records``; the
+    problems go to ``rep``."""
+    cam, gts, infos, depth_scale = records.cam, records.gts, records.infos, records.depth_scale
     sfx = L.suffix(view)
     where = f"{sdir.name}/{im_id:06d}{sfx}"
     try:

@@ -27,6 +27,7 @@ from lvs6d.dataset import layout as L
 from lvs6d.dataset.annotations import (camera_record, gt_info_records, gt_records, lvs6d_records,
                                        model_info_record, scene_info_record)
 from lvs6d.dataset.bop_io import WriteError, atomic_write_bytes, save_depth, save_png
+from lvs6d.dataset.disparity_io import save_disparity, save_occlusion
 from lvs6d.dataset.png import encode_mask_png, encode_png
 from lvs6d.dataset.records import (CameraEntry, CameraInfo, Category, DatasetInfo, GtEntry, GtInfoEntry,
                                    Lvs6dEntry, ModelInfo, ObjectInfo, SceneInfo, StereoInfo)
@@ -42,7 +43,8 @@ def dataset_info_record(cfg, seed: int, renderer: str) -> dict:
             "config": cfg.to_dict(), "config_sha256": cfg.sha256(), "seed": int(seed),
             "renderer": renderer, "width": c.width_px, "height": c.height_px,
             "baseline_m": c.baseline_m, "depth_scale": cfg.output.depth_scale,
-            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
+            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            **({"disparity_scale": cfg.output.disparity_scale} if cfg.output.stereo_gt else {})}
 
 
 def check_compatible(root: Path, cfg, seed: int, renderer: str) -> dict | None:
@@ -181,9 +183,11 @@ class SceneWriter:
     """
 
     def __init__(self, root: Path, split: str, scene_id: int, *, depth_scale: float,
-                 png_compression: int = 1, io_threads: int = 2):
+                 png_compression: int = 1, io_threads: int = 2, disparity_scale: float = 64.0):
         self.root, self.split, self.scene_id = Path(root), split, scene_id
         self.depth_scale, self.compression = depth_scale, png_compression
+        self.disparity_scale = float(disparity_scale)
+        self._effects: dict[int, dict] = {}    # im_id -> camera-effects record (effects.enabled)
         self.final = L.scene_dir(self.root, split, scene_id)
         # One folder per attempt: a retried or duplicated task (Ray) never writes into another's.
         tag = f"{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -216,11 +220,23 @@ class SceneWriter:
         self._pending.append(self._pool.submit(fn, path, *also_writes, *args))
 
     def write_frame(self, scene, im_id: int, rgb_left: np.ndarray, rgb_right: np.ndarray, frame_gt,
-                    assets: Mapping[int, ObjectAsset]) -> None:
+                    assets: Mapping[int, ObjectAsset], *, stereo: Mapping[str, np.ndarray] | None = None,
+                    effects: dict | None = None) -> None:
         """Queue the images of frame ``im_id`` and record its annotations.
 
         rgb_left, rgb_right : (H, W, 3) uint8 sRGB. frame_gt : FrameGroundTruth (left, right).
+        stereo : :func:`lvs6d.render.stereo_gt.stereo_ground_truth`'s maps (output.stereo_gt),
+            written as ``disparity{sfx}/`` and ``occlusion{sfx}/``. effects : the pair's camera
+            effects record (effects.enabled), collected into ``scene_camera_effects.json``.
         """
+        if stereo is not None:
+            for view in L.VIEWS:
+                self._submit(save_disparity, F.disparity_path(self.tmp, im_id, view),
+                             stereo[f"disparity_{view}"], self.disparity_scale, self.compression)
+                self._submit(save_occlusion, F.occlusion_path(self.tmp, im_id, view),
+                             stereo[f"occluded_{view}"], self.compression)
+        if effects is not None:
+            self._effects[int(im_id)] = effects
         for view, rgb, gt in (("left", rgb_left, frame_gt.left), ("right", rgb_right, frame_gt.right)):
             sfx = L.suffix(view)
             self._submit(save_png, self.tmp / L.RGB_TPL.format(sfx=sfx, im_id=im_id), rgb, self.compression)
@@ -253,6 +269,8 @@ class SceneWriter:
         self._drain(block=True)
         for name, content in self._json.items():
             self._files.append(_save_scene_json(self.tmp, name, content))
+        if self._effects:
+            self._files.append(F.save_camera_effects(self.tmp, self._effects))
         info = scene_info_record(scene, timings, self.split)
         self._files.append(F.save_scene_info(self.tmp, SceneInfo.from_json(info, "scene_info")))
         # A folder removed under us (by a process that took it for a dead attempt's) is partly

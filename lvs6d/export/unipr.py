@@ -34,8 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.dataset.layout import SHAPE_TPL, VIEWS
+from lvs6d.dataset.layout import VIEWS
 from lvs6d.dataset.reader import FrameObjects, iter_frames, load_dataset_meta
+from lvs6d.dataset.shape_samples import load_shape_arrays, shape_path
 from lvs6d.export.place import place_file
 from lvs6d.export.report import ExportReport
 from lvs6d.export.rle import encode_mask, rle_area, rle_bbox
@@ -145,12 +146,12 @@ def write_unipr_metadata(root: str | Path, out: Path, *, voxels: bool = False) -
     if voxels:
         missing = 0
         for obj_id, name in names.items():
-            src = root / SHAPE_TPL.format(obj_id=obj_id)
+            src = shape_path(root, obj_id)
             if not src.is_file():
                 missing += 1
                 continue
-            with np.load(src, allow_pickle=False) as z:
-                q, occ = z["query_points"], z["occupancy"]
+            z = load_shape_arrays(src, ("query_points", "occupancy"))
+            q, occ = z["query_points"], z["occupancy"]
             dst = path_under(out, Path("voxels") / f"voxel_{name}.npz", f"object {obj_id} ({name!r})")
             dst.parent.mkdir(parents=True, exist_ok=True)
             np.savez(dst, vol_points=q.astype(np.float32), vol_label=occ.astype(np.uint8))

@@ -157,7 +157,8 @@ class BlenderRenderer(Renderer):
             key = self._mesh_key(a)
             if key not in self._held_keys and key not in meshes:
                 meshes[key] = build_mesh_payload(a)
-            objects.append(PlacedMesh(key, np.asarray(o.T_world_from_obj, dtype=np.float64), n + 1))
+            objects.append(PlacedMesh(key, np.asarray(o.T_world_from_obj, dtype=np.float64), n + 1,
+                                      None if o.material is None else o.material.to_dict()))
         payload = ScenePayload(table=scene.table, environment=scene.environment, lights=tuple(scene.lights),
                                objects=tuple(objects), meshes=meshes)
         t0 = time.perf_counter()
@@ -221,7 +222,12 @@ def build_blender_renderer(render_cfg, camera_cfg) -> BlenderRenderer:
     blender_* fields) and ``CameraConfig`` (near, far clipping)."""
     settings = CyclesSettings(
         samples=render_cfg.samples, adaptive_threshold=render_cfg.adaptive_threshold,
-        denoise=render_cfg.denoise, max_bounces=render_cfg.max_bounces, device=render_cfg.device,
+        denoise=render_cfg.denoise, max_bounces=render_cfg.max_bounces,
+        diffuse_bounces=render_cfg.diffuse_bounces, glossy_bounces=render_cfg.glossy_bounces,
+        denoise_prefilter=render_cfg.denoise_prefilter, denoise_quality=render_cfg.denoise_quality,
+        min_samples=render_cfg.min_samples, caustics=render_cfg.caustics,
+        persistent_data=render_cfg.blender_persistent_data, tile_px=render_cfg.blender_tile_px,
+        device=render_cfg.device,
         threads=render_cfg.blender_threads, filter_px=render_cfg.blender_filter_px,
         near_m=camera_cfg.near_m, far_m=camera_cfg.far_m)
     return BlenderRenderer(settings=settings, restart_every=render_cfg.blender_restart_every,

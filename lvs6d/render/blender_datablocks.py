@@ -7,7 +7,8 @@ Python module). An object mesh (:func:`object_mesh`) is one Blender mesh per
 crease-split vertices, with one material (:func:`new_material`): a Principled BSDF whose base
 colour is the UV image texture, else the per-vertex linear colours (a ``FLOAT_COLOR`` point
 attribute), else the material's colour; roughness and metallic from the asset's
-:class:`~lvs6d.catalogue.base.Material`. :class:`MeshCache` keeps them for later scenes, least
+:class:`~lvs6d.catalogue.base.Material`. A placed object with its own material (glass, metal,
+ceramic: :func:`object_material`) gets a copy of it set to that spec, linked to the object. :class:`MeshCache` keeps them for later scenes, least
 recently used dropped after :data:`MAX_CACHED_MESHES`.
 """
 
@@ -56,6 +57,38 @@ def new_material(name: str, *, base_color, roughness: float, metallic: float,
         attr = nodes.new("ShaderNodeAttribute")
         attr.attribute_type, attr.attribute_name = "GEOMETRY", color_attribute
         links.new(attr.outputs["Color"], bsdf.inputs["Base Color"])
+    return mat
+
+
+def object_material(name: str, mesh, spec: dict):
+    """A per-object material: the mesh's own (:func:`new_material`) copied and set to ``spec``,
+    a :meth:`lvs6d.scene.materials.MaterialSpec.to_dict` record.
+
+    Glass and clear plastic: Principled BSDF transmission (``Transmission Weight`` = the spec's
+    transmission), ``IOR``, the tint as the base colour (Cycles tints transmitted light by
+    it), low roughness; the light crosses the mesh's real walls. Metal: ``Metallic`` 1, the F0
+    colour as base colour, ``Anisotropic`` for brushed metal. Ceramic: the mesh's colours under
+    a clear coat (``Coat Weight``, ``Coat Roughness``, ``Coat IOR`` 1.5). A base colour given
+    by the spec (tint, F0) replaces the mesh's colour attribute or texture.
+    """
+    mat = mesh.materials[0].copy()
+    mat.name = name
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    bsdf = nodes["Principled BSDF"]
+    transparent = float(spec["transmission"]) > 0
+    colour = spec["tint_rgb"] if transparent else spec.get("base_rgb")
+    if colour is not None:
+        for link in list(bsdf.inputs["Base Color"].links):
+            links.remove(link)
+        bsdf.inputs["Base Color"].default_value = (*[float(c) for c in colour], 1.0)
+    bsdf.inputs["Roughness"].default_value = float(spec["roughness"])
+    bsdf.inputs["Metallic"].default_value = float(spec["metallic"])
+    bsdf.inputs["Transmission Weight"].default_value = float(spec["transmission"])
+    bsdf.inputs["IOR"].default_value = float(spec["ior"])
+    bsdf.inputs["Anisotropic"].default_value = float(spec.get("anisotropy", 0.0))
+    bsdf.inputs["Coat Weight"].default_value = float(spec.get("coat", 0.0))
+    bsdf.inputs["Coat Roughness"].default_value = float(spec.get("coat_roughness", 0.03))
+    bsdf.inputs["Coat IOR"].default_value = 1.5
     return mat
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lvs6d.catalogue.base import ObjectAsset
+from lvs6d.mesh_visual import decode_visual
 from lvs6d.render.color import srgb_to_linear
 from lvs6d.scene.data import Environment, Intrinsics, Light, Table
 
@@ -98,6 +99,7 @@ class PlacedMesh:
     mesh_key: int                 # key of its MeshPayload (see BlenderRenderer)
     T_world_from_obj: np.ndarray  # (4, 4) float64, metres
     pass_index: int               # 1..N in scene.objects order (0: nothing, table: its own)
+    material: dict | None = None  # MaterialSpec.to_dict() of its own material; None: the mesh's
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,14 +160,12 @@ def build_mesh_payload(asset: ObjectAsset) -> MeshPayload:
     # Faces repeating a vertex cover nothing (the ground-truth pass draws no pixel of them) and
     # make an invalid Blender polygon: left out.
     faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
-    kind = getattr(m.visual, "kind", None)
+    visual = decode_visual(m)
     colors = uv = texture = None
-    if kind == "texture" and getattr(m.visual, "uv", None) is not None \
-            and getattr(m.visual.material, "image", None) is not None:
-        uv = np.asarray(m.visual.uv, dtype=np.float32)[src]
-        texture = np.ascontiguousarray(np.asarray(m.visual.material.image.convert("RGB")), dtype=np.uint8)
-    elif kind == "vertex":
-        colors = srgb_to_linear(np.asarray(m.visual.vertex_colors)[src][:, :3])   # (V', 3)
+    if visual.kind == "texture":
+        uv, texture = visual.uv[src], visual.texture_srgb
+    elif visual.kind == "vertex":
+        colors = srgb_to_linear(visual.vertex_colors_srgba[src][:, :3])   # (V', 3)
     return MeshPayload(vertices=np.asarray(m.vertices, dtype=np.float32)[src],
                        faces=np.ascontiguousarray(faces, dtype=np.int32),
                        colors_linear=colors, uv=uv, texture_srgb=texture,

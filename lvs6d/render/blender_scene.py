@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 from lvs6d.render.blender_cycles import configure_render, read_exr, select_device
-from lvs6d.render.blender_datablocks import MeshCache, drop_mesh
+from lvs6d.render.blender_datablocks import MeshCache, drop_mesh, object_material
 from lvs6d.render.blender_payload import CyclesSettings, ScenePayload, ViewRequest, ViewResult
 from lvs6d.render.blender_world import HdriCache, new_lamp, set_world, table_mesh_datablock
 from lvs6d.color import linear_to_srgb_uint8, srgb_to_linear
@@ -37,6 +37,7 @@ from lvs6d.scene.data import Environment, Intrinsics
 
 TABLE_PASS_INDEX = 32767      # object index of the table (Blender's largest); objects are 1..N
 SENSOR_WIDTH_MM = 36.0        # any value works: the focal length is given in the same unit
+GLASS_BOUNCES = 12            # least transmission bounces of a scene with glass (see build)
 _BACKGROUND_DEPTH = 1e9       # Cycles writes ~1e10 where a camera ray hits nothing
 # OpenCV camera (x right, y down, z forward) -> Blender camera (x right, y up, z backward).
 _CV_TO_BLENDER = np.diag([1.0, -1.0, -1.0, 1.0])
@@ -98,6 +99,8 @@ class BlenderScene:
                 drop_mesh(block, retired)
             elif isinstance(block, self.bpy.types.Light):
                 data.lights.remove(block)
+            elif isinstance(block, self.bpy.types.Material):
+                data.materials.remove(block)
             elif isinstance(block, self.bpy.types.Image):
                 if retired is None:
                     data.images.remove(block)
@@ -136,8 +139,20 @@ class BlenderScene:
         self.owned.extend(set_world(self.world, self.scene, payload.environment, self.hdris))
         self.environment = payload.environment
         for o in payload.objects:
-            self._add_object(f"object_{o.pass_index}", self.meshes[o.mesh_key], o.T_world_from_obj,
-                             o.pass_index)
+            ob = self._add_object(f"object_{o.pass_index}", self.meshes[o.mesh_key], o.T_world_from_obj,
+                                  o.pass_index)
+            if o.material is not None:
+                mat = object_material(f"object_{o.pass_index}_material", self.meshes[o.mesh_key], o.material)
+                ob.material_slots[0].link = "OBJECT"
+                ob.material_slots[0].material = mat
+                self.owned.append(mat)
+        # A glass vessel is four refractions deep (in and out of both walls): paths through
+        # transparent objects get at least GLASS_BOUNCES transmission bounces (a path ended
+        # sooner renders black); other scenes keep render.max_bounces.
+        glass = any(o.material is not None and float(o.material["transmission"]) > 0 for o in payload.objects)
+        bounces = max(int(self.settings.max_bounces), GLASS_BOUNCES) if glass else int(self.settings.max_bounces)
+        c = self.scene.cycles
+        c.max_bounces = c.transmission_bounces = c.transparent_max_bounces = bounces
         self.n_objects = len(payload.objects)
         for img in retired:
             self.bpy.data.images.remove(img)

@@ -6,6 +6,9 @@ What it draws:
   metalness through pyrender's ``MetallicRoughnessMaterial``; normals are smoothed within
   :data:`~lvs6d.render.shading.SMOOTH_ANGLE_DEG` and split at sharper creases
   (:func:`lvs6d.render.shading.smooth_geometry`, shared with the Blender backend);
+- an object's own material (:class:`~lvs6d.scene.materials.MaterialSpec`) approximated: glass
+  and clear plastic alpha blended at the spec's ``alpha`` in their tint (no refraction), metal
+  in its F0 colour, a glaze as a lower roughness (``docs/rendering.md``, "Materials");
 - the table as a textured box (:mod:`lvs6d.render.table`), top face at world z = 0;
 - the scene's lights: "directional" as ``DirectionalLight`` (intensity = irradiance in W/m^2,
   casting shadow maps when ``shadows``) and "point" as ``PointLight`` (power P in W becomes the
@@ -46,12 +49,14 @@ from collections.abc import Mapping
 import numpy as np
 
 from lvs6d.catalogue.base import ObjectAsset
+from lvs6d.mesh_visual import decode_visual
 from lvs6d.render.base import Renderer
 from lvs6d.render.color import linear_to_srgb, linear_to_srgb_uint8, srgb_to_linear, to_uint8
 from lvs6d.render.environment import ambient_rgb, background_srgb_uint8
 from lvs6d.render.shading import SMOOTH_ANGLE_DEG, light_pose, smooth_geometry
 from lvs6d.render.table import table_mesh, table_texture, table_uv
 from lvs6d.scene.data import Intrinsics, Light, Scene, Table
+from lvs6d.scene.materials import MaterialSpec
 
 
 PYRENDER_GAMMA = 2.2        # pyrender's mesh.frag encodes with pow(c, 1 / 2.2)
@@ -186,9 +191,10 @@ class _Viewport:
 
 
 def _same_content(a: tuple | None, b: tuple) -> bool:
-    """Whether two (table, objects, lights) keys show the same thing (identity, pose bytes)."""
+    """Whether two (table, objects, lights) keys show the same thing (identity, pose bytes,
+    material)."""
     return (a is not None and a[0] is b[0] and len(a[1]) == len(b[1]) and len(a[2]) == len(b[2])
-            and all(x is y and p == q for (x, p), (y, q) in zip(a[1], b[1]))
+            and all(x is y and p == q and m == n for (x, p, m), (y, q, n) in zip(a[1], b[1]))
             and all(x is y for x, y in zip(a[2], b[2])))
 
 
@@ -218,31 +224,44 @@ class PyrenderRenderer(Renderer):
 
     # -- scene content ------------------------------------------------------------------------
 
-    def _object_mesh(self, vp: _Viewport, asset: ObjectAsset):
-        """The pyrender Mesh of ``asset``, built once per viewport (its GL context)."""
-        key = id(asset)
+    def _object_mesh(self, vp: _Viewport, asset: ObjectAsset, spec: MaterialSpec | None = None):
+        """The pyrender Mesh of ``asset`` shaded as ``spec`` (None: its own material), built once
+        per viewport (its GL context) and material."""
+        key = id(asset) if spec is None else (id(asset), spec)
         hit = vp.meshes.get(key)
         if hit is not None and hit[0] is asset:
             vp.meshes.move_to_end(key)
             return hit[1]
         pr, m, mat = self._pr, asset.mesh, asset.material
         src, faces, normals = smooth_geometry(m, np.deg2rad(SMOOTH_ANGLE_DEG))
-        kind = getattr(m.visual, "kind", None)
+        visual = decode_visual(m)
         colors, texcoords, texture = None, None, None
         base = (*mat.base_color, 1.0)
-        if kind == "texture" and getattr(m.visual, "uv", None) is not None \
-                and getattr(m.visual.material, "image", None) is not None:
-            texcoords = np.asarray(m.visual.uv, dtype=np.float32)[src]
-            img = np.asarray(m.visual.material.image.convert("RGB"))
-            texture = pr.Texture(source=img, source_channels="RGB")
+        if visual.kind == "texture":
+            texcoords = visual.uv[src]
+            texture = pr.Texture(source=visual.texture_srgb, source_channels="RGB")
             base = (1.0, 1.0, 1.0, 1.0)
-        elif kind == "vertex":
-            vc = np.asarray(m.visual.vertex_colors)[src]                  # (V', 4) uint8 sRGB
+        elif visual.kind == "vertex":
+            vc = visual.vertex_colors_srgba[src]                          # (V', 4) uint8 sRGB
             colors = np.concatenate([srgb_to_linear(vc[:, :3]), np.ones((len(vc), 1), np.float32)], 1)
             base = (1.0, 1.0, 1.0, 1.0)   # pyrender multiplies lit colour by COLOR_0
+        metallic, roughness, alpha_mode = float(mat.metallic), float(mat.roughness), None
+        if spec is not None and spec.kind != "asset":
+            # A rasteriser cannot refract: glass and clear plastic are alpha blended at
+            # spec.alpha in their tint with a sharp specular; metal takes its F0 colour; a glaze's
+            # clear coat becomes a lower roughness (docs/rendering.md, "Materials").
+            metallic, roughness = float(spec.metallic), float(spec.roughness)
+            if spec.kind == "ceramic":
+                roughness = min(roughness, spec.coat_roughness + 0.15)
+            colour = spec.tint_rgb if spec.transparent else spec.base_rgb
+            if colour is not None:
+                colors, texture, texcoords = None, None, None
+                base = (*colour, 1.0)
+            if spec.transparent:
+                base, alpha_mode = (*base[:3], float(spec.alpha)), "BLEND"
         material = pr.MetallicRoughnessMaterial(
-            baseColorFactor=base, baseColorTexture=texture, metallicFactor=float(mat.metallic),
-            roughnessFactor=float(mat.roughness))
+            baseColorFactor=base, baseColorTexture=texture, metallicFactor=metallic,
+            roughnessFactor=roughness, alphaMode=alpha_mode)
         prim = pr.Primitive(positions=np.asarray(m.vertices, dtype=np.float32)[src],
                             normals=normals.astype(np.float32), texcoord_0=texcoords,
                             color_0=colors, indices=faces.astype(np.uint32), material=material)
@@ -293,7 +312,7 @@ class PyrenderRenderer(Renderer):
     def _show(self, vp: _Viewport, scene: Scene, assets: Mapping[int, ObjectAsset]) -> None:
         """Make ``vp.scene`` hold the table, objects and lights of ``scene`` (no-op if it does)."""
         content = (scene.table,
-                   tuple((assets[o.obj_id], np.asarray(o.T_world_from_obj, np.float64).tobytes())
+                   tuple((assets[o.obj_id], np.asarray(o.T_world_from_obj, np.float64).tobytes(), o.material)
                          for o in scene.objects),
                    tuple(scene.lights))
         if _same_content(vp.content, content):
@@ -303,7 +322,7 @@ class PyrenderRenderer(Renderer):
         vp.content, vp.content_nodes = None, []          # until the new content is complete
         nodes = [vp.scene.add(self._table_mesh(vp, scene.table), name=TABLE_NODE, pose=np.eye(4))]
         for o in scene.objects:
-            nodes.append(vp.scene.add(self._object_mesh(vp, assets[o.obj_id]),
+            nodes.append(vp.scene.add(self._object_mesh(vp, assets[o.obj_id], o.material),
                                       pose=np.asarray(o.T_world_from_obj, dtype=np.float64)))
         for light in scene.lights:
             nodes.append(self._light_node(light))

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lvs6d.catalogue.base import ObjectKey
+from lvs6d.scene.materials import MaterialSpec
 
 
 def _arr(x, shape: tuple[int, ...]) -> np.ndarray:
@@ -130,19 +131,25 @@ class PlacedObject:
     key: ObjectKey
     T_world_from_obj: np.ndarray  # (4, 4) float64, metres; model frame -> world
     stable_pose_index: int = -1   # which resting pose of the object's hull it sits in
+    material: MaterialSpec | None = None   # how it is shaded; None: the asset's own material
 
     def __post_init__(self):
         object.__setattr__(self, "T_world_from_obj", _arr(self.T_world_from_obj, (4, 4)))
 
     def to_dict(self) -> dict:
-        return {"obj_id": self.obj_id, "source": self.key.source, "category": self.key.category,
-                "instance": self.key.instance, "T_world_from_obj": self.T_world_from_obj.tolist(),
-                "stable_pose_index": self.stable_pose_index}
+        d = {"obj_id": self.obj_id, "source": self.key.source, "category": self.key.category,
+             "instance": self.key.instance, "T_world_from_obj": self.T_world_from_obj.tolist(),
+             "stable_pose_index": self.stable_pose_index}
+        if self.material is not None:
+            d["material"] = self.material.to_dict()
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "PlacedObject":
+        mat = d.get("material")
         return cls(int(d["obj_id"]), ObjectKey(d["source"], d["category"], d["instance"]),
-                   np.array(d["T_world_from_obj"]), int(d.get("stable_pose_index", -1)))
+                   np.array(d["T_world_from_obj"]), int(d.get("stable_pose_index", -1)),
+                   None if mat is None else MaterialSpec.from_dict(mat, f"object {d['obj_id']}: material"))
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,10 +8,21 @@ best of ``max_tries``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from lvs6d.scene.data import Frame, Intrinsics, StereoRig
 from lvs6d.scene.transforms import invert, look_at_opencv, project, transform_points
+
+
+def build_rig_pose_ranges(camera_cfg, max_tries: int) -> RigPoseRanges:
+    """The :class:`RigPoseRanges` of a :class:`~lvs6d.config.CameraConfig` (``max_tries``: the
+    scene config's ``max_camera_tries``)."""
+    c = camera_cfg
+    return RigPoseRanges(distance_m=c.distance_m, elevation_deg=c.elevation_deg,
+                         look_at_jitter_m=c.look_at_jitter_m, roll_deg=c.roll_deg,
+                         min_in_view_fraction=c.min_in_view_fraction, max_tries=int(max_tries))
 
 
 def build_rig(camera_cfg) -> StereoRig:
@@ -39,14 +50,43 @@ def fraction_in_view(rig: StereoRig, T_world_from_left: np.ndarray, points_world
     return float(ok.mean())
 
 
+@dataclass(frozen=True)
+class RigPoseRanges:
+    """Where a rig pose is drawn from (:func:`sample_rig_pose`).
+
+    Attributes
+    ----------
+    distance_m : (float, float)
+        Range of the distance from the rig's midpoint to the look-at point, metres.
+    elevation_deg : (float, float)
+        Range of the elevation above the table plane, degrees.
+    look_at_jitter_m : float
+        Std. dev. of the look-at point around the target (a third of it vertically), metres.
+    roll_deg : float
+        Max. absolute roll about the optical axis, degrees.
+    min_in_view_fraction : float
+        Fraction of the points that must project inside both views for a pose to be kept.
+    max_tries : int
+        Poses drawn at most; the best one is kept when none reaches the fraction.
+    """
+
+    distance_m: tuple[float, float]
+    elevation_deg: tuple[float, float]
+    look_at_jitter_m: float
+    roll_deg: float
+    min_in_view_fraction: float
+    max_tries: int
+
+
 def sample_rig_pose(rig: StereoRig, target_world: np.ndarray, object_points_world: np.ndarray,
-                    rng: np.random.Generator, *, distance_m: tuple[float, float],
-                    elevation_deg: tuple[float, float], look_at_jitter_m: float, roll_deg: float,
-                    min_in_view_fraction: float, max_tries: int) -> Frame:
+                    rng: np.random.Generator, ranges: RigPoseRanges) -> Frame:
     """One stereo pair's pose: ``T_world_from_left`` looking at ``target_world`` (3,) metres.
 
     ``object_points_world`` (N, 3): points (object centres) that should be in both views.
     """
+    r = ranges
+    distance_m, elevation_deg, look_at_jitter_m = r.distance_m, r.elevation_deg, r.look_at_jitter_m
+    roll_deg, min_in_view_fraction, max_tries = r.roll_deg, r.min_in_view_fraction, r.max_tries
     best, best_frac = None, -1.0
     for _ in range(max_tries):
         d = rng.uniform(*distance_m)

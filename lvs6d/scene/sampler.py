@@ -21,10 +21,13 @@ import numpy as np
 from lvs6d.catalogue.base import Catalogue, ObjectKey
 from lvs6d.scene.appearance import sample_environment, sample_lights, sample_table
 from lvs6d.scene.data import PlacedObject, Scene, StereoRig
+from lvs6d.scene.materials import MaterialSpec, build_material, sample_object_material
 from lvs6d.scene.placement import place_objects
-from lvs6d.scene.rig import build_rig, sample_rig_pose
+from lvs6d.scene.rig import build_rig, build_rig_pose_ranges, sample_rig_pose
 
-STREAMS = ("table", "objects", "placement", "environment", "cameras")
+# Streams are appended, never reordered: SeedSequence child i is the same whatever the count,
+# so "materials" and "effects" left every earlier stream's draws as they were.
+STREAMS = ("table", "objects", "placement", "environment", "cameras", "materials", "effects")
 
 
 def scene_entropy(run_seed: int, scene_index: int, split: str = "train") -> list[int]:
@@ -59,6 +62,24 @@ def split_keys(cfg, catalogue: Catalogue) -> list[ObjectKey]:
         raise ValueError(f"output.split: no {'unseen' if want == 'test' else 'seen'} instances to sample "
                          f"(raise objects.instances_per_category or splits.unseen_fraction)")
     return chosen
+
+
+def sample_material(objects_cfg, category: str, rng: np.random.Generator) -> MaterialSpec | None:
+    """One placed object's material (None: its asset's own), from the scene's "materials" stream.
+
+    A category made of one material (``glassware.PREFERRED_MATERIAL``: a wine glass is glass)
+    gets it; any other draws from ``objects.transparent_fraction`` / ``metal_fraction`` /
+    ``glossy_fraction`` (:func:`lvs6d.scene.materials.sample_object_material`). With those at 0
+    and no such category nothing is drawn.
+    """
+    from lvs6d.catalogue.generators.glassware import PREFERRED_MATERIAL
+
+    o = objects_cfg
+    if category in PREFERRED_MATERIAL:
+        return build_material(PREFERRED_MATERIAL[category], rng)
+    m = sample_object_material(rng, transparent_fraction=o.transparent_fraction,
+                               metal_fraction=o.metal_fraction, glossy_fraction=o.glossy_fraction)
+    return None if m.kind == "asset" else m
 
 
 def sample_scene(cfg, catalogue: Catalogue, run_seed: int, scene_index: int,
@@ -96,7 +117,8 @@ def sample_scene(cfg, catalogue: Catalogue, run_seed: int, scene_index: int,
     placements = place_objects(assets, table.size_xy_m, rngs["placement"],
                                placement_radius_m=sc.placement_radius_m, min_gap_m=sc.min_gap_m,
                                max_tries=sc.max_placement_tries)
-    objects = tuple(PlacedObject(catalogue.obj_id(k), k, p.T_world_from_obj, p.pose_index)
+    objects = tuple(PlacedObject(catalogue.obj_id(k), k, p.T_world_from_obj, p.pose_index,
+                                 sample_material(cfg.objects, k.category, rngs["materials"]))
                     for k, p in zip(drawn, placements) if p is not None)
     dropped = sum(p is None for p in placements)
     t2 = time.perf_counter()
@@ -114,13 +136,9 @@ def sample_scene(cfg, catalogue: Catalogue, run_seed: int, scene_index: int,
 
     centres = np.array([o.T_world_from_obj[:3, 3] for o in objects]).reshape(-1, 3)
     target = centres.mean(axis=0) if len(centres) else np.zeros(3)
-    cam = cfg.camera
-    frames = tuple(
-        sample_rig_pose(rig, target, centres, rngs["cameras"], distance_m=cam.distance_m,
-                        elevation_deg=cam.elevation_deg, look_at_jitter_m=cam.look_at_jitter_m,
-                        roll_deg=cam.roll_deg, min_in_view_fraction=cam.min_in_view_fraction,
-                        max_tries=sc.max_camera_tries)
-        for _ in range(sc.frames_per_scene))
+    ranges = build_rig_pose_ranges(cfg.camera, sc.max_camera_tries)
+    frames = tuple(sample_rig_pose(rig, target, centres, rngs["cameras"], ranges)
+                   for _ in range(sc.frames_per_scene))
     t3 = time.perf_counter()
     timings = {"load_assets_s": t1 - t0, "placement_s": t2 - t1, "cameras_s": t3 - t2,
                "total_s": t3 - t0}

@@ -20,15 +20,14 @@ same item as NumPy arrays without it. The class is a plain map-style dataset (``
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 from lvs6d.dataset.files import dataset_file, load_objects
+from lvs6d.dataset.shape_samples import SHAPE_NAME_RE, ShapeSamples, list_shape_files, load_shape_samples, shapes_dir
 from lvs6d.optional import optional_import
-from lvs6d.shapes.inout import ShapeSamples, load_shape_samples
 from lvs6d.shapes.normalise import cube_similarity
 from lvs6d.shapes.sampling import sample_rotation
 
@@ -36,8 +35,6 @@ NORMALISATIONS = ("sphere", "cube")
 
 # Tag of the dataset-item stream in the seed sequence (distinct from the file-writing stream).
 DATASET_STREAM = 0xDA7A
-
-_OBJ_RE = re.compile(r"obj_(\d+)\.npz")
 
 
 def _torch():
@@ -106,7 +103,7 @@ class ShapeSampleDataset:
 
     def obj_id(self, index: int) -> int:
         """The obj_id of the model item ``index`` serves (from its file name; -1 if unnamed)."""
-        m = _OBJ_RE.fullmatch(self.paths[index % len(self.paths)].name)
+        m = SHAPE_NAME_RE.fullmatch(self.paths[index % len(self.paths)].name)
         return int(m.group(1)) if m else -1
 
     def samples(self, index: int) -> ShapeSamples:
@@ -181,10 +178,8 @@ def shape_sample_paths(dataset_dir: str | os.PathLike, objects: str = "all") -> 
     ``objects``: "all" (every file), or "train" / "test": only those of the seen / unseen
     instances, by the ``split`` of each object in ``objects.json``.
     """
-    shapes = Path(dataset_dir) / "shapes"
-    paths = sorted(p for p in shapes.glob("obj_*.npz") if _OBJ_RE.fullmatch(p.name))
-    if not paths:
-        raise FileNotFoundError(f"{shapes}: no obj_*.npz (run lvs6d shapes first)")
+    files = list_shape_files(dataset_dir)
+    paths = [p for _, p in files]
     if objects == "all":
         return paths
     if objects not in ("train", "test"):
@@ -194,9 +189,9 @@ def shape_sample_paths(dataset_dir: str | os.PathLike, objects: str = "all") -> 
         split_of = {k: v.split for k, v in load_objects(dataset_dir).items()}
     except (OSError, ValueError) as e:
         raise ValueError(f"{table}: cannot read the objects' splits ({e}); use objects='all'") from e
-    keep = [p for p in paths if split_of.get(int(_OBJ_RE.fullmatch(p.name).group(1))) == objects]
+    keep = [p for obj_id, p in files if split_of.get(obj_id) == objects]
     if not keep:
-        raise ValueError(f"{shapes}: no shape samples of {objects} objects ({len(paths)} files in all)")
+        raise ValueError(f"{shapes_dir(dataset_dir)}: no shape samples of {objects} objects ({len(paths)} files in all)")
     return keep
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import re
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -20,13 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.dataset.files import dataset_file, load_objects, model_path
+from lvs6d.dataset.files import dataset_file, list_model_files, load_objects, model_path
 from lvs6d.dataset.files import load_model_m as load_model_file_m
 from lvs6d.dataset.records import ObjectInfo
 from lvs6d.shapes.generate import prepare_shape, sample_prepared
-from lvs6d.shapes.inout import save_shape_samples, shape_path
-
-_MODEL_RE = re.compile(r"obj_(\d{6})\.ply")
+from lvs6d.dataset.shape_samples import save_shape_samples, shape_path
 
 # Tag of the shape-sample stream in the seed sequence, so that (seed, obj_id) here never
 # collides with another stream seeded from (seed, index) elsewhere in lvs6d.
@@ -60,17 +57,43 @@ class ModelEntry:
 
 
 @dataclass(frozen=True)
+class ShapeSampling:
+    """How each model is sampled: the options of :func:`lvs6d.shapes.generate.sample_shape`.
+
+    Attributes
+    ----------
+    n_surface : int
+        Surface points (at least 2048).
+    n_uniform : int
+        Query points uniform in the unit ball.
+    n_near_per_level : int
+        Near-surface query points per noise level.
+    near_sigmas : tuple of float
+        Gaussian noise per axis of the near-surface levels, units of the sphere radius.
+    method : {"auto", "rays", "capped", "winding", "exact"}
+        Inside test.
+    """
+
+    n_surface: int = 2048
+    n_uniform: int = 100_000
+    n_near_per_level: int = 50_000
+    near_sigmas: tuple[float, ...] = (0.005, 0.05)
+    method: str = "auto"
+
+    def __post_init__(self) -> None:
+        for name in ("n_surface", "n_uniform", "n_near_per_level"):
+            object.__setattr__(self, name, int(getattr(self, name)))
+        object.__setattr__(self, "near_sigmas", tuple(float(s) for s in self.near_sigmas))
+
+
+@dataclass(frozen=True)
 class ShapeJob:
     """Everything a worker needs to write one model's samples (picklable)."""
 
     model: ModelEntry
     out_path: Path
     seed: int
-    n_surface: int
-    n_uniform: int
-    n_near_per_level: int
-    near_sigmas: tuple[float, ...]
-    method: str
+    sampling: ShapeSampling
 
 
 @dataclass(frozen=True)
@@ -129,8 +152,10 @@ def list_models(dataset_dir: str | os.PathLike) -> list[ModelEntry]:
         :class:`ShapeSampleError` naming the missing file.
     """
     root = Path(dataset_dir)
-    if not (root / "models").is_dir():
-        raise ShapeSampleError(f"{root / 'models'}: no models folder (is {root} a dataset folder?)")
+    try:
+        found = list_model_files(root)
+    except FileNotFoundError as e:
+        raise ShapeSampleError(str(e)) from e
     infos: dict[int, ObjectInfo] = {}
     objects_json = dataset_file(root, "objects")
     if objects_json.exists():
@@ -138,8 +163,6 @@ def list_models(dataset_dir: str | os.PathLike) -> list[ModelEntry]:
             infos = load_objects(root)
         except ValueError as e:
             raise ShapeSampleError(f"{objects_json}: cannot read: {e}") from e
-    found = {int(m.group(1)): p for p in (root / "models").iterdir()
-             if (m := _MODEL_RE.fullmatch(p.name))}
     missing = sorted(set(infos) - set(found))
     if missing:
         raise ShapeSampleError(f"{model_path(root, missing[0])}: listed in "
@@ -171,11 +194,12 @@ def run_job(job: ShapeJob) -> ShapeResult:
     t0 = time.perf_counter()
     path = job.model.path
     try:
-        shape = prepare_shape(load_model_m(path), method=job.method, n_threads=1)
+        opts = job.sampling
+        shape = prepare_shape(load_model_m(path), method=opts.method, n_threads=1)
         samples = sample_prepared(shape, model_rng(job.seed, job.model.obj_id),
-                                  n_surface=job.n_surface, n_uniform=job.n_uniform,
-                                  n_near_per_level=job.n_near_per_level,
-                                  near_sigmas=job.near_sigmas)
+                                  n_surface=opts.n_surface, n_uniform=opts.n_uniform,
+                                  n_near_per_level=opts.n_near_per_level,
+                                  near_sigmas=opts.near_sigmas)
         save_shape_samples(job.out_path, samples)
     except Exception as e:
         msg = str(e) if str(path) in str(e) else f"{path}: {type(e).__name__}: {e}"
@@ -202,10 +226,8 @@ def _init_worker() -> None:
 
 
 def write_shapes(dataset_dir: str | os.PathLike, *, seed: int = 0, workers: int = 1,
-                 n_surface: int = 2048, n_uniform: int = 100_000, n_near_per_level: int = 50_000,
-                 near_sigmas: tuple[float, ...] = (0.005, 0.05), method: str = "auto",
-                 overwrite: bool = False, obj_ids: list[int] | None = None,
-                 on_result=None) -> list[ShapeResult]:
+                 sampling: ShapeSampling = ShapeSampling(), overwrite: bool = False,
+                 obj_ids: list[int] | None = None, on_result=None) -> list[ShapeResult]:
     """Write ``shapes/obj_OBJID.npz`` for the models of a dataset folder.
 
     Parameters
@@ -216,8 +238,8 @@ def write_shapes(dataset_dir: str | os.PathLike, *, seed: int = 0, workers: int 
         Run seed; a model's samples depend on (seed, obj_id) only.
     workers : int
         Processes (1: in this process). Each uses one core.
-    n_surface, n_uniform, n_near_per_level, near_sigmas, method
-        As :func:`lvs6d.shapes.generate.sample_shape`.
+    sampling : ShapeSampling
+        Point counts, noise levels and inside test (default: the contract's defaults).
     overwrite : bool
         Rewrite existing files (else they are skipped).
     obj_ids : list of int, optional
@@ -244,8 +266,7 @@ def write_shapes(dataset_dir: str | os.PathLike, *, seed: int = 0, workers: int 
         if out.exists() and not overwrite:
             results.append(ShapeResult(m.obj_id, out, "skipped"))
             continue
-        jobs.append(ShapeJob(m, out, int(seed), int(n_surface), int(n_uniform),
-                             int(n_near_per_level), tuple(float(s) for s in near_sigmas), method))
+        jobs.append(ShapeJob(m, out, int(seed), sampling))
     for r in results:
         if on_result:
             on_result(r)

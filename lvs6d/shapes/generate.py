@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lvs6d.shapes.inout import MIN_SURFACE_POINTS, ShapeSamples
+from lvs6d.dataset.shape_samples import MIN_SURFACE_POINTS, ShapeSamples
 from lvs6d.shapes.mesh_check import MeshCheck, check_mesh
 from lvs6d.shapes.normalise import SphereFrame, geometry_only, sphere_frame, to_sphere_space
 from lvs6d.shapes.occupancy import OccupancyField, build_occupancy

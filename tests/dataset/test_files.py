@@ -139,6 +139,19 @@ def test_model_errors_name_the_file(tmp_path):
         F.load_model_m(tmp_path, 1)
 
 
+def test_list_model_files_lists_the_written_models_only(tmp_path):
+    import trimesh
+
+    with pytest.raises(FileNotFoundError, match="no models folder"):
+        F.list_model_files(tmp_path)
+    box = trimesh.creation.box(extents=(0.1, 0.06, 0.04))
+    written = {i: F.save_model_m(tmp_path, i, box.vertices, box.faces) for i in (12, 3)}
+    F.save_models_info(tmp_path, {})
+    (tmp_path / "models" / "obj_3.ply").write_bytes(b"")        # not MODEL_TPL's six digits
+    listed = F.list_model_files(tmp_path)
+    assert list(listed) == [3, 12] and listed == written
+
+
 def test_mesh_vertex_colors_decodes_each_appearance():
     import trimesh
 

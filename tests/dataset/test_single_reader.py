@@ -1,16 +1,17 @@
 """Repository check: outside lvs6d/dataset/, no module opens a dataset file itself.
 
-A dataset file (docs/format.md: the dataset-level JSON files, models/, the per-scene JSON,
-rgb / depth / mask PNGs, _DONE) is read only through lvs6d.dataset (files.py, reader.py), so
-each file kind has one reader. Forbidden elsewhere:
+A dataset file (docs/format.md: the dataset-level JSON files, models/, shapes/, the per-scene
+JSON, rgb / depth / mask PNGs, _DONE) is read only through lvs6d.dataset (files.py, reader.py,
+shape_samples.py), so each file kind has one reader. Forbidden elsewhere:
 
 1. importing bop_io's low-level readers (load_json, load_png, load_depth, load_ply);
 2. naming layout's per-file path templates (SCENE_JSON, SCENE_LVS6D, SCENE_INFO,
-   DATASET_FILES, RGB_TPL, DEPTH_TPL, MASK_TPL, MASK_VISIB_TPL, MODEL_TPL) to build a path;
+   DATASET_FILES, RGB_TPL, DEPTH_TPL, MASK_TPL, MASK_VISIB_TPL, MODEL_TPL, SHAPE_TPL) to build
+   a path;
 3. spelling a dataset file name as a string literal ("scene_gt.json", "objects.json", "_DONE", ...).
 
 Files that are not dataset files (prediction files, HDRIs, configs, scanned source meshes,
-checkpoints, shape samples, caches) may be opened anywhere; ALLOWED lists the exceptions to
+checkpoints, caches) may be opened anywhere; ALLOWED lists the exceptions to
 rules 1-2 with the reason, and each entry must still be needed, so the list cannot go stale.
 """
 
@@ -23,11 +24,11 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[2] / "lvs6d"
 LOW_LEVEL_READERS = {"load_json", "load_png", "load_depth", "load_ply"}
 PATH_TEMPLATES = {"SCENE_JSON", "SCENE_LVS6D", "SCENE_INFO", "DATASET_FILES", "RGB_TPL", "DEPTH_TPL",
-                  "MASK_TPL", "MASK_VISIB_TPL", "MODEL_TPL"}
+                  "MASK_TPL", "MASK_VISIB_TPL", "MODEL_TPL", "SHAPE_TPL"}
 DATASET_NAME_RE = re.compile(
     r"""^/?(scene_(camera|gt|gt_info)(_right)?\.json|scene_gt_lvs6d\.json|scene_info\.json|dataset_info\.json"""
     r"""|camera(_stereo)?\.json|categories\.json|objects\.json|models/models_info\.json|_DONE"""
-    r"""|models/obj_.*\.ply|(rgb|depth|mask|mask_visib)(_right)?/.*)$""")
+    r"""|models/obj_.*\.ply|shapes/obj_.*\.npz|(rgb|depth|mask|mask_visib)(_right)?/.*)$""")
 
 # module (relative to lvs6d/) -> (rule names it may break, why those are not dataset reads)
 ALLOWED = {
@@ -85,10 +86,15 @@ def test_the_check_catches_each_kind_of_direct_read(tmp_path):
         "import json\njson.loads(open(d + '/scene_gt_right.json').read())\n": "literal '/scene_gt_right.json'",
         "x = root / 'objects.json'\n": "literal 'objects.json'",
         "done = (d / '_DONE').is_file()\n": "literal '_DONE'",
+        "from lvs6d.dataset.layout import SHAPE_TPL\n": "SHAPE_TPL",
+        "from lvs6d.dataset import layout\np = root / layout.SHAPE_TPL.format(obj_id=1)\n": "SHAPE_TPL",
+        "import numpy as np\nz = np.load(root / 'shapes/obj_000001.npz')\n": "literal 'shapes/obj_000001.npz'",
     }
     for src, name in samples.items():
         p = tmp_path / "m.py"
         p.write_text(src)
         assert name in _violations(p), src
-    p.write_text("from lvs6d.dataset.files import load_scene_gt\nmsg = 'see objects.json'\n")
+    p.write_text("from lvs6d.dataset.files import load_scene_gt\nmsg = 'see objects.json'\n"
+                 "from lvs6d.dataset.shape_samples import load_shape_arrays, shape_path\n"
+                 "z = load_shape_arrays(shape_path(root, 1), ('surface_points',))\n")
     assert not _violations(p)

@@ -369,3 +369,38 @@ def test_the_worker_exits_and_cleans_up_when_lvs6d_goes_away():
     assert w.proc.wait(timeout=60) == 0
     assert not os.path.exists(w.tmp_dir)            # its EXR folder and log are gone
     w.close()
+
+
+def test_glass_refracts_what_is_behind_it_and_metal_mirrors(blender):
+    """A glass sphere in front of a half-red, half-blue wall shows the wall through it, flipped
+    left-right by refraction (a ball lens inverts the image); the same sphere opaque shows its
+    own grey. A polished metal sphere reflects the environment, not its vertex colour."""
+    import dataclasses
+
+    from lvs6d.scene.materials import MaterialSpec, sample_metal
+
+    intr = Intrinsics(W, H, 90.0, 90.0, (W - 1) / 2, (H - 1) / 2)
+    half = trimesh.creation.box((0.6, 1.2, 0.01))
+    ball = asset(trimesh.creation.icosphere(4, 0.06), "ball", (128, 128, 128))
+    objs = [(1, ball, up_camera() @ T_at(0.0, 0.0, 0.45)),
+            (2, asset(half, "red", (220, 30, 30)), up_camera() @ T_at(-0.3, 0.0, 0.8)),
+            (3, asset(half, "blue", (30, 30, 220)), up_camera() @ T_at(0.3, 0.0, 0.8))]
+    lights = (Light("point", (1.0, 1.0, 1.0), 30.0, position_m=(0.0, 0.0, 1.0)),)
+    scene = make_scene(objs, up_camera(), lights=lights, intr=intr)
+    assets = assets_of(objs)
+
+    def render(material):
+        s = dataclasses.replace(scene, objects=(dataclasses.replace(scene.objects[0], material=material),
+                                                *scene.objects[1:]))
+        return srgb_to_linear(blender.render_view(s, assets, up_camera(), intr))
+
+    glass = MaterialSpec(kind="glass", roughness=0.0, transmission=1.0, ior=1.5, alpha=0.2, name="clear_glass")
+    opaque, seen_through = render(None), render(glass)
+    shiny = render(sample_metal(np.random.default_rng(3)))
+    # pixels of the ball left and right of its centre (radius 0.06 m at 0.45 m: 12 px)
+    cy, cx = int(round(intr.cy)), int(round(intr.cx))
+    left, right = seen_through[cy - 2:cy + 3, cx - 7:cx - 3].mean((0, 1)), seen_through[cy - 2:cy + 3, cx + 4:cx + 8].mean((0, 1))
+    assert abs(opaque[cy, cx - 5, 0] - opaque[cy, cx - 5, 2]) < 0.05      # grey when opaque
+    # through the ball lens the red left half of the wall appears on the right and vice versa
+    assert right[0] > 1.5 * right[2] and left[2] > 1.5 * left[0], (left, right)
+    assert np.abs(shiny[cy - 3:cy + 4, cx - 3:cx + 4] - opaque[cy - 3:cy + 4, cx - 3:cx + 4]).mean() > 0.02

@@ -59,3 +59,18 @@ def test_every_setting_reaches_bpy_and_renders(tmp_path):
     assert got["caustics_reflective"] and got["caustics_refractive"] and got["tile_size"] == 64
     assert not got["use_persistent_data"] and (got["threads_mode"], got["threads"]) == ("FIXED", 1)
     assert out.stat().st_size > 100    # Cycles accepted the settings and wrote an image
+
+
+def test_render_config_fields_reach_the_worker_settings():
+    from lvs6d.config import ConfigError, build_config
+    from lvs6d.render.blender_backend import build_blender_renderer
+
+    cfg = build_config(overrides={"render": {"min_samples": 8, "caustics": True, "denoise_prefilter": "ACCURATE",
+                                             "denoise_quality": "BALANCED", "diffuse_bounces": 2,
+                                             "glossy_bounces": 3, "blender_persistent_data": False,
+                                             "blender_tile_px": 256}})
+    s = build_blender_renderer(cfg.render, cfg.camera).settings
+    assert (s.min_samples, s.caustics, s.denoise_prefilter, s.denoise_quality) == (8, True, "ACCURATE", "BALANCED")
+    assert (s.diffuse_bounces, s.glossy_bounces, s.persistent_data, s.tile_px) == (2, 3, False, 256)
+    with pytest.raises(ConfigError, match="render.denoise_prefilter"):
+        build_config(overrides={"render": {"denoise_prefilter": "SHARP"}})

@@ -231,3 +231,42 @@ def test_close_releases_viewports(gl_platform):
         r.render_view(scene, assets, up_camera(), scene.rig.intrinsics)
         assert r._viewports
     assert not r._viewports
+
+
+def test_glass_is_drawn_see_through_at_its_alpha_and_metal_in_its_colour(renderer, gt_pass):
+    """The raster approximation of lvs6d.scene.materials: a glass box in front of a red wall
+    blends the wall through at (1 - alpha); a metal box takes its F0 colour, not its vertex
+    colours. The ground truth is the geometry's, whatever the material."""
+    import dataclasses
+
+    from lvs6d.scene.materials import MaterialSpec, sample_metal
+
+    ext, centre = front_face_box(0.5, (60.6, 99.4), (30.6, 69.4))
+    wall = trimesh.creation.box((4.0, 4.0, 0.01))
+    objs = [(4, asset(trimesh.creation.box(ext), "box", (30, 60, 220)), up_camera() @ T_at(*centre)),
+            (5, asset(wall, "wall", (220, 30, 30)), up_camera() @ T_at(0.0, 0.0, 1.0))]
+    scene = make_scene(objs, up_camera())
+    assets = assets_of(objs)
+    glass = MaterialSpec(kind="glass", roughness=0.0, transmission=1.0, ior=1.5, alpha=0.25, name="clear_glass")
+    metal = sample_metal(np.random.default_rng(0))
+
+    def with_material(m):
+        placed = (dataclasses.replace(scene.objects[0], material=m), scene.objects[1])
+        return dataclasses.replace(scene, objects=placed)
+
+    inner = binary_erosion(gt_pass.view(scene, assets, up_camera(), scene.rig.intrinsics).visible_masks[0], iterations=2)
+    opaque, see_through, shiny = (
+        srgb_to_linear(renderer.render_view(s, assets, up_camera(), scene.rig.intrinsics))[inner].mean(0)
+        for s in (scene, with_material(glass), with_material(metal)))
+    wall_only = srgb_to_linear(renderer.render_view(with_material(glass), {4: assets[4], 5: assets[5]},
+                                                    up_camera(), scene.rig.intrinsics))[~binary_dilation(inner, iterations=30)].mean(0)
+    # the wall's red shows through the glass: red dominates where the opaque box is blue-green
+    assert see_through[0] > 2 * see_through[2] and opaque[0] < opaque[2]
+    # the wall contributes at least its (1 - alpha) share; the glass adds its own lit colour
+    assert see_through[0] >= (1 - glass.alpha) * wall_only[0]
+    assert see_through[2] < 0.5 * opaque[2]
+    # metal: its F0 colour's hue, not the box's vertex colour
+    f0 = np.asarray(metal.base_rgb)
+    assert np.argmax(shiny) == np.argmax(f0) or np.ptp(f0) < 0.05
+    gt = gt_pass.view(with_material(glass), assets, up_camera(), scene.rig.intrinsics)
+    assert np.array_equal(gt.visible_masks[0], gt_pass.view(scene, assets, up_camera(), scene.rig.intrinsics).visible_masks[0])

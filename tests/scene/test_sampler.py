@@ -140,3 +140,42 @@ def test_scene_info_records_the_entropy_its_streams_came_from():
         direct = scene_streams(5, 3, split)
         for name, child in zip(STREAMS, children):
             assert np.random.default_rng(child).random() == direct[name].random(), (split, name)
+
+
+def test_materials_leave_every_other_draw_alone_and_follow_the_config(cfg, catalogue, scenes):
+    """Materials come from their own stream: turning them on keeps the objects, poses, table,
+    lights and cameras; the default run draws none (every object keeps its asset's material)."""
+    import dataclasses
+
+    assert all(o.material is None for s in scenes for o in s.objects)
+    glassy = dataclasses.replace(cfg, objects=dataclasses.replace(cfg.objects, transparent_fraction=0.5,
+                                                                  metal_fraction=0.3))
+    kinds = []
+    for i, plain in enumerate(scenes):
+        s = sample_scene(glassy, catalogue, 7, i)
+        assert [o.key for o in s.objects] == [o.key for o in plain.objects]
+        assert all(np.array_equal(a.T_world_from_obj, b.T_world_from_obj) for a, b in zip(s.objects, plain.objects))
+        assert all(np.array_equal(a.T_world_from_left, b.T_world_from_left) for a, b in zip(s.frames, plain.frames))
+        assert s.table.to_dict() == plain.table.to_dict()
+        assert [l.to_dict() for l in s.lights] == [l.to_dict() for l in plain.lights]
+        kinds += [o.material.kind if o.material else "asset" for o in s.objects]
+    assert {"glass", "metal", "asset"} <= set(kinds) and "ceramic" not in kinds
+    assert 0.2 < sum(k in ("glass", "plastic") for k in kinds) / len(kinds) < 0.8
+
+
+def test_material_categories_are_opt_in_and_made_of_their_material():
+    from lvs6d.catalogue.generators.glassware import PREFERRED_MATERIAL
+
+    plain = build_catalogue(build_config(None, {"objects": {"instances_per_category": 1}}).objects)
+    assert not set(PREFERRED_MATERIAL) & set(plain.categories())
+    cfg = build_config(None, {"objects": {"instances_per_category": 1, "material_categories": True,
+                                          "categories": ["mug"]}})
+    cat = build_catalogue(cfg.objects)
+    assert set(cat.categories()) == {"mug", *PREFERRED_MATERIAL}
+    seen = set()
+    for i in range(6):
+        for o in sample_scene(cfg, cat, 1, i).objects:
+            want = PREFERRED_MATERIAL.get(o.key.category)
+            assert (o.material.kind if o.material else None) == want
+            seen.add(o.key.category)
+    assert len(seen & set(PREFERRED_MATERIAL)) >= 3

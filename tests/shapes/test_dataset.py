@@ -5,7 +5,7 @@ import pytest
 import trimesh
 
 from lvs6d.shapes.dataset import ShapeSampleDataset, build_shape_dataset
-from lvs6d.shapes.folder import load_model_m, write_shapes
+from lvs6d.shapes.folder import ShapeSampling, load_model_m, write_shapes
 from lvs6d.shapes.generate import prepare_shape
 from lvs6d.shapes.occupancy import build_occupancy
 
@@ -24,7 +24,7 @@ def folder(tmp_path_factory):
     root = write_dataset(tmp_path_factory.mktemp("ds"), {
         3: trimesh.util.concatenate([a, b]),
         4: trimesh.creation.torus(0.03, 0.01, major_sections=64, minor_sections=32)})
-    write_shapes(root, seed=0, n_uniform=20_000, n_near_per_level=10_000)
+    write_shapes(root, seed=0, sampling=ShapeSampling(n_uniform=20_000, n_near_per_level=10_000))
     return root
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from lvs6d.catalogue.generators import complex_devices as _dev
 from lvs6d.catalogue.generators import complex_organic as _org
 from lvs6d.catalogue.generators import complex_utensils as _ute
+from lvs6d.catalogue.generators import glassware as _gla
 from lvs6d.catalogue.generators import medium as _med
 from lvs6d.catalogue.generators import medium_vessels as _ves
 from lvs6d.catalogue.generators import simple as _sim
@@ -58,4 +59,12 @@ GENERATORS: dict[str, CategorySpec] = dict([
     _spec("pineapple", _org.make_pineapple, _org.PINEAPPLE_SIZE_M, "complex"),
 ])
 
-__all__ = ["COMPLEXITIES", "GENERATORS", "CategorySpec", "GeneratedObject"]
+# Opt-in categories made of glass, clear plastic or metal (``objects.material_categories``, or
+# named in ``objects.categories``): not in GENERATORS, so the default catalogue (its obj_ids)
+# stays what it was.
+MATERIAL_GENERATORS: dict[str, CategorySpec] = dict(
+    _spec(name, make, size, complexity) for name, (make, size, complexity) in _gla.CATEGORIES.items())
+ALL_GENERATORS: dict[str, CategorySpec] = {**GENERATORS, **MATERIAL_GENERATORS}
+
+__all__ = ["ALL_GENERATORS", "COMPLEXITIES", "GENERATORS", "MATERIAL_GENERATORS", "CategorySpec",
+           "GeneratedObject"]

@@ -1,26 +1,34 @@
-"""Shape samples as data, and their paired I/O (``shapes/obj_OBJID.npz``, ``docs/format.md``).
+"""Shape samples (``shapes/obj_OBJID.npz``, ``docs/format.md``): the record and its paired I/O.
 
-:func:`save_shape_samples` writes atomically (a temporary name in the same folder, then a
-rename), so a reader or a resumed run never sees half a file.
+A dataset file kind like the others of :mod:`lvs6d.dataset.files`, kept in its own module
+because it has its own record (:class:`ShapeSamples`, arrays in the model's spherical voxel
+space). :func:`save_shape_samples` writes atomically (a temporary name in the same folder,
+then a rename), so a reader or a resumed run never sees half a file;
+:func:`load_shape_samples` reads and validates the whole file, :func:`load_shape_arrays` only
+the keys asked for (an npz member is read on access, so a reader of ``surface_points`` alone
+does not decompress the 200 000 query points).
 """
 
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-# Path of a model's samples inside a dataset folder (BOP-style template, named fields).
-SHAPE_PATH_TPL = "shapes/obj_{obj_id:06d}.npz"
+from lvs6d.dataset import layout as L
 
 # Keys of the npz, exactly those of the contract.
 NPZ_KEYS = ("surface_points", "surface_normals", "query_points", "occupancy", "n_uniform", "radius_mm")
 
 # The contract's floor on the number of surface points.
 MIN_SURFACE_POINTS = 2048
+
+# File name of a model's samples (obj_id as digits, six or more as SHAPE_TPL writes them).
+SHAPE_NAME_RE = re.compile(r"obj_(\d+)\.npz")
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,9 +84,26 @@ class ShapeSamples:
         return slice(int(self.n_uniform), len(self.query_points))
 
 
+def shapes_dir(dataset_dir: str | os.PathLike) -> Path:
+    """The folder of the shape samples of a dataset folder (``shapes/``)."""
+    return Path(dataset_dir) / Path(L.SHAPE_TPL).parent
+
+
 def shape_path(dataset_dir: str | os.PathLike, obj_id: int) -> Path:
     """Where the samples of ``obj_id`` live in a dataset folder."""
-    return Path(dataset_dir) / SHAPE_PATH_TPL.format(obj_id=int(obj_id))
+    return Path(dataset_dir) / L.SHAPE_TPL.format(obj_id=int(obj_id))
+
+
+def list_shape_files(dataset_dir: str | os.PathLike) -> list[tuple[int, Path]]:
+    """The ``(obj_id, path)`` of every ``shapes/obj_OBJID.npz`` of a dataset folder, sorted by
+    file name; other names are left out. Raises FileNotFoundError naming the folder when it
+    holds none (or is missing)."""
+    folder = shapes_dir(dataset_dir)
+    found = sorted((p for p in folder.glob("obj_*.npz") if SHAPE_NAME_RE.fullmatch(p.name)),
+                   key=lambda p: p.name)
+    if not found:
+        raise FileNotFoundError(f"{folder}: no obj_*.npz (run lvs6d shapes first)")
+    return [(int(SHAPE_NAME_RE.fullmatch(p.name).group(1)), p) for p in found]
 
 
 def save_shape_samples(path: str | os.PathLike, samples: ShapeSamples) -> Path:
@@ -146,3 +171,47 @@ def load_shape_samples(path: str | os.PathLike) -> ShapeSamples:
             )
     except (ValueError, OSError, KeyError) as e:
         raise ValueError(f"{path}: not valid shape samples: {e}") from e
+
+
+# The array keys and their per-row width (None: one value per row).
+_ARRAY_WIDTH = {"surface_points": 3, "surface_normals": 3, "query_points": 3, "occupancy": None}
+
+
+def load_shape_arrays(path: str | os.PathLike, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Read only ``keys`` of a shape-samples file (the others are not decompressed).
+
+    Parameters
+    ----------
+    path : path-like
+        A ``shapes/obj_OBJID.npz``.
+    keys : tuple of str
+        Among :data:`NPZ_KEYS`.
+
+    Returns
+    -------
+    dict of str -> ndarray
+        As stored: surface_points / surface_normals / query_points (N, 3) float32 in units of
+        the sphere radius, model frame; occupancy (Nq,) uint8; n_uniform () int64; radius_mm ()
+        float64, millimetres. Raises ``ValueError`` naming the file when a key is missing or an
+        array has the wrong shape, ``FileNotFoundError`` when the file is missing.
+    """
+    path = Path(path)
+    unknown = [k for k in keys if k not in NPZ_KEYS]
+    if unknown:
+        raise ValueError(f"unknown shape-sample keys {unknown}; the file has {list(NPZ_KEYS)}")
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: missing shape samples")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in keys if k not in z.files]
+            if missing:
+                raise ValueError(f"missing keys {missing}")
+            out = {k: z[k] for k in keys}
+    except (ValueError, OSError, KeyError) as e:
+        raise ValueError(f"{path}: not valid shape samples: {e}") from e
+    for k, a in out.items():
+        width = _ARRAY_WIDTH.get(k, 0)
+        ok = a.ndim == 0 if width == 0 else (a.ndim == 1 if width is None else a.ndim == 2 and a.shape[1] == width)
+        if not ok:
+            raise ValueError(f"{path}: not valid shape samples: {k} has shape {a.shape}")
+    return out

@@ -1,9 +1,11 @@
-"""Paired npz I/O: round trip, atomic write, clear errors."""
+"""Shape samples (shapes/obj_OBJID.npz): write-then-read round trips, partial reads, the listing,
+atomic writes, clear errors."""
 
 import numpy as np
 import pytest
 
-from lvs6d.shapes.inout import NPZ_KEYS, ShapeSamples, load_shape_samples, save_shape_samples, shape_path
+from lvs6d.dataset.shape_samples import (NPZ_KEYS, ShapeSamples, list_shape_files, load_shape_arrays,
+                                         load_shape_samples, save_shape_samples, shape_path)
 
 
 def _samples(nq=100, ns=2048, seed=0):
@@ -68,3 +70,38 @@ def test_dataclass_validates_dtypes():
                      s.occupancy.astype(np.float32), s.n_uniform, s.radius_mm)
     with pytest.raises(ValueError, match="n_uniform"):
         ShapeSamples(s.surface_points, s.surface_normals, s.query_points, s.occupancy, 1000, 1.0)
+
+
+def test_partial_read_gives_the_written_arrays_of_the_keys_asked(tmp_path):
+    s = _samples(nq=300, seed=3)
+    path = save_shape_samples(shape_path(tmp_path, 5), s)
+    z = load_shape_arrays(path, ("surface_points", "n_uniform"))
+    assert sorted(z) == ["n_uniform", "surface_points"]
+    assert np.array_equal(z["surface_points"], s.surface_points) and z["surface_points"].dtype == np.float32
+    assert int(z["n_uniform"]) == s.n_uniform
+    z = load_shape_arrays(path, ("query_points", "occupancy"))
+    assert np.array_equal(z["query_points"], s.query_points) and np.array_equal(z["occupancy"], s.occupancy)
+
+
+def test_partial_read_errors_name_the_file_and_the_problem(tmp_path):
+    with pytest.raises(FileNotFoundError, match="obj_000009.npz"):
+        load_shape_arrays(shape_path(tmp_path, 9), ("surface_points",))
+    path = save_shape_samples(shape_path(tmp_path, 1), _samples())
+    with pytest.raises(ValueError, match="unknown shape-sample keys"):
+        load_shape_arrays(path, ("vol_points",))
+    bad = tmp_path / "obj_000002.npz"
+    np.savez(bad, surface_points=np.zeros((4, 2), np.float32))
+    with pytest.raises(ValueError, match=r"obj_000002.npz.*surface_points has shape \(4, 2\)"):
+        load_shape_arrays(bad, ("surface_points",))
+    with pytest.raises(ValueError, match=r"obj_000002.npz.*missing keys \['occupancy'\]"):
+        load_shape_arrays(bad, ("occupancy",))
+
+
+def test_listing_finds_the_written_files_only(tmp_path):
+    with pytest.raises(FileNotFoundError, match="shapes"):
+        list_shape_files(tmp_path)
+    for obj_id in (7, 2):
+        save_shape_samples(shape_path(tmp_path, obj_id), _samples(seed=obj_id))
+    (tmp_path / "shapes" / "obj_000003_preview.png").write_bytes(b"")
+    (tmp_path / "shapes" / "notes.npz").write_bytes(b"")
+    assert list_shape_files(tmp_path) == [(2, shape_path(tmp_path, 2)), (7, shape_path(tmp_path, 7))]
