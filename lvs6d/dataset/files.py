@@ -153,37 +153,39 @@ def dataset_file(root: str | Path, kind: str) -> Path:
     return Path(root) / L.DATASET_FILES[kind]
 
 
+def _load_record(root: str | Path, kind: str, cls):
+    path = dataset_file(root, kind)
+    return cls.from_json(bop_io.load_json(path), str(path))
+
+
+def _save_json(root: str | Path, kind: str, content) -> Path:
+    path = dataset_file(root, kind)
+    bop_io.save_json(path, content)
+    return path
+
+
 def load_dataset_info(root: str | Path) -> DatasetInfo:
-    path = dataset_file(root, "dataset_info")
-    return DatasetInfo.from_json(bop_io.load_json(path), str(path))
+    return _load_record(root, "dataset_info", DatasetInfo)
 
 
 def save_dataset_info(root: str | Path, info: DatasetInfo) -> Path:
-    path = dataset_file(root, "dataset_info")
-    bop_io.save_json(path, info.to_json())
-    return path
+    return _save_json(root, "dataset_info", info.to_json())
 
 
 def load_camera(root: str | Path) -> CameraInfo:
-    path = dataset_file(root, "camera")
-    return CameraInfo.from_json(bop_io.load_json(path), str(path))
+    return _load_record(root, "camera", CameraInfo)
 
 
 def save_camera(root: str | Path, camera: CameraInfo) -> Path:
-    path = dataset_file(root, "camera")
-    bop_io.save_json(path, camera.to_json())
-    return path
+    return _save_json(root, "camera", camera.to_json())
 
 
 def load_camera_stereo(root: str | Path) -> StereoInfo:
-    path = dataset_file(root, "camera_stereo")
-    return StereoInfo.from_json(bop_io.load_json(path), str(path))
+    return _load_record(root, "camera_stereo", StereoInfo)
 
 
 def save_camera_stereo(root: str | Path, stereo: StereoInfo) -> Path:
-    path = dataset_file(root, "camera_stereo")
-    bop_io.save_json(path, stereo.to_json())
-    return path
+    return _save_json(root, "camera_stereo", stereo.to_json())
 
 
 def load_categories(root: str | Path) -> tuple[Category, ...]:
@@ -196,9 +198,7 @@ def load_categories(root: str | Path) -> tuple[Category, ...]:
 
 
 def save_categories(root: str | Path, categories) -> Path:
-    path = dataset_file(root, "categories")
-    bop_io.save_json(path, [c.to_json() for c in categories])
-    return path
+    return _save_json(root, "categories", [c.to_json() for c in categories])
 
 
 def _load_by_obj_id(path: Path, entry_cls) -> dict:
@@ -221,9 +221,7 @@ def load_objects(root: str | Path) -> dict[int, ObjectInfo]:
 
 
 def save_objects(root: str | Path, objects: Mapping[int, ObjectInfo]) -> Path:
-    path = dataset_file(root, "objects")
-    bop_io.save_json(path, {str(int(k)): o.to_json() for k, o in objects.items()})
-    return path
+    return _save_json(root, "objects", {str(int(k)): o.to_json() for k, o in objects.items()})
 
 
 def load_models_info(root: str | Path) -> dict[int, ModelInfo]:
@@ -232,9 +230,7 @@ def load_models_info(root: str | Path) -> dict[int, ModelInfo]:
 
 
 def save_models_info(root: str | Path, models_info: Mapping[int, ModelInfo]) -> Path:
-    path = dataset_file(root, "models_info")
-    bop_io.save_json(path, {str(int(k)): m.to_json() for k, m in models_info.items()})
-    return path
+    return _save_json(root, "models_info", {str(int(k)): m.to_json() for k, m in models_info.items()})
 
 
 # -- models -----------------------------------------------------------------------------------
