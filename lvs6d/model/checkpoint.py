@@ -95,10 +95,12 @@ def load_vae(path: str | Path, map_location="cpu"):
 
 def load_unipr(path: str | Path, map_location="cpu"):
     """(UniPR in eval mode, its ModelConfig, the checkpoint dict) from a UniPR checkpoint."""
+    from lvs6d.model.backbone import without_pretrained_weights
     from lvs6d.model.unipr import build_unipr
 
     state = load_checkpoint(path, kind="unipr", map_location=map_location)
-    model = build_unipr(state["config"])
+    with without_pretrained_weights():  # every weight, the frozen backbone's too, is in the checkpoint
+        model = build_unipr(state["config"])
     model.load_state_dict(state["model"])
     model.freeze_vae()
     return model.eval(), state["config"], state

@@ -23,7 +23,7 @@ from torch import nn
 
 from lvs6d.model.dense_disparity import dense_disparity_loss, dense_disparity_targets
 from lvs6d.model.heads import rotation_from_6d
-from lvs6d.model.matcher import HungarianMatcher
+from lvs6d.model.matcher import HungarianMatcher, box_scales
 from lvs6d.model.proposals import proposal_losses, proposal_targets
 from lvs6d.model.vae import ShapeVAE, gaussian_kl
 
@@ -74,6 +74,7 @@ class SetCriterion(nn.Module):
         self.weight_dict = dict(weight_dict)
         self.alpha, self.gamma = loss.focal_alpha, loss.focal_gamma
         self.aux_loss = loss.aux_loss
+        self.box_space = getattr(loss, "box_space", "normalised")
 
     def layer_losses(self, pred: dict, targets: list[dict], num: float,
                      generator: torch.Generator | None) -> dict[str, torch.Tensor]:
@@ -93,7 +94,11 @@ class SetCriterion(nn.Module):
         def tgt(key):
             return torch.cat([t[key][j] for t, (_, j) in zip(targets, indices)])
 
-        losses["loss_uvd"] = F.l1_loss(pred["uvd"][b_idx, q_idx], tgt("uvd"), reduction="sum") / num
+        if self.box_space == "normalised":
+            losses["loss_uvd"] = F.l1_loss(pred["uvd"][b_idx, q_idx], tgt("uvd"), reduction="sum") / num
+        else:  # pixels: (u, v, d) scaled per image (lvs6d.model.matcher.box_scales)
+            sc = box_scales(targets, self.box_space, self.image_hw, self.z_range_m).to(pred["uvd"].device)[b_idx, :3]
+            losses["loss_uvd"] = F.l1_loss(pred["uvd"][b_idx, q_idx] * sc, tgt("uvd") * sc, reduction="sum") / num
         losses["loss_scale"] = F.l1_loss(pred["log_scale"][b_idx, q_idx], tgt("log_scale"), reduction="sum") / num
         mean, logvar = pred["latent_mean"][b_idx, q_idx], pred["latent_logvar"][b_idx, q_idx]   # (M, C)
         # Per latent dimension, as in the VAE's own KL term.
@@ -145,6 +150,6 @@ def build_criterion(cfg, vae: ShapeVAE) -> SetCriterion:
     """Factory from a :class:`~lvs6d.model.config.ModelConfig` and the frozen VAE."""
     from lvs6d.model.matcher import build_matcher
 
-    return SetCriterion(matcher=build_matcher(cfg.loss), vae=vae,
+    return SetCriterion(matcher=build_matcher(cfg.loss, cfg.detector), vae=vae,
                         weight_dict=loss_weights(cfg.loss, cfg.detector.decoder_layers), loss=cfg.loss,
                         detector=cfg.detector)

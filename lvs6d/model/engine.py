@@ -47,6 +47,39 @@ def make_optimizer(params, tc: TrainConfig):
 
 
 @dataclass(frozen=True)
+class TrainRun:
+    """How this process runs a training (the same for the VAE and the detector).
+
+    Attributes
+    ----------
+    resume : bool
+        Continue from ``OUT/checkpoint.pt`` when it exists (else start at step 0).
+    device : str
+        Torch device of the model and batches ("cpu", "cuda", ...).
+    progress : callable or None
+        Called with one line of text per logged step (None: silent). Printing is the caller's.
+    """
+
+    resume: bool = False
+    device: str = "cpu"
+    progress: Callable[[str], None] | None = print
+
+
+@dataclass(frozen=True)
+class _Trainee:
+    """What one optimisation loop trains: the model, its trained parameters, the checkpoint kind,
+    the batch stream, the loss of a batch (``step_fn(batch, step) -> {"loss": ..., ...}``) and
+    the checkpoint's extra entries (``extra_fn() -> dict``)."""
+
+    model: torch.nn.Module
+    params: list
+    kind: str
+    batches: object
+    step_fn: Callable
+    extra_fn: Callable[[], dict] = dict
+
+
+@dataclass(frozen=True)
 class TrainResult:
     """Where a run left its files and how it ended."""
 
@@ -89,8 +122,9 @@ def _forever(loader, set_epoch: Callable[[int], None] | None):
         epoch += 1
 
 
-def _loop(*, model, params, cfg: ModelConfig, tc: TrainConfig, kind: str, out_dir: Path, batches, step_fn,
-          resume: bool, progress, extra_fn=lambda: {}) -> TrainResult:
+def _loop(trainee: _Trainee, *, cfg: ModelConfig, tc: TrainConfig, out_dir: Path, run: TrainRun) -> TrainResult:
+    model, params, kind, batches = trainee.model, trainee.params, trainee.kind, trainee.batches
+    step_fn, extra_fn, resume, progress = trainee.step_fn, trainee.extra_fn, run.resume, run.progress
     out_dir.mkdir(parents=True, exist_ok=True)
     ckpt = out_dir / CHECKPOINT
     opt, sched = make_optimizer(params, tc)
@@ -132,14 +166,15 @@ def _loop(*, model, params, cfg: ModelConfig, tc: TrainConfig, kind: str, out_di
                        last_losses={k: float(v.detach()) for k, v in losses.items()}, seconds=time.time() - t0)
 
 
-def train_vae(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfig, *, resume: bool = False,
-              device: str = "cpu", progress=print, paths: list | None = None, objects: str = "train") -> TrainResult:
+def train_vae(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfig, *, run: TrainRun = TrainRun(),
+              paths: list | None = None, objects: str = "train") -> TrainResult:
     """Train the shape VAE on ``DATASET/shapes``: the shapes of the seen instances (``objects``
-    "train", the default), the unseen ones ("test") or all; ``paths``: explicit npz files instead."""
+    "train", the default), the unseen ones ("test") or all; ``paths``: explicit npz files instead.
+    ``run``: resume, device and progress (:class:`TrainRun`)."""
     from lvs6d.model.vae import build_shape_vae
     from lvs6d.shapes.dataset import ShapeSampleDataset, shape_sample_paths
 
-    tc, v = cfg.train_vae, cfg.vae
+    tc, v, device = cfg.train_vae, cfg.vae, run.device
     torch.manual_seed(tc.seed)
     kw = dict(seed=tc.seed, n_surface=v.n_surface, n_query=v.n_query, pose_aware=v.pose_aware,
               normalisation=v.normalisation, samples_per_model=max(1, tc.batch_size))
@@ -155,14 +190,15 @@ def train_vae(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfig, *,
         L = model.loss(out, batch["occupancy"].to(device), n_uni)
         return {"loss": L.total, "bce_uniform": L.bce_uniform, "bce_near": L.bce_near, "kl": L.kl}
 
-    return _loop(model=model, params=list(model.parameters()), cfg=cfg, tc=tc, kind="vae", out_dir=Path(out_dir),
-                 batches=_forever(loader, ds.set_epoch), step_fn=step_fn, resume=resume, progress=progress)
+    trainee = _Trainee(model=model, params=list(model.parameters()), kind="vae",
+                       batches=_forever(loader, ds.set_epoch), step_fn=step_fn)
+    return _loop(trainee, cfg=cfg, tc=tc, out_dir=Path(out_dir), run=run)
 
 
 def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfig, *, vae_checkpoint: str | Path,
-                   split: str = "train", resume: bool = False, device: str = "cpu", progress=print,
-                   max_frames: int | None = None) -> TrainResult:
-    """Train the detector on ``DATASET/SPLIT`` with the frozen VAE of ``vae_checkpoint``.
+                   split: str = "train", max_frames: int | None = None, run: TrainRun = TrainRun()) -> TrainResult:
+    """Train the detector on ``DATASET/SPLIT`` with the frozen VAE of ``vae_checkpoint``; ``max_frames``:
+    only the first frames of the split; ``run``: resume, device and progress (:class:`TrainRun`).
 
     The model's VAE section comes from the VAE checkpoint (it must match what it was trained with).
     """
@@ -175,7 +211,7 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
 
     vae, vae_cfg, _ = load_vae(vae_checkpoint)
     cfg = replace(cfg, vae=vae_cfg.vae)
-    tc, d = cfg.train, cfg.detector
+    tc, d, device = cfg.train, cfg.detector, run.device
     torch.manual_seed(tc.seed)
     ds = StereoSceneDataset(dataset_dir, split=split, resize=d.input_hw, n_shape_points=cfg.vae.n_surface,
                             with_depth=d.dense_disparity)
@@ -188,6 +224,9 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
     loader = torch.utils.data.DataLoader(ds, batch_size=tc.batch_size, shuffle=True, collate_fn=collate_stereo,
                                          num_workers=tc.num_workers, drop_last=len(ds) >= tc.batch_size,
                                          generator=torch.Generator().manual_seed(tc.seed))
+    if tc.epochs > 0:  # train.epochs over the split replaces train.steps
+        tc = replace(tc, steps=tc.epochs * len(loader))
+        cfg = replace(cfg, train=tc)
     model = build_unipr(cfg, vae=vae).to(device)
     criterion = build_criterion(cfg, model.vae)
     targets_of = build_target_builder(cfg, model.vae, ShapeQueryBank(dataset_dir), LatentCache())
@@ -195,7 +234,7 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
     gen = torch.Generator().manual_seed(tc.seed)
     bank: list[tuple] = []  # (latent mean (C,), category_id): names predictions by the nearest one
     ckpt = Path(out_dir) / CHECKPOINT
-    if resume and ckpt.is_file():
+    if run.resume and ckpt.is_file():
         lb = load_checkpoint(ckpt, kind="unipr")["extra"].get("latent_bank")
         if lb is not None:
             bank.extend(zip(lb["latent"], lb["category_id"].tolist()))
@@ -218,9 +257,9 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
         c = torch.tensor([v[1] for v in bank], dtype=torch.int64)
         return {"latent_bank": {"latent": z, "category_id": c}, "category_names": names}
 
-    return _loop(model=model, params=model.detector_parameters(), cfg=cfg, tc=tc, kind="unipr",
-                 out_dir=Path(out_dir), batches=_forever(loader, None), step_fn=step_fn, resume=resume,
-                 progress=progress, extra_fn=extra)
+    trainee = _Trainee(model=model, params=model.detector_parameters(), kind="unipr",
+                       batches=_forever(loader, None), step_fn=step_fn, extra_fn=extra)
+    return _loop(trainee, cfg=cfg, tc=tc, out_dir=Path(out_dir), run=run)
 
 
 def build_trainer(kind: str):

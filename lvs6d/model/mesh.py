@@ -2,8 +2,8 @@
 
 The occupancy logits of one latent are evaluated on a regular grid over [-1, 1]^3 (cells
 outside the unit ball are set outside: the spherical voxel space holds every shape inside it),
-then PyMCubes (``pymcubes``, in the ``model`` extra) extracts the 0-logit iso-surface, i.e. the
-occupancy-0.5 surface. Vertices come back in the unit-ball frame of the latent.
+then PyMCubes (``pymcubes``, in the ``model`` extra) extracts the iso-surface at
+``mesh_iso_logit`` (0 by default, i.e. the occupancy-0.5 surface; -2 in the authors' release). Vertices come back in the unit-ball frame of the latent.
 """
 
 from __future__ import annotations
@@ -56,14 +56,16 @@ def occupancy_grid(vae, latent: torch.Tensor, resolution: int, chunk: int = 3276
     return logits.view(resolution, resolution, resolution).cpu().numpy()
 
 
-def extract_mesh(vae, latent: torch.Tensor, resolution: int = 64) -> UnitMesh:
-    """Marching cubes of ``latent`` (C,) at the 0 logit; an empty mesh if nothing is inside."""
+def extract_mesh(vae, latent: torch.Tensor, resolution: int = 64, iso_logit: float = 0.0) -> UnitMesh:
+    """Marching cubes of ``latent`` (C,) at the ``iso_logit`` level (0: occupancy 0.5; the
+    authors extract at -2, occupancy 0.12, a slightly fuller surface); an empty mesh if nothing
+    is inside."""
     grid = occupancy_grid(vae, latent, resolution)
-    if grid.max() <= 0.0 or grid.min() >= 0.0:
+    if grid.max() <= iso_logit or grid.min() >= iso_logit:
         return UnitMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64))
     # Pad with "outside" so that shapes touching the grid border still close.
     padded = np.pad(grid, 1, constant_values=-20.0)
-    v, f = _mcubes().marching_cubes(padded.astype(np.float64), 0.0)
+    v, f = _mcubes().marching_cubes(padded.astype(np.float64), float(iso_logit))
     step = 2.0 / (resolution - 1)
     vertices = (v - 1.0) * step - 1.0                                       # grid index -> [-1, 1]
     faces = np.asarray(f, np.int64)  # PyMCubes winds outward for "inside = positive" (tested)
@@ -71,6 +73,6 @@ def extract_mesh(vae, latent: torch.Tensor, resolution: int = 64) -> UnitMesh:
 
 
 def build_mesh_extractor(cfg):
-    """Factory: ``f(vae, latent) -> UnitMesh`` at the config's ``mesh_resolution``."""
-    res = int(cfg.mesh_resolution)
-    return lambda vae, latent: extract_mesh(vae, latent, res)
+    """Factory: ``f(vae, latent) -> UnitMesh`` at the config's ``mesh_resolution`` and ``mesh_iso_logit``."""
+    res, iso = int(cfg.mesh_resolution), float(getattr(cfg, "mesh_iso_logit", 0.0))
+    return lambda vae, latent: extract_mesh(vae, latent, res, iso)

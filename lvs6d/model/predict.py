@@ -183,7 +183,7 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
         R = None if det.R_cam_from_obj is None else det.R_cam_from_obj[0, i].cpu().numpy().astype(np.float64)
         c, s = centres[i], float(scales[i])
         if options.with_meshes:
-            m = extract_mesh(model.vae, det.latent[0, i], res)
+            m = extract_mesh(model.vae, det.latent[0, i], res, float(cfg.mesh_iso_logit))
             Rc = np.eye(3) if pose_aware or R is None else R
             verts = c + s * (m.vertices @ Rc.T)
             faces = m.faces

@@ -24,9 +24,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lvs6d.dataset.layout import SHAPE_TPL
+from lvs6d.dataset.shape_samples import load_shape_arrays, shape_path
 from lvs6d.model.uvd import SCALE_REF_M, camera_to_uvd
-from lvs6d.shapes.inout import load_shape_samples
 from lvs6d.shapes.normalise import cube_similarity
 
 
@@ -39,8 +38,9 @@ class ShapeQueryBank:
 
     def _load(self, obj_id: int):
         if obj_id not in self._cache:
-            s = load_shape_samples(self.root / SHAPE_TPL.format(obj_id=obj_id))
-            self._cache[obj_id] = (s.query_points.astype(np.float32), s.occupancy.astype(np.float32), int(s.n_uniform))
+            s = load_shape_arrays(shape_path(self.root, obj_id), ("query_points", "occupancy", "n_uniform"))
+            self._cache[obj_id] = (s["query_points"].astype(np.float32), s["occupancy"].astype(np.float32),
+                                   int(s["n_uniform"]))
         return self._cache[obj_id]
 
     def draw(self, obj_id: int, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

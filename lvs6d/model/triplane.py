@@ -11,6 +11,14 @@ runs
    (deformable attention, in plain PyTorch through ``grid_sample``);
 2. **cross-plane self-attention** over the cells of all three planes;
 3. a feed-forward block.
+
+The authors' release (the ``paper`` preset) makes both attentions deformable
+(:mod:`lvs6d.model.deformable`): with ``pillar_points_planes`` each plane has its own pillar
+length (32 / 24 / 32 points for UV / UD / VD) and its own multi-scale deformable attention over
+the feature levels of both views (levels = views x backbone scales, 1 sample per pillar point),
+and with ``self_attention="deformable"`` the cross-plane attention is TPVFormer's cross-view
+hybrid attention: each cell projects ``cross_view_points`` anchors along its missing axis onto
+the three planes and samples each plane around them (the planes are the three levels).
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from lvs6d.model.attention import FeedForward, SelfAttentionBlock
+from lvs6d.model.deformable import MSDeformableAttention
 from lvs6d.model.embedding import sine_encoding
 from lvs6d.model.uvd import right_view_u
 
@@ -126,6 +135,134 @@ class TriplaneEncoderLayer(nn.Module):
         return self.cross_plane(x, pos)
 
 
+def plane_pillars(nu: int, nv: int, nd: int, n_pillar: tuple[int, int, int]) -> list[torch.Tensor]:
+    """Per plane (UV, UD, VD), its cells' pillars (N_p, P_p, 3) normalised (u, v, d), P_p points each."""
+    out = []
+    for p, n in enumerate(n_pillar):
+        _, pillars = plane_layout(nu, nv, nd, n)
+        n_uv, n_ud = nv * nu, nd * nu
+        out.append([pillars[:n_uv], pillars[n_uv:n_uv + n_ud], pillars[n_uv + n_ud:]][p])
+    return out
+
+
+def cross_view_refs(nu: int, nv: int, nd: int, anchors: int) -> torch.Tensor:
+    """(N, 3, A, 2): each cell's A anchors along its missing axis projected onto the UV (u, v),
+    UD (u, d) and VD (v, d) planes, normalised (x, y) of each plane's map."""
+    _, pillars = plane_layout(nu, nv, nd, anchors)                                   # (N, A, 3)
+    return torch.stack([pillars[..., [0, 1]], pillars[..., [0, 2]], pillars[..., [1, 2]]], dim=1)
+
+
+def tokens_to_planes(tokens: torch.Tensor, shape_uvd: tuple[int, int, int]) -> list[torch.Tensor]:
+    """tokens (B, N, C) -> [UV (B, C, nv, nu), UD (B, C, nd, nu), VD (B, C, nd, nv)]."""
+    nu, nv, nd = shape_uvd
+    B, _, C = tokens.shape
+    uv, ud, vd = tokens.split((nv * nu, nd * nu, nd * nv), dim=1)
+    return [p.transpose(1, 2).reshape(B, C, r, c) for p, (r, c) in zip((uv, ud, vd), ((nv, nu), (nd, nu), (nd, nv)))]
+
+
+class PlaneStereoAttention(nn.Module):
+    """The stereo cross-attention with a pillar length and a deformable attention per plane.
+
+    ``forward(query, refs, levels)``: query (B, N, C) of all cells; refs per plane
+    (B, N_p, L, P_p, 2) normalised image (u, v) of its pillars in each level's view; levels: the
+    L feature maps (B, C, h_l, w_l), left-view scales then right-view scales. One value
+    projection is shared by the planes.
+    """
+
+    def __init__(self, *, dim: int, heads: int, pillars: tuple[int, int, int], samples: int, levels: int) -> None:
+        super().__init__()
+        self.value = nn.Linear(dim, dim)
+        self.planes = nn.ModuleList(MSDeformableAttention(dim=dim, heads=heads, levels=levels, anchors=p,
+                                                          points=samples, project_values=False) for p in pillars)
+
+    def forward(self, query: torch.Tensor, refs: list[torch.Tensor], levels: list[torch.Tensor]) -> torch.Tensor:
+        vals = [self.value(f.flatten(2).transpose(1, 2)).transpose(1, 2).reshape(f.shape) for f in levels]
+        qs = query.split([r.shape[1] for r in refs], dim=1)
+        return torch.cat([att(q, r, vals) for att, q, r in zip(self.planes, qs, refs)], dim=1)
+
+
+class DeformableCrossPlane(nn.Module):
+    """TPVFormer-style cross-plane attention: x + attn(norm(x)) sampling the three planes of
+    norm(x) around each cell's anchors (:func:`cross_view_refs`), then a feed-forward block."""
+
+    def __init__(self, *, dim: int, heads: int, ffn_dim: int, shape_uvd: tuple[int, int, int], anchors: int,
+                 samples: int, dropout: float) -> None:
+        super().__init__()
+        self.shape_uvd = tuple(shape_uvd)
+        self.register_buffer("refs", cross_view_refs(*shape_uvd, anchors), persistent=False)   # (N, 3, A, 2)
+        self.norm = nn.LayerNorm(dim)
+        self.attn = MSDeformableAttention(dim=dim, heads=heads, levels=3, anchors=anchors,
+                                          points=max(1, samples // anchors))
+        self.drop = nn.Dropout(dropout)
+        self.ffn = FeedForward(dim=dim, hidden=ffn_dim, dropout=dropout)
+
+    def forward(self, x: torch.Tensor, pos: torch.Tensor) -> torch.Tensor:
+        """x (B, N, C), pos (1, N, C) -> (B, N, C)."""
+        y = self.norm(x)
+        refs = self.refs[None].expand(x.shape[0], -1, -1, -1, -1)
+        return self.ffn(x + self.drop(self.attn(y + pos, refs, tokens_to_planes(y, self.shape_uvd))))
+
+
+@dataclass(frozen=True)
+class EncoderWidths:
+    """Widths of the encoder layers: token width ``dim``, attention ``heads``, feed-forward hidden
+    width ``ffn_dim``, ``dropout``."""
+
+    dim: int
+    heads: int
+    ffn_dim: int
+    dropout: float = 0.0
+
+
+@dataclass(frozen=True)
+class DeformableOptions:
+    """The authors' encoder layer (module docstring): pillar points per plane (UV, UD, VD; empty:
+    the single-scale stereo sampling), the cross-plane attention ("dense" or "deformable") with
+    its anchors and samples, and the (h, w) of the packed feature levels
+    (:func:`lvs6d.model.backbone.pack_levels`; empty: one level)."""
+
+    pillars_planes: tuple[int, ...] = ()
+    self_attention: str = "dense"
+    cross_view_points: int = 8
+    cross_view_samples: int = 16
+    level_hw: tuple[tuple[int, int], ...] = ()
+
+    @property
+    def enabled(self) -> bool:
+        """Whether anything differs from the single-scale layer."""
+        return bool(self.pillars_planes) or self.self_attention != "dense" or len(self.level_hw) > 1
+
+
+class DeformableTriplaneEncoderLayer(nn.Module):
+    """The authors' encoder layer: stereo sampling (per-plane deformable, or the single-scale
+    :class:`StereoDeformableAttention`), then cross-plane attention (deformable or dense)."""
+
+    def __init__(self, *, widths: EncoderWidths, options: DeformableOptions, n_pillar: int, n_samples: int,
+                 n_views: int, shape_uvd: tuple[int, int, int]) -> None:
+        super().__init__()
+        dim, heads, ffn_dim, dropout = widths.dim, widths.heads, widths.ffn_dim, widths.dropout
+        self.norm = nn.LayerNorm(dim)
+        if options.pillars_planes:
+            self.stereo = PlaneStereoAttention(dim=dim, heads=heads, pillars=tuple(options.pillars_planes),
+                                               samples=n_samples, levels=n_views * max(1, len(options.level_hw)))
+        else:
+            self.stereo = StereoDeformableAttention(dim=dim, heads=heads, n_pillar=n_pillar, n_samples=n_samples,
+                                                    n_views=n_views)
+        self.drop = nn.Dropout(dropout)
+        self.ffn1 = FeedForward(dim=dim, hidden=ffn_dim, dropout=dropout)
+        if options.self_attention == "deformable":
+            self.cross_plane = DeformableCrossPlane(dim=dim, heads=heads, ffn_dim=ffn_dim, shape_uvd=shape_uvd,
+                                                    anchors=options.cross_view_points,
+                                                    samples=options.cross_view_samples, dropout=dropout)
+        else:
+            self.cross_plane = SelfAttentionBlock(dim=dim, heads=heads, ffn_dim=ffn_dim, dropout=dropout)
+
+    def forward(self, x, pos, ref_views, feats):
+        """x (B, N, C), pos (1, N, C) -> (B, N, C)."""
+        x = self.ffn1(x + self.drop(self.stereo(self.norm(x) + pos, ref_views, feats)))
+        return self.cross_plane(x, pos)
+
+
 @dataclass(frozen=True)
 class TriplaneGrid:
     """The triplane's cells: ``tpv_u`` x ``tpv_v`` x ``tpv_d`` along image x, image y and
@@ -143,9 +280,12 @@ class TriplaneGrid:
 class TriplaneEncoder(nn.Module):
     """Learned triplane cells refined from the stereo features; see the module docstring."""
 
-    def __init__(self, *, grid: TriplaneGrid, dim: int, heads: int, ffn_dim: int, sample_points: int, layers: int,
-                 monocular: bool, dropout: float = 0.0) -> None:
+    def __init__(self, *, grid: TriplaneGrid, widths: EncoderWidths, sample_points: int, layers: int,
+                 monocular: bool, deformable: DeformableOptions = DeformableOptions()) -> None:
+        """``deformable`` switches on the authors' layer (:class:`DeformableTriplaneEncoderLayer`);
+        the default is the single-scale layer."""
         super().__init__()
+        dim, heads, ffn_dim, dropout = widths.dim, widths.heads, widths.ffn_dim, widths.dropout
         tpv_u, tpv_v, tpv_d, pillar_points = grid.tpv_u, grid.tpv_v, grid.tpv_d, grid.pillar_points
         self.shape_uvd = (tpv_u, tpv_v, tpv_d)
         self.monocular = monocular
@@ -160,9 +300,23 @@ class TriplaneEncoder(nn.Module):
         plane_id = torch.cat([torch.full((n,), i) for i, n in enumerate(self.splits)])
         self.register_buffer("plane_id", plane_id, persistent=False)
         self.pos_proj = nn.Linear(dim, dim)
-        self.layers = nn.ModuleList(TriplaneEncoderLayer(dim=dim, heads=heads, ffn_dim=ffn_dim, n_pillar=pillar_points,
-                                                         n_samples=sample_points, n_views=1 if monocular else 2,
-                                                         dropout=dropout) for _ in range(layers))
+        self.pillars_planes = tuple(deformable.pillars_planes)
+        self.level_hw = [tuple(hw) for hw in deformable.level_hw] or None
+        n_views = 1 if monocular else 2
+        if deformable.enabled:
+            if len(deformable.level_hw) > 1 and not self.pillars_planes:
+                raise ValueError("several feature levels need the per-plane deformable stereo attention "
+                                 "(detector.pillar_points_planes)")
+            for i, pillars in enumerate(plane_pillars(tpv_u, tpv_v, tpv_d, self.pillars_planes)
+                                        if self.pillars_planes else []):
+                self.register_buffer(f"pillars_{i}", pillars, persistent=False)
+            self.layers = nn.ModuleList(DeformableTriplaneEncoderLayer(
+                widths=widths, options=deformable, n_pillar=pillar_points, n_samples=sample_points, n_views=n_views,
+                shape_uvd=self.shape_uvd) for _ in range(layers))
+        else:
+            self.layers = nn.ModuleList(TriplaneEncoderLayer(dim=dim, heads=heads, ffn_dim=ffn_dim,
+                                                             n_pillar=pillar_points, n_samples=sample_points,
+                                                             n_views=n_views, dropout=dropout) for _ in range(layers))
         self.norm = nn.LayerNorm(dim)
 
     def positional(self) -> torch.Tensor:
@@ -178,6 +332,13 @@ class TriplaneEncoder(nn.Module):
         """feat (B, C, h, w) per view, K (B, 3, 3) of the input images, baseline (B,) metres
         -> (tokens (B, N, C), pos (1, N, C))."""
         B = feat_left.shape[0]
+        if self.pillars_planes:
+            refs, feats = self._plane_refs(feat_left, feat_right, K, baseline_m, image_hw)
+            pos = self.positional()
+            x = self.embed.expand(B, -1, -1)
+            for layer in self.layers:
+                x = layer(x, pos, refs, feats)
+            return self.norm(x), pos
         pill = self.pillars[None].expand(B, -1, -1, -1)                          # (B, N, P, 3)
         refs = [pill[..., :2]]
         feats = [feat_left]
@@ -190,6 +351,25 @@ class TriplaneEncoder(nn.Module):
         for layer in self.layers:
             x = layer(x, pos, refs, feats)
         return self.norm(x), pos
+
+    def _plane_refs(self, feat_left, feat_right, K, baseline_m, image_hw):
+        """Per plane (B, N_p, L, P_p, 2) pillar projections for each level, and the L level maps."""
+        from lvs6d.model.backbone import unpack_levels
+
+        B = feat_left.shape[0]
+        hw = self.level_hw or [tuple(feat_left.shape[-2:])]
+        views = [unpack_levels(feat_left, hw)]
+        if not self.monocular:
+            views.append(unpack_levels(feat_right, hw))
+        refs = []
+        for i in range(3):
+            pill = getattr(self, f"pillars_{i}")[None].expand(B, -1, -1, -1)               # (B, N_p, P_p, 3)
+            per_view = [pill[..., :2]]
+            if not self.monocular:
+                u_r = right_view_u(pill, K, baseline_m, image_hw[1], *self.z_range_m)      # (B, N_p, P_p)
+                per_view.append(torch.stack([u_r, pill[..., 1]], -1))
+            refs.append(torch.stack([r for r in per_view for _ in hw], dim=2))              # (B, N_p, L, P_p, 2)
+        return refs, [f for levels in views for f in levels]
 
     def planes(self, tokens: torch.Tensor) -> list[torch.Tensor]:
         """tokens (B, N, C) -> [UV (B, C, tpv_v, tpv_u), UD (B, C, tpv_d, tpv_u), VD (B, C, tpv_d, tpv_v)]."""
@@ -215,6 +395,14 @@ def build_triplane_encoder(cfg) -> TriplaneEncoder:
     """Factory from a :class:`~lvs6d.model.config.DetectorConfig`."""
     grid = TriplaneGrid(tpv_u=cfg.tpv_u, tpv_v=cfg.tpv_v, tpv_d=cfg.tpv_d, pillar_points=cfg.pillar_points,
                         z_min_m=cfg.z_min_m, z_max_m=cfg.z_max_m)
-    return TriplaneEncoder(grid=grid, dim=cfg.dim, heads=cfg.heads, ffn_dim=cfg.ffn_dim,
-                           sample_points=cfg.sample_points, layers=cfg.encoder_layers, monocular=cfg.monocular,
-                           dropout=cfg.dropout)
+    deformable = DeformableOptions()
+    if cfg.pillar_points_planes or cfg.tpv_self_attention != "dense" or len(cfg.backbone_layers) > 1:
+        from lvs6d.model.backbone import feature_level_hw
+
+        deformable = DeformableOptions(pillars_planes=tuple(cfg.pillar_points_planes),
+                                       self_attention=cfg.tpv_self_attention, cross_view_points=cfg.cross_view_points,
+                                       cross_view_samples=cfg.cross_view_samples,
+                                       level_hw=tuple(feature_level_hw(cfg)))
+    widths = EncoderWidths(dim=cfg.dim, heads=cfg.heads, ffn_dim=cfg.ffn_dim, dropout=cfg.dropout)
+    return TriplaneEncoder(grid=grid, widths=widths, sample_points=cfg.sample_points, layers=cfg.encoder_layers,
+                           monocular=cfg.monocular, deformable=deformable)

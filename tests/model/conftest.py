@@ -13,6 +13,8 @@ TEST_OVERRIDES = {
     "detector.tpv_v": 8, "detector.tpv_d": 12, "detector.encoder_layers": 1, "detector.decoder_layers": 2,
     "detector.n_queries": 10, "vae.width": 32, "vae.heads": 2, "vae.decoder_depth": 1, "vae.n_latent_tokens": 8,
     "vae.n_subsample": 64, "vae.n_query": 512, "loss.n_occ_queries": 64, "mesh_resolution": 24,
+    # the from-scratch ViT these settings were made for (tiny's default is the frozen EfficientNet-Lite0)
+    "detector.backbone": "vit", "detector.backbone_layers": [], "detector.backbone_frozen": False,
 }
 
 

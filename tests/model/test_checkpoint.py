@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from lvs6d.model.checkpoint import load_checkpoint, load_unipr, load_vae, save_checkpoint
-from lvs6d.model.engine import train_vae, warmup_cosine
+from lvs6d.model.engine import TrainRun, train_vae, warmup_cosine
 from lvs6d.model.unipr import build_unipr
 from lvs6d.shapes.dataset import shape_sample_paths
 
@@ -37,16 +37,35 @@ def test_unipr_round_trip(tmp_path, test_cfg):
         load_checkpoint(tmp_path / "bad.pt")
 
 
+def test_a_pretrained_backbone_checkpoint_loads_without_its_weights_file(tmp_path, test_cfg):
+    """Every weight, the frozen backbone's too, is in a checkpoint: loading one rebuilds the
+    model without reading the backbone's pretrained file (here a path that does not exist)."""
+    from dataclasses import replace
+
+    pytest.importorskip("efficientnet_lite_pytorch")
+    torch.manual_seed(0)
+    det = replace(test_cfg.detector, backbone="efficientnet_lite0", backbone_frozen=True)
+    cfg = replace(test_cfg, detector=det)
+    model = build_unipr(cfg).eval()
+    gone = replace(cfg, detector=replace(det, backbone_checkpoint=str(tmp_path / "moved-away.pth")))
+    path = save_checkpoint(tmp_path / "c.pt", kind="unipr", cfg=gone, model=model, step=1)
+    back, _, _ = load_unipr(path)
+    assert all(torch.equal(p, q) for p, q in zip(back.state_dict().values(), model.state_dict().values()))
+    with pytest.raises(FileNotFoundError, match="moved-away.pth: no such efficientnet-lite0 weights file"):
+        build_unipr(gone)  # training from that config does need the file
+
+
 @pytest.mark.slow
 def test_vae_training_resumes(tmp_path, tiny_dataset, test_cfg):
     from dataclasses import replace
 
     cfg = replace(test_cfg, train_vae=replace(test_cfg.train_vae, steps=2, batch_size=2, log_every=1, checkpoint_every=1))
     out = tmp_path / "vae"
-    r = train_vae(tiny_dataset, out, cfg, progress=None)
+    r = train_vae(tiny_dataset, out, cfg, run=TrainRun(progress=None))
     assert r.steps == 2 and load_checkpoint(r.checkpoint)["step"] == 2
     w2 = load_checkpoint(r.checkpoint)["model"]
-    r = train_vae(tiny_dataset, out, replace(cfg, train_vae=replace(cfg.train_vae, steps=4)), resume=True, progress=None)
+    r = train_vae(tiny_dataset, out, replace(cfg, train_vae=replace(cfg.train_vae, steps=4)),
+                  run=TrainRun(resume=True, progress=None))
     state = load_checkpoint(r.checkpoint)
     assert r.steps == 4 and state["step"] == 4 and state["scheduler"]["last_epoch"] == 4
     assert any(not torch.equal(w2[k], state["model"][k]) for k in w2)

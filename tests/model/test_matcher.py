@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from lvs6d.model.matcher import HungarianMatcher
@@ -46,3 +47,19 @@ def test_matching_finds_the_planted_queries():
     pred["log_scale"][0, planted] = targets[0]["log_scale"]
     qi, ti = _matcher()(pred, targets)[0]
     assert dict(zip(ti.tolist(), qi.tolist())) == dict(enumerate(planted.tolist()))
+
+
+def test_pixel_box_space_scales_u_v_d_by_image_size_and_disparity_span():
+    from lvs6d.model.matcher import box_scales
+
+    K = torch.tensor([[600.0, 0, 400], [0, 600.0, 250], [0, 0, 1]])
+    t = [{"uvd": torch.tensor([[0.5, 0.5, 0.5]]), "log_scale": torch.tensor([0.0]), "K": K,
+          "baseline_m": torch.tensor(0.1)}]
+    sc = box_scales(t, "pixels", (500, 800), (0.5, 2.0))
+    assert torch.allclose(sc, torch.tensor([[800.0, 500.0, 600 * 0.1 * (1 / 0.5 - 1 / 2.0), 1.0]]))
+    assert box_scales(t, "normalised", None, None) is None
+    # the cost follows: a 0.01 error in u costs 8 pixels x cost_l1
+    m = HungarianMatcher(cost_class=0.0, cost_l1=0.5, focal_alpha=0.25, focal_gamma=2.0, box_space="pixels",
+                         image_hw=(500, 800), z_range_m=(0.5, 2.0))
+    pred = {"logits": torch.zeros(1, 1), "uvd": torch.tensor([[[0.51, 0.5, 0.5]]]), "log_scale": torch.zeros(1, 1)}
+    assert m.cost_matrix(pred, t)[0, 0, 0].item() == pytest.approx(0.5 * 8.0, rel=1e-4)
