@@ -111,10 +111,11 @@ def _sets() -> list[str]:
 
 
 def _torch_dataset_sha(root: Path) -> str:
-    from lvs6d.data import build_stereo_dataset
+    from lvs6d.data import ItemContents, build_stereo_dataset
 
     h = hashlib.sha256()
-    ds = build_stereo_dataset(root, split="train", with_masks=True, with_depth=True, min_visible_px=0)
+    ds = build_stereo_dataset(root, split="train", contents=ItemContents(with_masks=True, with_depth=True),
+                              min_visible_px=0)
     for i in range(len(ds)):
         item = ds[i]
         for k in sorted(item):

@@ -15,12 +15,7 @@ PKG = Path(__file__).resolve().parents[1] / "lvs6d"
 MAX_PARAMS = 8
 
 # "module.py:qualified.name" (relative to lvs6d/) -> why it keeps its list.
-ALLOWED = {
-    "data/stereo_dataset.py:StereoSceneDataset.__init__":
-        "a torch Dataset's nine independent keyword switches (root, split, resize, three with_* "
-        "item contents, the visibility filter, shape-point count), documented one by one in "
-        "docs/dataset_loading.md and used so across tests/ and benchmarks/",
-}
+ALLOWED: dict[str, str] = {}
 
 
 def _param_count(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int:

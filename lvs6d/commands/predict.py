@@ -30,6 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mesh-resolution", type=int, default=None, help="marching-cubes cells per axis")
     p.add_argument("--clip-checkpoint", default=None, help="local open_clip weights: name objects with CLIP")
     p.add_argument("--clip-model", default="ViT-B-32", help="open_clip architecture of --clip-checkpoint")
+    p.add_argument("--classifier", default=None,
+                   help="checkpoint of lvs6d train-classifier: name objects with the closed-set box classifier")
     p.add_argument("--device", default="cpu")
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
     p.set_defaults(func=run)
@@ -61,6 +63,8 @@ def parse_baseline(value: float) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.classifier and args.clip_checkpoint:
+        raise ValueError("give one of --classifier and --clip-checkpoint: both name the objects")
     if not args.dataset:   # the pair's arguments, before torch or the checkpoint is loaded
         missing = [f"--{k}" for k in ("left", "right", "K", "baseline") if getattr(args, k) is None]
         if missing:
@@ -77,6 +81,12 @@ def run(args: argparse.Namespace) -> int:
     if args.clip_checkpoint:
         names = sorted(set((state["extra"].get("category_names") or {}).values()))
         namer = clip_namer(args.clip_checkpoint, args.clip_model, names)
+    if args.classifier:
+        from lvs6d.model.checkpoint import load_classifier
+        from lvs6d.model.classifier import ClassifierNamer
+
+        cls, cls_cfg, cls_state = load_classifier(args.classifier)
+        namer = ClassifierNamer(cls, cls_state["extra"]["category_names"], cls_cfg["input_hw"], device=args.device)
     options = PredictOptions(score_threshold=args.score_threshold, max_objects=args.max_objects,
                              mesh_resolution=args.mesh_resolution, namer=namer, device=args.device)
     if args.dataset:

@@ -8,6 +8,6 @@ import torch; using the dataset does (the ``model`` extra).
 """
 
 from lvs6d.data.collate import collate_stereo
-from lvs6d.data.stereo_dataset import StereoSceneDataset, build_stereo_dataset
+from lvs6d.data.stereo_dataset import ItemContents, StereoSceneDataset, build_stereo_dataset
 
-__all__ = ["StereoSceneDataset", "build_stereo_dataset", "collate_stereo"]
+__all__ = ["ItemContents", "StereoSceneDataset", "build_stereo_dataset", "collate_stereo"]

@@ -14,7 +14,8 @@ from lvs6d.data.optional_torch import require_torch
 
 # Frame-level keys stacked along the batch axis, when present in the items.
 STACKED_KEYS = ("image_left", "image_right", "K", "baseline_m", "scene_id", "im_id",
-                "depth_left", "depth_right")
+                "depth_left", "depth_right", "disparity_left", "disparity_right",
+                "occlusion_left", "occlusion_right")
 
 
 def collate_stereo(batch: Sequence[dict]) -> dict:
@@ -31,8 +32,11 @@ def collate_stereo(batch: Sequence[dict]) -> dict:
         ``image_left``, ``image_right`` : (B, 3, H, W) float32 in [0, 1];
         ``K`` : (B, 3, 3) float32; ``baseline_m`` : (B,) float32; ``scene_id``, ``im_id`` :
         (B,) int64; ``depth_left``, ``depth_right`` : (B, 1, H, W) float32 metres (if the items
-        have them); ``n_objects`` : (B,) int64; ``objects`` : list of B dicts of (N_b, ...)
-        tensors, unpadded (see the item docstring for their keys).
+        have them); ``disparity_left``, ``disparity_right`` : (B, 1, H, W) float32 pixels and
+        ``occlusion_left``, ``occlusion_right`` : (B, 1, H, W) bool (if the items have them);
+        ``camera_effects`` : list of B dicts (if the items have them); ``n_objects`` : (B,)
+        int64; ``objects`` : list of B dicts of (N_b, ...) tensors, unpadded (see the item
+        docstring for their keys).
     """
     torch = require_torch("collate_stereo")
     if not batch:
@@ -43,6 +47,8 @@ def collate_stereo(batch: Sequence[dict]) -> dict:
                          "build the dataset with resize=(H, W)")
     out = {k: torch.stack([item[k] for item in batch]) for k in STACKED_KEYS if k in batch[0]}
     out["objects"] = [item["objects"] for item in batch]
+    if "camera_effects" in batch[0]:
+        out["camera_effects"] = [item["camera_effects"] for item in batch]  # plain data, per frame
     out["n_objects"] = torch.tensor([len(item["objects"]["obj_id"]) for item in batch],
                                     dtype=torch.int64)  # (B,)
     return out

@@ -1,9 +1,10 @@
 """``StereoSceneDataset``: one stereo pair per item, with every object UniPR learns from.
 
-The index is built from the scenes' ``scene_gt.json`` files only; images, masks, depth and
-shape samples are read in ``__getitem__``. The object holds paths, small dataclasses and
-empty-at-start caches only (no open file, no torch object), so it pickles into DataLoader
-workers; each worker then caches a few scenes' JSON and the shape points it has used.
+The index is built from the scenes' ``scene_gt.json`` files only; images, masks, depth, stereo
+ground truth (disparity, occlusion), camera-effect records and shape samples are read in
+``__getitem__``. The object holds paths, small dataclasses and empty-at-start caches only (no
+open file, no torch object), so it pickles into DataLoader workers; each worker then caches a
+few scenes' JSON and the shape points it has used.
 
 It is a map-style dataset (``__len__`` / ``__getitem__``) without subclassing
 ``torch.utils.data.Dataset``, so that importing this module does not import torch; DataLoader,
@@ -13,6 +14,7 @@ Subset and ConcatDataset accept it as is.
 from __future__ import annotations
 
 from collections import OrderedDict
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,12 +24,42 @@ from lvs6d.data.optional_torch import require_torch
 from lvs6d.data.resize import resize_image, resize_K, resize_nearest, scale_boxes_xyxy
 from lvs6d.dataset.reader import (FrameRef, SceneRecords, bop_to_xyxy, list_frames, load_dataset_meta,
                                   load_scene_records)
+from lvs6d.dataset.files import camera_effects_path, dataset_file
+from lvs6d.dataset.layout import scene_dir
 from lvs6d.dataset.shape_samples import load_shape_arrays, shape_path, shapes_dir
 
 # Scenes whose JSON a worker keeps in memory (frames of a scene are usually read together).
 SCENE_CACHE_SIZE = 8
 # Where min_visible_px applies: the left view only, or both views (UniPR's converter).
 VISIBLE_IN = ("left", "both")
+
+
+@dataclass(frozen=True)
+class ItemContents:
+    """Which optional arrays an item carries (the item keys in :class:`StereoSceneDataset`).
+
+    Attributes
+    ----------
+    with_masks : bool
+        The visible masks of both views, ``objects["mask_left" / "mask_right"]``.
+    with_depth : bool
+        The depth of both views, ``depth_left`` / ``depth_right``.
+    with_stereo_gt : bool
+        The stereo ground truth of both views, ``disparity_left`` / ``_right`` and
+        ``occlusion_left`` / ``_right``; the dataset must be rendered with
+        ``output.stereo_gt=true``.
+    with_camera_effects : bool
+        The pair's ``scene_camera_effects.json`` record as plain data, ``camera_effects``; the
+        dataset must be rendered with ``effects.enabled=true``.
+    with_shape_points : bool
+        Each object's posed surface points, ``objects["shape_points"]`` (needs ``shapes/``).
+    """
+
+    with_masks: bool = False
+    with_depth: bool = False
+    with_stereo_gt: bool = False
+    with_camera_effects: bool = False
+    with_shape_points: bool = True
 
 
 class StereoSceneDataset:
@@ -40,11 +72,11 @@ class StereoSceneDataset:
     split : str
         Split folder, e.g. "train" or "test".
     resize : (height_px, width_px) or None
-        Resize both views to this size; K, boxes, masks and depth follow. None keeps the size.
-    with_masks : bool
-        Add the visible masks of both views.
-    with_depth : bool
-        Add the depth of both views.
+        Resize both views to this size; K, boxes, masks, depth and the stereo ground truth
+        follow. None keeps the size.
+    contents : ItemContents or None
+        The optional item contents (masks, depth, stereo ground truth, camera effects, shape
+        points); None is ``ItemContents()``: shape points only.
     min_visible_px : int
         Drop objects with fewer visible pixels (BOP ``px_count_visib``, at the stored
         resolution) in the view(s) ``visible_in`` names. UniPR drops objects under 200 pixels.
@@ -52,10 +84,9 @@ class StereoSceneDataset:
         Where ``min_visible_px`` applies: the left view (the default: an object half out of the
         right image is kept, with its right box clipped or zero), or both views, which keeps
         the objects UniPR's data converter keeps from ``lvs6d export --format unipr``.
-    with_shape_points : bool
-        Add each object's surface points in its frame pose (needs ``shapes/``, ``lvs6d shapes``).
     n_shape_points : int
-        Points per object: the first ``n_shape_points`` of the stored ``surface_points``, which
+        With ``contents.with_shape_points`` (needs ``shapes/``, ``lvs6d shapes``), points per
+        object: the first ``n_shape_points`` of the stored ``surface_points``, which
         are i.i.d. uniform on the surface, so the prefix is a uniform sample and items are
         deterministic.
 
@@ -67,6 +98,17 @@ class StereoSceneDataset:
     - ``K`` : (3, 3) float32, pixels, OpenCV pixel centres, scaled to the resized images.
     - ``baseline_m`` : () float32, metres. ``scene_id``, ``im_id`` : () int64.
     - ``depth_left``, ``depth_right`` : (1, H, W) float32, metres, 0 = no surface (with_depth).
+    - ``disparity_left``, ``disparity_right`` : (1, H, W) float32, pixels *of the resized
+      images*, 0 = no ground truth (with_stereo_gt). Disparity is a horizontal distance in
+      pixels, so resizing scales it by W / W_stored (as fx scales): d = K[0, 0] * baseline_m /
+      depth holds at every size. Resized with nearest neighbour, like depth (never averaged
+      across an edge). Each view's own convention: a left pixel (u, v) matches the right pixel
+      (u - d, v), a right pixel (u, v) the left (u + d, v).
+    - ``occlusion_left``, ``occlusion_right`` : (1, H, W) bool, True where the pixel's surface
+      point is not seen in the other view (with_stereo_gt), nearest neighbour when resized.
+    - ``camera_effects`` : dict, the pair's ``scene_camera_effects.json`` record
+      ``{"left", "right", "rectification"}`` as plain JSON data, in the stored image's pixels
+      (not rescaled by ``resize``) (with_camera_effects).
     - ``objects`` : dict of per-object tensors, N = objects kept, rows in ``scene_gt`` order:
 
       - ``gt_id`` (N,) int64 (GTID), ``obj_id`` (N,) int64, ``category_id`` (N,) int64
@@ -86,9 +128,8 @@ class StereoSceneDataset:
     """
 
     def __init__(self, root, *, split: str = "train", resize: tuple[int, int] | None = None,
-                 with_masks: bool = False, with_depth: bool = False, min_visible_px: int = 200,
-                 visible_in: str = "left", with_shape_points: bool = True,
-                 n_shape_points: int = 2048) -> None:
+                 contents: ItemContents | None = None, min_visible_px: int = 200,
+                 visible_in: str = "left", n_shape_points: int = 2048) -> None:
         require_torch("StereoSceneDataset")  # fail here, not in a worker
         if resize is not None:
             if len(resize) != 2 or min(int(s) for s in resize) < 1:
@@ -98,21 +139,29 @@ class StereoSceneDataset:
             raise ValueError("min_visible_px >= 0 and n_shape_points >= 1 are required")
         if visible_in not in VISIBLE_IN:
             raise ValueError(f"visible_in must be one of {VISIBLE_IN}, got {visible_in!r}")
+        contents = ItemContents() if contents is None else contents
+        if not isinstance(contents, ItemContents):
+            raise TypeError(f"contents must be an ItemContents, got {type(contents).__name__}")
         self.root = Path(root)
         self.split = str(split)
         self.resize = resize
-        self.with_masks = bool(with_masks)
-        self.with_depth = bool(with_depth)
+        self.contents = contents
         self.min_visible_px = int(min_visible_px)
         self.visible_in = str(visible_in)
-        self.with_shape_points = bool(with_shape_points)
         self.n_shape_points = int(n_shape_points)
         self.meta = load_dataset_meta(self.root)
         self._category_ids = self.meta.category_ids
         frames, obj_ids = list_frames(self.root, self.split)
         self.frames: tuple[FrameRef, ...] = tuple(frames)
-        if self.with_shape_points:
+        if contents.with_shape_points:
             self._check_shapes(obj_ids)
+        if contents.with_stereo_gt and self.meta.disparity_scale is None:
+            raise FileNotFoundError(
+                f"{dataset_file(self.root, 'dataset_info')}: no disparity_scale, so the dataset has no "
+                "stereo ground truth (disparity/, occlusion/); render it with --set "
+                "output.stereo_gt=true, or pass contents=ItemContents(with_stereo_gt=False)")
+        if contents.with_camera_effects:
+            self._check_camera_effects()
         # Per-process caches, empty when pickled into a worker.
         self._scenes: OrderedDict = OrderedDict()
         self._points: dict[int, np.ndarray] = {}
@@ -134,7 +183,8 @@ class StereoSceneDataset:
 
     def _check_shapes(self, obj_ids) -> None:
         folder = shapes_dir(self.root)
-        hint = (f"run `lvs6d shapes {self.root}` first, or pass with_shape_points=False")
+        hint = (f"run `lvs6d shapes {self.root}` first, or pass "
+                "contents=ItemContents(with_shape_points=False)")
         if not folder.is_dir():
             raise FileNotFoundError(f"{folder}: missing (StereoSceneDataset serves shape points "
                                     f"from shapes/obj_OBJID.npz); {hint}")
@@ -142,6 +192,15 @@ class StereoSceneDataset:
         if missing:
             more = f" and {len(missing) - 1} more" if len(missing) > 1 else ""
             raise FileNotFoundError(f"{missing[0]}: missing shape samples{more}; {hint}")
+
+    def _check_camera_effects(self) -> None:
+        for split, scene_id in sorted({(f.split, f.scene_id) for f in self.frames}):
+            path = camera_effects_path(scene_dir(self.root, split, scene_id))
+            if not path.is_file():
+                raise FileNotFoundError(
+                    f"{path}: missing, so the scene has no camera-effect records; render the "
+                    "dataset with --set effects.enabled=true, or pass "
+                    "contents=ItemContents(with_camera_effects=False)")
 
     def _scene(self, split: str, scene_id: int) -> SceneRecords:
         key = (split, scene_id)
@@ -187,9 +246,26 @@ class StereoSceneDataset:
                "scene_id": np.int64(ref.scene_id), "im_id": np.int64(ref.im_id)}
         for view in ("left", "right"):
             out[f"image_{view}"] = resize_image(rec.rgb(ref.im_id, view), dst_hw)
-            if self.with_depth:
+            if self.contents.with_depth:
                 d = rec.depth_m(ref.im_id, view).astype(np.float32)
                 out[f"depth_{view}"] = resize_nearest(d, dst_hw)  # (h, w) metres
+            if self.contents.with_stereo_gt:
+                disp = rec.disparity_px(ref.im_id, self.meta.disparity_scale, view)  # (H, W) stored px
+                occ = rec.occluded(ref.im_id, view)
+                for name, a in (("disparity", disp), ("occlusion", occ)):
+                    if a.shape != src_hw:
+                        where = rec.disparity_path if name == "disparity" else rec.occlusion_path
+                        raise ValueError(f"{where(ref.im_id, view)}: {name} map is {a.shape}, the "
+                                         f"dataset's images are {src_hw} (camera.json)")
+                # fx scales by dst_w / src_w (resize_K), and so does a disparity in pixels.
+                sx = np.float32(dst_hw[1] / src_hw[1])
+                out[f"disparity_{view}"] = resize_nearest(disp, dst_hw) * sx   # (h, w) resized px
+                out[f"occlusion_{view}"] = resize_nearest(occ, dst_hw)         # (h, w) bool
+        if self.contents.with_camera_effects:
+            effects = rec.camera_effects(ref.im_id)
+            if effects is None:
+                raise FileNotFoundError(f"{rec.camera_effects_path()}: missing (with_camera_effects)")
+            out["camera_effects"] = effects
 
         o = {"gt_id": objs.gt_id[keep], "obj_id": objs.obj_id[keep],
              "category_id": np.asarray([self._category_ids[objs.category[i]] for i in keep], np.int64),
@@ -202,12 +278,12 @@ class StereoSceneDataset:
             o[f"box_{view}_xyxy"] = boxes
             o[f"px_count_visib_{view}"] = px
             o[f"visib_fract_{view}"] = objs.visib_fract[view][keep]
-            if self.with_masks:
+            if self.contents.with_masks:
                 masks = [resize_nearest(rec.mask_visib(ref.im_id, g, view), dst_hw)
                          for g in objs.gt_id[keep]]
                 o[f"mask_{view}"] = np.stack(masks) if masks else np.zeros((0, *dst_hw), bool)
         o["visible_right"] = o["px_count_visib_right"] > 0
-        if self.with_shape_points:
+        if self.contents.with_shape_points:
             P = self.n_shape_points
             pts = [self._surface_points(int(i)) for i in o["obj_id"]]
             canon = np.stack(pts) if pts else np.zeros((0, P, 3), np.float32)   # (N, P, 3)
@@ -229,8 +305,11 @@ class StereoSceneDataset:
                 "scene_id": torch.tensor(int(a["scene_id"]), dtype=torch.int64),
                 "im_id": torch.tensor(int(a["im_id"]), dtype=torch.int64)}
         for view in ("left", "right"):
-            if f"depth_{view}" in a:
-                item[f"depth_{view}"] = torch.from_numpy(a[f"depth_{view}"])[None]  # (1, H, W)
+            for key in (f"depth_{view}", f"disparity_{view}", f"occlusion_{view}"):
+                if key in a:
+                    item[key] = torch.from_numpy(np.ascontiguousarray(a[key]))[None]  # (1, H, W)
+        if "camera_effects" in a:
+            item["camera_effects"] = a["camera_effects"]  # plain JSON data
         objects = {}
         for k, v in a["objects"].items():
             t = torch.from_numpy(np.ascontiguousarray(v))

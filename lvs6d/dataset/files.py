@@ -410,10 +410,14 @@ def save_occlusion(scene_dir: Path, im_id: int, occluded: np.ndarray, view: str 
     return path
 
 
+def camera_effects_path(scene_dir: Path) -> Path:
+    return Path(scene_dir) / L.SCENE_EFFECTS
+
+
 def load_camera_effects(scene_dir: Path) -> dict[int, dict]:
     """``scene_camera_effects.json``: im_id -> {"left": ..., "right": ..., "rectification": ...}
     (:func:`lvs6d.render.camera_effects.sample_pair_effects`'s record)."""
-    path = Path(scene_dir) / L.SCENE_EFFECTS
+    path = camera_effects_path(scene_dir)
     data = bop_io.load_json(path)
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a JSON object of im_id -> record")

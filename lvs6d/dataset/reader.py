@@ -57,6 +57,9 @@ class DatasetMeta:
         ``objects.json`` keyed by int obj_id.
     created : str
         ``dataset_info.json`` "created" (UTC ISO-8601), "" if absent.
+    disparity_scale : float or None
+        Disparity PNG value / disparity_scale = pixels (``dataset_info.json``); None when the
+        dataset has no stereo ground truth (rendered without ``output.stereo_gt``).
     """
 
     root: Path
@@ -67,6 +70,7 @@ class DatasetMeta:
     categories: tuple[Category, ...]
     objects: dict[int, ObjectInfo]
     created: str
+    disparity_scale: float | None = None
 
     @property
     def category_ids(self) -> dict[str, int]:
@@ -89,12 +93,18 @@ def load_dataset_meta(root: str | Path) -> DatasetMeta:
         check_name(c.name, f"{cat_path}: category name")
     for obj_id, o in objects.items():
         check_name(o.category, f"{obj_path}: object {obj_id} category")
-    created = ""
+    created, disparity_scale = "", None
     if F.dataset_file(root, "dataset_info").is_file():
-        created = str(F.load_dataset_info(root).created or "")
+        info = F.load_dataset_info(root)
+        created = str(info.created or "")
+        if info.disparity_scale is not None:
+            disparity_scale = float(info.disparity_scale)
+            if not disparity_scale > 0:
+                raise ValueError(f"{F.dataset_file(root, 'dataset_info')}: disparity_scale must be "
+                                 f"> 0, got {info.disparity_scale!r}")
     return DatasetMeta(root=root, width_px=cam.width_px, height_px=cam.height_px,
                        baseline_m=stereo.baseline_m, depth_scale=cam.depth_scale, categories=cats,
-                       objects=objects, created=created)
+                       objects=objects, created=created, disparity_scale=disparity_scale)
 
 
 def list_frames(root: str | Path, split: str) -> tuple[list[FrameRef], set[int]]:
@@ -223,6 +233,34 @@ class SceneRecords:
     def mask_visib(self, im_id: int, gt_id: int, view: str = "left") -> np.ndarray:
         """(H, W) bool visible mask of object ``gt_id``."""
         return F.load_mask(self.scene_dir, im_id, gt_id, view, visible=True)
+
+    def disparity_px(self, im_id: int, disparity_scale: float, view: str = "left") -> np.ndarray:
+        """(H, W) float32 disparity of ``view``, pixels (0 = no ground truth; output.stereo_gt)."""
+        return F.load_disparity(self.scene_dir, im_id, disparity_scale, view)
+
+    def occluded(self, im_id: int, view: str = "left") -> np.ndarray:
+        """(H, W) bool: pixels of ``view`` whose point the other view does not see (output.stereo_gt)."""
+        return F.load_occlusion(self.scene_dir, im_id, view)
+
+    def camera_effects(self, im_id: int) -> dict | None:
+        """``scene_camera_effects.json``'s record of one pair ({"left", "right", "rectification"}),
+        or None when the scene has no such file (rendered without effects.enabled)."""
+        path = self.camera_effects_path()
+        if not path.is_file():
+            return None
+        records = F.load_camera_effects(self.scene_dir)
+        if int(im_id) not in records:
+            raise ValueError(f"{path}: no record for image {int(im_id)}")
+        return records[int(im_id)]
+
+    def camera_effects_path(self) -> Path:
+        return F.camera_effects_path(self.scene_dir)
+
+    def disparity_path(self, im_id: int, view: str) -> Path:
+        return F.disparity_path(self.scene_dir, im_id, view)
+
+    def occlusion_path(self, im_id: int, view: str) -> Path:
+        return F.occlusion_path(self.scene_dir, im_id, view)
 
     def rgb_path(self, im_id: int, view: str) -> Path:
         return F.rgb_path(self.scene_dir, im_id, view)

@@ -2,7 +2,9 @@
 
 A VAE checkpoint (``kind = "vae"``) holds the VAE; a detector checkpoint (``kind = "unipr"``)
 holds the whole UniPR module, frozen VAE included, so that ``lvs6d predict`` needs that one
-file. Both carry ``config`` (:func:`lvs6d.model.config.config_to_dict`), ``step``, the
+file; a box classifier checkpoint (``kind = "classifier"``, :mod:`lvs6d.model.classifier`) holds
+the classifier, frozen backbone included, with a plain-dict config (its own, checked on load by
+:func:`lvs6d.model.classifier.classifier_config`) and the category names in ``extra``. All carry ``config`` (:func:`lvs6d.model.config.config_to_dict`), ``step``, the
 optimiser and scheduler states (for resume) and ``extra`` (e.g. the latent bank that names
 categories). Files are written to a temporary name beside the target and renamed.
 
@@ -22,21 +24,24 @@ import torch
 from lvs6d.model.config import ModelConfig, config_from_dict, config_to_dict
 
 FORMAT = "lvs6d-unipr-checkpoint"
-KINDS = ("vae", "unipr")
+KINDS = ("vae", "unipr", "classifier")
 # Checkpoints written before the latent bank became tensors hold plain float32 / int64 numpy
 # arrays: these rebuild an array and nothing else (object arrays still need refused globals).
 _NUMPY_ARRAYS = [np.core.multiarray._reconstruct, np.ndarray, np.dtype,
                  np.dtypes.Float32DType, np.dtypes.Int64DType]
 
 
-def save_checkpoint(path: str | Path, *, kind: str, cfg: ModelConfig, model: torch.nn.Module, step: int,
+def save_checkpoint(path: str | Path, *, kind: str, cfg: ModelConfig | dict, model: torch.nn.Module, step: int,
                     optimizer=None, scheduler=None, extra: dict | None = None) -> Path:
-    """Write a checkpoint atomically; returns its path."""
+    """Write a checkpoint atomically; returns its path. ``cfg``: a ModelConfig, or for
+    ``kind = "classifier"`` the classifier's plain config dict."""
     if kind not in KINDS:
         raise ValueError(f"checkpoint kind must be one of {KINDS}, got {kind!r}")
+    if (kind == "classifier") != isinstance(cfg, dict):
+        raise ValueError(f"a {kind} checkpoint takes a {'dict' if kind == 'classifier' else 'ModelConfig'} config")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    state = {"format": FORMAT, "kind": kind, "config": config_to_dict(cfg), "step": int(step),
+    state = {"format": FORMAT, "kind": kind, "config": dict(cfg) if kind == "classifier" else config_to_dict(cfg), "step": int(step),
              "model": model.state_dict(),
              "optimizer": optimizer.state_dict() if optimizer is not None else None,
              "scheduler": scheduler.state_dict() if scheduler is not None else None,
@@ -73,9 +78,16 @@ def load_checkpoint(path: str | Path, *, kind: str | None = None, map_location="
         raise ValueError(f"{path}: not a readable checkpoint ({type(e).__name__}: {e})") from None
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise ValueError(f"{path}: not an lvs6d UniPR checkpoint")
+    if state.get("kind") not in KINDS:
+        raise ValueError(f"{path}: unknown checkpoint kind {str(state.get('kind'))[:40]!r} (one of {KINDS})")
     if kind is not None and state["kind"] != kind:
         raise ValueError(f"{path}: a {state['kind']} checkpoint, expected a {kind} one")
-    state["config"] = config_from_dict(state["config"])
+    if state["kind"] == "classifier":
+        from lvs6d.model.classifier import classifier_config
+
+        state["config"] = classifier_config(state["config"], str(path))
+    else:
+        state["config"] = config_from_dict(state["config"])
     return state
 
 
@@ -84,6 +96,8 @@ def load_vae(path: str | Path, map_location="cpu"):
     from lvs6d.model.vae import build_shape_vae
 
     state = load_checkpoint(path, map_location=map_location)
+    if state["kind"] == "classifier":
+        raise ValueError(f"{path}: a classifier checkpoint, expected a vae or unipr one")
     cfg = state["config"]
     vae = build_shape_vae(cfg.vae)
     weights = state["model"]
@@ -106,6 +120,29 @@ def load_unipr(path: str | Path, map_location="cpu"):
     return model.eval(), state["config"], state
 
 
+def load_classifier(path: str | Path, map_location="cpu"):
+    """(BoxClassifier in eval mode, its config dict, the checkpoint dict) from a classifier
+    checkpoint; ValueError naming the file when its weights do not fit its config."""
+    from lvs6d.model.backbone import without_pretrained_weights
+    from lvs6d.model.classifier import build_box_classifier, category_names_of
+
+    state = load_checkpoint(path, kind="classifier", map_location=map_location)
+    cfg = state["config"]
+    state["extra"]["category_names"] = category_names_of(state["extra"], cfg["n_classes"], str(path))
+    arch = {k: cfg[k] for k in ("layer", "pool", "hidden", "dropout")}
+    with without_pretrained_weights():  # the frozen backbone's weights are in the checkpoint
+        model = build_box_classifier(cfg["n_classes"], **arch)
+    weights = state["model"]
+    if not isinstance(weights, dict):
+        raise ValueError(f"{path}: the model entry is not a state dict")
+    try:
+        model.load_state_dict(weights)
+    except RuntimeError as e:
+        first = str(e).splitlines()[1].strip() if len(str(e).splitlines()) > 1 else str(e)
+        raise ValueError(f"{path}: the weights do not fit the classifier config ({first[:200]})") from None
+    return model.eval(), cfg, state
+
+
 def build_checkpoint_loader(kind: str):
-    """Factory: the loader of checkpoints of ``kind`` ("vae" or "unipr")."""
-    return {"vae": load_vae, "unipr": load_unipr}[kind]
+    """Factory: the loader of checkpoints of ``kind`` ("vae", "unipr" or "classifier")."""
+    return {"vae": load_vae, "unipr": load_unipr, "classifier": load_classifier}[kind]

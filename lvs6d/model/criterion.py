@@ -115,7 +115,7 @@ class SetCriterion(nn.Module):
         """The dense disparity L1 of ``pred`` (B, nv, nu) against the targets' ``depth_m``."""
         if any("depth_m" not in t for t in targets):
             raise ValueError("detector.dense_disparity needs the left depth maps in the batch "
-                             "(StereoSceneDataset(with_depth=True))")
+                             "(StereoSceneDataset(contents=ItemContents(with_depth=True)))")
         depth = torch.stack([t["depth_m"] for t in targets])
         K = torch.stack([t["K"] for t in targets])
         base = torch.stack([t["baseline_m"] for t in targets])

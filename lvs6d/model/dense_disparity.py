@@ -10,7 +10,7 @@ the detector's depth range (HDRI background, 0 in the depth map, is left out).
 Why: the detection losses supervise the stereo cross-attention at a handful of object centres
 per image; the depth map supervises it at every cell of the plane, which is what teaches the
 from-scratch features to match the two views (the lesson of BEVDepth's explicit depth
-supervision). It needs ``depth_left`` in the batch (``StereoSceneDataset(with_depth=True)``);
+supervision). It needs ``depth_left`` in the batch (``StereoSceneDataset(contents=ItemContents(with_depth=True))``);
 at prediction the head is unused.
 """
 

@@ -204,7 +204,7 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
     """
     from dataclasses import replace
 
-    from lvs6d.data import StereoSceneDataset, collate_stereo
+    from lvs6d.data import ItemContents, StereoSceneDataset, collate_stereo
     from lvs6d.model.criterion import build_criterion
     from lvs6d.model.targets import LatentCache, ShapeQueryBank, build_target_builder
     from lvs6d.model.unipr import build_unipr
@@ -214,7 +214,7 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
     tc, d, device = cfg.train, cfg.detector, run.device
     torch.manual_seed(tc.seed)
     ds = StereoSceneDataset(dataset_dir, split=split, resize=d.input_hw, n_shape_points=cfg.vae.n_surface,
-                            with_depth=d.dense_disparity)
+                            contents=ItemContents(with_depth=d.dense_disparity))
     if max_frames is not None:
         ds = torch.utils.data.Subset(ds, list(range(min(max_frames, len(ds)))))
     if len(ds) == 0:

@@ -5,8 +5,9 @@ with its K (:mod:`lvs6d.data.resize`, consistent pixel centres); the detections 
 metres in the left camera frame; each kept object's latent is decoded by the frozen VAE into a
 unit-ball mesh (marching cubes) and placed with ``center + scale * p`` (pose-aware latents need
 no rotation; canonical ones use the predicted rotation when there is one). Categories: the
-category of the nearest latent of the training set (the checkpoint's latent bank), or CLIP on
-the projected box when a local open_clip checkpoint is given.
+category of the nearest latent of the training set (the checkpoint's latent bank), CLIP on
+the projected box when a local open_clip checkpoint is given, or the closed-set box classifier
+(:class:`lvs6d.model.classifier.ClassifierNamer`) on each object's projected bounding sphere.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 import torch
 
 from lvs6d.data.resize import resize_image, resize_K
+from lvs6d.model.classifier import ClassifierNamer
 from lvs6d.model.mesh import extract_mesh
 from lvs6d.optional import optional_import
 
@@ -141,7 +143,9 @@ class PredictOptions:
     with_meshes: bool = True
     """Extract each object's mesh (False: empty meshes, the radius from the scale)."""
     namer: Callable | None = None
-    """``f(crop_rgb) -> category`` (e.g. :func:`clip_namer`); None: the nearest training latent."""
+    """``f(crop_rgb) -> category`` (e.g. :func:`clip_namer`), a
+    :class:`~lvs6d.model.classifier.ClassifierNamer` (all objects of the pair at once, from their
+    ``center_m`` / ``scale_m`` spheres in the left image); None: the nearest training latent."""
     device: str = "cpu"
     """Torch device the model runs on."""
 
@@ -190,10 +194,18 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
         else:
             verts, faces = np.zeros((0, 3)), np.zeros((0, 3), np.int64)
         radius = float(np.linalg.norm(verts - c, axis=1).max()) if cube and len(verts) else s
-        category = namer(det.latent[0, i]) if isinstance(namer, CategoryNamer) else namer(_crop(left_rgb, verts, c, s, K))
+        if isinstance(namer, ClassifierNamer):
+            category = ""  # named below, all objects of the image in one pass
+        elif isinstance(namer, CategoryNamer):
+            category = namer(det.latent[0, i])
+        else:
+            category = namer(_crop(left_rgb, verts, c, s, K))
         out.append(PredictedObject(score=float(scores[i]), category=category, center_m=c, scale_m=radius,
                                    R_cam_from_obj=R, latent=det.latent[0, i].cpu().numpy(), vertices_m=verts,
                                    faces=faces))
+    if isinstance(namer, ClassifierNamer) and out:
+        names = namer(left_rgb, K, np.stack([o.center_m for o in out]), np.array([o.scale_m for o in out]))
+        out = [replace(o, category=n) for o, n in zip(out, names)]
     return out
 
 

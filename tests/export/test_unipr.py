@@ -134,11 +134,12 @@ def test_report_counts_the_frames_left_out(tiny_dataset, tmp_path):
 
 def test_the_converter_keeps_what_stereo_dataset_keeps_with_visible_in_both(tiny_dataset, unipr_dir):
     pytest.importorskip("torch")
-    from lvs6d.data import StereoSceneDataset
+    from lvs6d.data import ItemContents, StereoSceneDataset
 
     left_doc, right_doc = load_docs(unipr_dir / "lvs6d_train")
     converted = convert_split(left_doc, right_doc)
-    ds = StereoSceneDataset(tiny_dataset, min_visible_px=200, visible_in="both", with_shape_points=False)
+    ds = StereoSceneDataset(tiny_dataset, min_visible_px=200, visible_in="both",
+                            contents=ItemContents(with_shape_points=False))
     by_frame = {(ds.frame(i).scene_id, ds.frame(i).im_id): ds.item_arrays(i)["objects"] for i in range(len(ds))}
     anns = {a["id"]: a for a in left_doc["annotations"]}
     n_kept = 0

@@ -55,7 +55,7 @@ def test_loss_is_zero_at_the_target_and_trains_the_plane():
 def test_real_frame_targets_and_the_model_output(tiny_dataset, test_cfg):
     """On a rendered frame: most cells have a valid target in [0, 1], not all the same; the
     model's head gives a map of the plane's size that the criterion trains."""
-    from lvs6d.data import StereoSceneDataset, collate_stereo
+    from lvs6d.data import ItemContents, StereoSceneDataset, collate_stereo
     from lvs6d.model.criterion import build_criterion
     from lvs6d.model.targets import build_target_builder
     from lvs6d.model.unipr import build_unipr
@@ -63,7 +63,8 @@ def test_real_frame_targets_and_the_model_output(tiny_dataset, test_cfg):
 
     d = test_cfg.detector
     assert d.dense_disparity  # the tiny preset (and so the test config) trains with it
-    ds = StereoSceneDataset(tiny_dataset, resize=tuple(d.input_hw), n_shape_points=256, with_depth=True)
+    ds = StereoSceneDataset(tiny_dataset, resize=tuple(d.input_hw), n_shape_points=256,
+                            contents=ItemContents(with_depth=True))
     batch = collate_stereo([ds[0]])
     disp, valid = dense_disparity_targets(batch["depth_left"], batch["K"], batch["baseline_m"], d.tpv_v, d.tpv_u,
                                           d.z_min_m, d.z_max_m)

@@ -55,14 +55,14 @@ def test_vae_overfits_one_shape(tiny_dataset, test_cfg):
 
 
 def test_detector_overfits_one_scene(tiny_dataset, test_cfg):
-    from lvs6d.data import StereoSceneDataset, collate_stereo
+    from lvs6d.data import ItemContents, StereoSceneDataset, collate_stereo
 
     torch.manual_seed(0)
     cfg = replace(test_cfg, train=replace(test_cfg.train, steps=500, lr=2e-3, warmup_steps=10, min_lr_ratio=0.01))
     model = build_unipr(cfg, vae=build_shape_vae(cfg.vae))
     crit = build_criterion(cfg, model.vae)
     ds = StereoSceneDataset(tiny_dataset, resize=tuple(cfg.detector.input_hw), n_shape_points=cfg.vae.n_surface,
-                            with_depth=cfg.detector.dense_disparity)
+                            contents=ItemContents(with_depth=cfg.detector.dense_disparity))
     batch = collate_stereo([ds[0]])
     targets = build_target_builder(cfg, model.vae, ShapeQueryBank(tiny_dataset))(batch, np.random.default_rng(0))
     opt, sched = make_optimizer(model.detector_parameters(), cfg.train)

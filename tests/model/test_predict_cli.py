@@ -121,3 +121,73 @@ def test_duplicates_are_suppressed_by_the_larger_radius():
     # the score order decides which of two duplicates stays, and max_objects caps the list
     assert suppress_duplicates(centres, scales, [3, 0, 2], max_objects=10) == [3, 2]
     assert suppress_duplicates(centres, scales, [0, 2], max_objects=1) == [0]
+
+
+@pytest.fixture(scope="module")
+def classifier(trained, tmp_path_factory):
+    root, _ = trained
+    out = tmp_path_factory.mktemp("cls")
+    assert main(["train-classifier", str(root), "--out", str(out), "--epochs", "3", "--quiet", "--threads", "1"]) == 0
+    return out / "checkpoint.pt"
+
+
+def test_predict_names_objects_with_the_classifier(trained, classifier, tmp_path, capsys):
+    from lvs6d.eval.predictions import load_predictions
+    from lvs6d.model.checkpoint import load_classifier
+
+    root, out = trained
+    names = set(load_classifier(classifier)[2]["extra"]["category_names"].values())
+    ck = str(out / "det" / "checkpoint.pt")
+    scene = root / "train" / "000000"
+    left, right = sorted((scene / "rgb").glob("*.png"))[0], sorted((scene / "rgb_right").glob("*.png"))[0]
+    cam = json.loads((scene / "scene_camera.json").read_text())
+    K = np.asarray(next(iter(cam.values()))["cam_K"], float).reshape(3, 3)
+    common = ["--checkpoint", ck, "--score-threshold", "0", "--max-objects", "3", "--mesh-resolution", "16"]
+    pair = ["--left", str(left), "--right", str(right), "--K", ",".join(f"{v:.6f}" for v in K.ravel()),
+            "--baseline", "0.13"]
+    assert main(["predict", *pair, *common, "--out", str(tmp_path / "bank")]) == 0
+    assert main(["predict", *pair, *common, "--out", str(tmp_path / "cls"), "--classifier", str(classifier)]) == 0
+    bank = load_predictions(tmp_path / "bank" / "predictions.json").frames[0].objects
+    named = load_predictions(tmp_path / "cls" / "predictions.json").frames[0].objects
+    assert len(named) == len(bank) == 3 and {o.category for o in named} <= names
+    # only the names change: the same detections, in the same order
+    assert [o.center_m for o in named] == [o.center_m for o in bank]
+    assert main(["predict", "--dataset", str(root), "--split", "train", *common, "--out", str(tmp_path / "d"),
+                 "--classifier", str(classifier)]) == 0
+    frames = load_predictions(tmp_path / "d" / "predictions.json").frames
+    cats = [o.category for f in frames for o in f.objects]
+    assert len(frames) == 2 and cats and set(cats) <= names
+
+
+def test_train_classifier_and_predict_bad_input(trained, classifier, tmp_path, capsys):
+    root, out = trained
+    ck = str(out / "det" / "checkpoint.pt")
+    assert main(["train-classifier", str(root), "--out", str(tmp_path / "c"), "--split", "nope"]) == 2
+    assert "nope: no such split folder" in capsys.readouterr().err
+    assert main(["train-classifier", str(root), "--out", str(tmp_path / "c"), "--epochs", "0"]) == 2
+    assert not (tmp_path / "c").exists()
+    args = ["predict", "--dataset", str(root), "--checkpoint", ck, "--out", str(tmp_path / "x")]
+    assert main(args + ["--classifier", str(classifier), "--clip-checkpoint", "c.pt"]) == 2
+    assert "one of --classifier and --clip-checkpoint" in capsys.readouterr().err
+    assert main(args + ["--classifier", ck]) == 2          # a detector checkpoint is no classifier
+    assert "a unipr checkpoint, expected a classifier one" in capsys.readouterr().err
+
+
+def test_train_classifier_prints_held_out_accuracy(trained, tmp_path, capsys):
+    import re
+    import shutil
+
+    root, _ = trained
+    copy = tmp_path / "ds"
+    shutil.copytree(root, copy, ignore=shutil.ignore_patterns("shapes"))   # no shape samples needed
+    shutil.copytree(copy / "train", copy / "test")   # a "held-out" split of the training frames
+    assert main(["train-classifier", str(copy), "--out", str(tmp_path / "c"), "--epochs", "6", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    m = re.search(r"test accuracy ([0-9.]+) on (\d+) objects \(most frequent category ([0-9.]+)\)", text)
+    assert m, text
+    # the same frames: the accuracy is the training accuracy, well above the majority share
+    assert int(m.group(2)) >= 3 and float(m.group(1)) > float(m.group(3))
+    from lvs6d.model.checkpoint import load_checkpoint
+
+    extra = load_checkpoint(tmp_path / "c" / "checkpoint.pt")["extra"]
+    assert abs(extra["accuracy"] - float(m.group(1))) < 1e-3 and extra["n_test"] == int(m.group(2))

@@ -1,0 +1,48 @@
+"""``lvs6d train-classifier DIR --out RUN/cls``: the closed-set box classifier that names objects."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from lvs6d.commands.train_vae import require_model_extra
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train-classifier", help="train the closed-set box classifier (needs the model extra)",
+                       description="Fit the category classifier on the frozen EfficientNet-Lite0 features of "
+                                   "each object's projected bounding-sphere box in DIR/SPLIT; writes "
+                                   "OUT/checkpoint.pt (for lvs6d predict --classifier) and prints the "
+                                   "accuracy on DIR/TEST_SPLIT when that split exists.")
+    p.add_argument("dir", help="dataset folder")
+    p.add_argument("--out", required=True, help="output folder (checkpoint.pt)")
+    p.add_argument("--split", default="train", help="split to train on (default train)")
+    p.add_argument("--test-split", default="test", help="held-out split to report accuracy on (default test; "
+                                                        "skipped when DIR has no such folder)")
+    p.add_argument("--epochs", type=int, default=60, help="passes over the training objects (default 60)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    root = Path(args.dir)
+    if args.epochs < 1:
+        raise ValueError(f"--epochs {args.epochs}: must be >= 1")
+    if not (root / args.split).is_dir():
+        raise FileNotFoundError(f"{root / args.split}: no such split folder")
+    require_model_extra("lvs6d train-classifier", args.threads)
+    from lvs6d.model.classifier import save_box_classifier, train_box_classifier
+
+    res = train_box_classifier(root, train_split=args.split, test_split=args.test_split, epochs=args.epochs,
+                               seed=args.seed, progress=None if args.quiet else print)
+    path = save_box_classifier(Path(args.out) / "checkpoint.pt", res)
+    if res.accuracy is None:
+        print(f"train-classifier: {res.n_train} objects, {len(res.category_names)} categories, "
+              f"no {args.test_split!r} split to evaluate -> {path}")
+    else:
+        print(f"train-classifier: {res.n_train} objects, {len(res.category_names)} categories; "
+              f"{args.test_split} accuracy {res.accuracy:.3f} on {res.n_test} objects "
+              f"(most frequent category {res.majority:.3f}) -> {path}")
+    return 0
