@@ -109,7 +109,7 @@ def load_vae(path: str | Path, map_location="cpu"):
 
 def load_unipr(path: str | Path, map_location="cpu"):
     """(UniPR in eval mode, its ModelConfig, the checkpoint dict) from a UniPR checkpoint."""
-    from lvs6d.model.backbone import without_pretrained_weights
+    from lvs6d.model.pretrained import without_pretrained_weights
     from lvs6d.model.unipr import build_unipr
 
     state = load_checkpoint(path, kind="unipr", map_location=map_location)
@@ -123,7 +123,7 @@ def load_unipr(path: str | Path, map_location="cpu"):
 def load_classifier(path: str | Path, map_location="cpu"):
     """(BoxClassifier in eval mode, its config dict, the checkpoint dict) from a classifier
     checkpoint; ValueError naming the file when its weights do not fit its config."""
-    from lvs6d.model.backbone import without_pretrained_weights
+    from lvs6d.model.pretrained import without_pretrained_weights
     from lvs6d.model.classifier import build_box_classifier, category_names_of
 
     state = load_checkpoint(path, kind="classifier", map_location=map_location)

@@ -52,9 +52,9 @@ class EfficientNetLite0Backbone(nn.Module):
         if bad:
             raise ValueError(f"detector.backbone_layers: {bad} outside EfficientNet-Lite0's {n} blocks (0 .. {n - 1})")
         self.net = _lib().EfficientNet.from_name("efficientnet-lite0")
-        from lvs6d.model.backbone import _building_on_meta
+        from lvs6d.model.pretrained import building_without_weights
 
-        if not _building_on_meta():  # a shape-only build, or one a checkpoint fills, reads no weights
+        if not building_without_weights():  # a shape-only build, or one a checkpoint fills, reads no weights
             self.load(checkpoint or bundled_weights_path())
         self.level_dims = [EFFICIENTNET_LITE0_CHANNELS[i] for i in self.layers]
         self.out_dim = self.level_dims[-1] if len(self.layers) == 1 else self.level_dims[0]
@@ -64,7 +64,7 @@ class EfficientNetLite0Backbone(nn.Module):
     def load(self, path: str) -> None:
         """The state dict at ``path`` (lukemelas' key layout), ``strict=True``; ValueError naming
         the file and the keys that do not fit."""
-        from lvs6d.model.backbone import load_state_file
+        from lvs6d.model.pretrained import load_state_file
 
         state = load_state_file(path, "efficientnet-lite0")
         own = self.net.state_dict()

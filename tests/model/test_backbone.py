@@ -9,9 +9,10 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from lvs6d.model import backbone as bb
-from lvs6d.model.backbone import (DINOv2Backbone, DINOv2ViT, build_backbone, build_dinov2_vit, feature_level_hw,
-                                  grid_mask, pack_levels, unpack_levels)
+from lvs6d.model import dinov2 as dn
+from lvs6d.model.backbone import build_backbone, feature_level_hw, grid_mask, pack_levels, unpack_levels
+from lvs6d.model.dinov2 import DINOv2Backbone, DINOv2ViT, build_dinov2_vit
+from lvs6d.model.pretrained import load_state_file
 
 
 def official_layout(dim: int, depth: int, registers: int, grid: int = 37, patch: int = 14,
@@ -60,7 +61,7 @@ def test_vitb14_reg4_has_the_official_names_and_shapes():
 
 
 def _small_backbone(tmp_path, monkeypatch, registers=2, layers=(1, 3)):
-    monkeypatch.setitem(bb.DINOV2_ARCHS, "vits14", (32, 4, 2))
+    monkeypatch.setitem(dn.DINOV2_ARCHS, "vits14", (32, 4, 2))
     sd = official_layout(32, 4, registers)
     path = tmp_path / "dinov2_small_reg.pth"
     torch.save(sd, path)
@@ -93,7 +94,7 @@ def test_a_state_dict_in_the_official_layout_loads_strictly_and_is_used(tmp_path
 
 
 def test_missing_unexpected_and_misshapen_keys_are_named(tmp_path, monkeypatch):
-    monkeypatch.setitem(bb.DINOV2_ARCHS, "vits14", (32, 4, 2))
+    monkeypatch.setitem(dn.DINOV2_ARCHS, "vits14", (32, 4, 2))
     sd = official_layout(32, 4, 0)          # no registers: the _reg model misses register_tokens
     sd["head.weight"] = torch.zeros(3)
     path = tmp_path / "plain.pth"
@@ -120,7 +121,7 @@ def test_a_pickle_that_would_run_code_is_refused(tmp_path):
     path = tmp_path / "evil.pth"
     torch.save({"cls_token": Evil()}, path)
     with pytest.raises(ValueError, match="evil.pth: refused"):
-        bb.load_state_file(str(path), "dinov2_vitb14")
+        load_state_file(str(path), "dinov2_vitb14")
 
 
 def test_position_embedding_is_the_pretraining_grid_at_its_size_and_smooth_elsewhere():

@@ -16,7 +16,8 @@ from dataclasses import replace
 import pytest
 import torch
 
-from lvs6d.model.backbone import DINOv2Backbone, build_backbone
+from lvs6d.model.backbone import build_backbone
+from lvs6d.model.dinov2 import DINOv2Backbone
 
 HUBCONF = textwrap.dedent('''
     import torch

@@ -7,7 +7,7 @@ import json
 import pytest
 import torch
 
-from lvs6d.model import backbone as bb
+from lvs6d.model import dinov2 as dn
 from lvs6d.model.presets import build_preset
 from lvs6d.model.summary import describe_config, part_parameters
 
@@ -78,7 +78,7 @@ def test_reduced_paper_structure_trains_one_step_on_cpu(tmp_path, monkeypatch):
     from lvs6d.model.criterion import build_criterion
     from lvs6d.model.unipr import build_unipr
 
-    monkeypatch.setitem(bb.DINOV2_ARCHS, "vitb14", (32, 12, 2))
+    monkeypatch.setitem(dn.DINOV2_ARCHS, "vitb14", (32, 12, 2))
     path = tmp_path / "dinov2_reduced_reg4.pth"
     torch.save(official_layout(32, 12, 4), path)
     cfg = build_preset("paper", overrides={**REDUCED, "detector.backbone_checkpoint": str(path)})
