@@ -84,17 +84,40 @@ CANDIDATES: dict[str, dict] = {
     "64 thr.05 min16": dict(adaptive_threshold=0.05, min_samples=16),
     "128 thr.1 min16": dict(samples=128, adaptive_threshold=0.1, min_samples=16),
     "64 thr.05 b3": dict(adaptive_threshold=0.05, max_bounces=3),
+    # Sampling pattern, path guiding, light tree.
+    "16 blue": dict(samples=16, sampling_pattern="BLUE_NOISE"),
+    "20 blue": dict(samples=20, sampling_pattern="BLUE_NOISE"),
+    "64 blue": dict(sampling_pattern="BLUE_NOISE"),
+    "16 guiding": dict(samples=16, guiding=True),
+    "20 guiding": dict(samples=20, guiding=True),
+    "16 no-lighttree": dict(samples=16, light_tree=False),
+    "20 blue accurate": dict(samples=20, sampling_pattern="BLUE_NOISE", denoise_prefilter="ACCURATE"),
+    "16 blue accurate": dict(samples=16, sampling_pattern="BLUE_NOISE", denoise_prefilter="ACCURATE"),
+    # Clamping and glossy filtering: less variance for some bias (the reference keeps the defaults).
+    "20 clamp1": dict(samples=20, clamp_indirect=1.0),
+    "20 clamp3": dict(samples=20, clamp_indirect=3.0),
+    "20 fglossy3": dict(samples=20, filter_glossy=3.0),
+    "64 clamp1": dict(clamp_indirect=1.0),
 }
 QUICK = ("baseline", "16", "16 accurate")
 
 
-def _scene(resolution: str):
+def _scene(resolution: str, window: str | None = None):
+    """The benchmark's scene: the default camera scaled to ``resolution``, or, with ``window``
+    ("WxH"), a W x H window at the centre of the default full-size camera: the same scene and
+    rig poses, rendered at the default pair's own pixel density (a crop of it)."""
     base = build_config(None)
-    cfg = build_config(None, {"camera": resolution_overrides(resolution, base.camera),
-                              "scene": {"frames_per_scene": 2}, "render": {"renderer": "blender"}})
+    camera = {} if window else resolution_overrides(resolution, base.camera)
+    cfg = build_config(None, {"camera": camera, "scene": {"frames_per_scene": 2}, "render": {"renderer": "blender"}})
     catalogue = build_catalogue(cfg.objects)
     scene = sample_scene(cfg, catalogue, 0, 0)
     assets = {o.obj_id: catalogue.load(o.key) for o in scene.objects}
+    if window:
+        w, h = (int(v) for v in window.lower().split("x"))
+        K = scene.rig.intrinsics
+        x0, y0 = round(K.cx - w / 2), round(K.cy - h / 2)
+        crop = dataclasses.replace(K, width_px=w, height_px=h, cx=K.cx - x0, cy=K.cy - y0)
+        scene = dataclasses.replace(scene, rig=dataclasses.replace(scene.rig, intrinsics=crop))
     return cfg, scene, assets
 
 
@@ -115,7 +138,11 @@ def render_reference(cfg, scene, assets, args) -> dict:
     import lvs6d
     s = _settings(cfg, args, samples=max(1, args.reference_samples // 2), adaptive_threshold=0.0, denoise=False,
                   max_bounces=args.reference_bounces)
-    key = hashlib.sha256(json.dumps([dataclasses.asdict(s), cfg.sha256(), lvs6d.__version__],
+    # Keyed on the settings that differ from CyclesSettings' defaults, so that a new field
+    # (at its default) leaves the cached reference valid.
+    defaults = dataclasses.asdict(CyclesSettings())
+    changed = {k: v for k, v in dataclasses.asdict(s).items() if defaults[k] != v}
+    key = hashlib.sha256(json.dumps([changed, cfg.sha256(), scene.rig.to_dict(), lvs6d.__version__],
                                     sort_keys=True).encode()).hexdigest()[:16]
     cache = Path(args.reference_cache) / f"cycles_quality_reference_{key}.npz" if args.reference_cache else None
     if cache is not None and cache.is_file():
@@ -182,6 +209,8 @@ def mark_front(rows: list[dict]) -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--resolution", default="320x200")
+    p.add_argument("--window", default=None,
+                   help="WxH: a window of the full-size default camera (its pixel density) instead of --resolution")
     p.add_argument("--reference-samples", type=int, default=1024)
     p.add_argument("--reference-bounces", type=int, default=8)
     p.add_argument("--device", default="cpu", choices=("auto", "cpu", "cuda", "optix"))
@@ -203,7 +232,7 @@ def main() -> None:
     if "baseline" not in names:
         names = ["baseline", *names]
     load_before = os.getloadavg()
-    cfg, scene, assets = _scene(args.resolution)
+    cfg, scene, assets = _scene(args.resolution, args.window)
     t0 = time.perf_counter()
     ref = render_reference(cfg, scene, assets, args)
     print(f"reference: {ref['samples_total']} samples, {args.reference_bounces} bounces, no denoiser, "
@@ -230,7 +259,7 @@ def main() -> None:
 
     from rich.console import Console
     from rich.table import Table
-    t = Table(title=f"Cycles on {rows[0]['device']}, {args.resolution}, scene 0 ({len(scene.objects)} objects); "
+    t = Table(title=f"Cycles on {rows[0]['device']}, {args.window and args.window + ' window of 1920x1200' or args.resolution}, scene 0 ({len(scene.objects)} objects); "
                     f"reference {ref['samples_total']} spp (noise floor {ref['noise_floor_psnr_db']:.1f} dB); "
                     f"CPU-s of the worker per stereo pair")
     for c in ("setting", "spp", "thr", "OIDN", "bounces", "CPU-s first pair", "CPU-s next pair",

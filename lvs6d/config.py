@@ -150,6 +150,9 @@ class RenderConfig:
     denoise_prefilter: str = _f("FAST", "Blender: OIDN prefilter of its albedo / normal guides",
                                 choices=("NONE", "FAST", "ACCURATE"))
     denoise_quality: str = _f("HIGH", "Blender: OIDN quality", choices=("HIGH", "BALANCED", "FAST"))
+    sampling_pattern: str = _f("TABULATED_SOBOL", "Blender: Cycles' sampling pattern; BLUE_NOISE spreads the "
+                                                  "noise so the denoiser removes more (docs/blender.md)",
+                               choices=("TABULATED_SOBOL", "BLUE_NOISE", "AUTOMATIC"))
     device: str = _f("auto", "Blender: Cycles device; auto = OptiX, else CUDA when a GPU is found, else CPU",
                      choices=("auto", "cpu", "cuda", "optix"))
     blender_threads: int = _f(0, "Blender: CPU render threads (0: one per core)", 0, 1024)

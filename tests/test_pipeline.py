@@ -97,6 +97,26 @@ def test_rerun_skips_and_other_config_refused(dataset, capsys):
                  "--set", "objects.instances_per_category=1", "--scenes", "2"]) == 2
 
 
+
+def test_folder_of_an_older_version_resumes_when_its_missing_keys_are_at_their_defaults(dataset, tmp_path, capsys):
+    # A folder written before a config key existed records no value for it: resuming it with
+    # the key at its default is the same run (the older version behaved as the default does),
+    # any other value is another run.
+    import shutil
+    old = tmp_path / "old"
+    shutil.copytree(dataset, old)
+    info_path = old / "dataset_info.json"
+    info = json.loads(info_path.read_text())
+    del info["config"]["render"]["sampling_pattern"]
+    info_path.write_text(json.dumps(info))
+    scenes = digest(old)
+    assert _render(old, "--scenes", "2") == 0
+    assert {k: v for k, v in digest(old).items() if k != "dataset_info.json"} == \
+        {k: v for k, v in scenes.items() if k != "dataset_info.json"}
+    capsys.readouterr()
+    assert _render(old, "--scenes", "2", "--set", "render.sampling_pattern=BLUE_NOISE") == 2
+    assert "another run" in capsys.readouterr().err
+
 @pytest.mark.slow
 def test_shards_make_the_same_dataset(dataset, tmp_path):
     out = tmp_path / "sharded"

@@ -225,7 +225,7 @@ def build_blender_renderer(render_cfg, camera_cfg) -> BlenderRenderer:
         denoise=render_cfg.denoise, max_bounces=render_cfg.max_bounces,
         diffuse_bounces=render_cfg.diffuse_bounces, glossy_bounces=render_cfg.glossy_bounces,
         denoise_prefilter=render_cfg.denoise_prefilter, denoise_quality=render_cfg.denoise_quality,
-        min_samples=render_cfg.min_samples, caustics=render_cfg.caustics,
+        sampling_pattern=render_cfg.sampling_pattern, min_samples=render_cfg.min_samples, caustics=render_cfg.caustics,
         persistent_data=render_cfg.blender_persistent_data, tile_px=render_cfg.blender_tile_px,
         device=render_cfg.device,
         threads=render_cfg.blender_threads, filter_px=render_cfg.blender_filter_px,

@@ -105,6 +105,12 @@ def configure_render(scene, s: CyclesSettings, device: str) -> None:
         c.denoising_quality = s.denoise_quality
         c.denoising_use_gpu = device != "CPU"
     c.adaptive_min_samples = int(s.min_samples)
+    c.sampling_pattern = s.sampling_pattern
+    c.use_guiding = bool(s.guiding)
+    c.use_light_tree = bool(s.light_tree)
+    c.sample_clamp_direct = 0.0
+    c.sample_clamp_indirect = float(s.clamp_indirect)
+    c.blur_glossy = float(s.filter_glossy)
     c.max_bounces = int(s.max_bounces)
     for name in ("transmission_bounces", "transparent_max_bounces"):
         setattr(c, name, int(s.max_bounces))

@@ -37,6 +37,11 @@ class CyclesSettings:
     caustics: bool = False            # reflective and refractive caustics
     persistent_data: bool = True      # keep Cycles' synced scene (BVH, shaders, images) between renders
     tile_px: int = 2048               # Cycles render tile, pixels a side
+    sampling_pattern: str = "TABULATED_SOBOL"  # "TABULATED_SOBOL" | "BLUE_NOISE" | "AUTOMATIC"
+    guiding: bool = False             # path guiding (Open PGL; CPU only): learns where light comes from
+    light_tree: bool = True           # Cycles' light tree for choosing which light to sample
+    clamp_indirect: float = 10.0      # largest indirect-light sample value (Blender's default 10; 0: no clamp)
+    filter_glossy: float = 1.0        # blur of glossy lobes after blurry bounces (Blender's default 1)
     device: str = "auto"              # "auto" | "cpu" | "cuda" | "optix"
     threads: int = 0                  # CPU render threads; 0 = one per core
     filter_px: float = 1.5            # Blackman-Harris pixel filter width, pixels (0.01: none)
@@ -46,13 +51,15 @@ class CyclesSettings:
     def __post_init__(self):
         choices = {"denoise_prefilter": ("NONE", "FAST", "ACCURATE"),
                    "denoise_quality": ("HIGH", "BALANCED", "FAST"),
+                   "sampling_pattern": ("TABULATED_SOBOL", "BLUE_NOISE", "AUTOMATIC"),
                    "device": ("auto", "cpu", "cuda", "optix")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"CyclesSettings.{name}={getattr(self, name)!r}: not one of {', '.join(allowed)}")
         for name, low in (("samples", 1), ("max_bounces", 0), ("diffuse_bounces", -1), ("glossy_bounces", -1),
-                          ("min_samples", 0), ("tile_px", 8), ("threads", 0)):
-            if int(getattr(self, name)) < low:
+                          ("min_samples", 0), ("tile_px", 8), ("threads", 0),
+                          ("clamp_indirect", 0), ("filter_glossy", 0)):
+            if float(getattr(self, name)) < low:
                 raise ValueError(f"CyclesSettings.{name}={getattr(self, name)!r}: must be >= {low}")
 
 

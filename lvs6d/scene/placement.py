@@ -148,7 +148,7 @@ def footprint(asset: ObjectAsset, T_world_from_obj: np.ndarray) -> Polygon:
     """Convex hull of the object's vertices projected onto the table plane (metres)."""
     hull_v = asset.mesh.convex_hull.vertices
     xy = (hull_v @ T_world_from_obj[:3, :3].T + T_world_from_obj[:3, 3])[:, :2]
-    return MultiPoint([tuple(p) for p in xy]).convex_hull
+    return MultiPoint(xy).convex_hull          # shapely 2 takes the (N, 2) array whole
 
 
 @dataclass(frozen=True)
