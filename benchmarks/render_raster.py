@@ -35,6 +35,29 @@ from lvs6d.render import build_renderer
 from lvs6d.render.groundtruth import build_groundtruth_pass
 
 
+def thread_cpu_s() -> dict[str, float]:
+    """CPU-seconds (user + sys) of this process's live threads, summed by kind: "main" (Python:
+    sampling, numpy, the GL calls and their read-backs), "llvmpipe" (Mesa's rasteriser threads)
+    and "other". Linux only ({} elsewhere)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out: dict[str, float] = {}
+    try:
+        tasks = os.listdir("/proc/self/task")
+    except OSError:
+        return out
+    for tid in tasks:
+        try:
+            with open(f"/proc/self/task/{tid}/comm") as f:
+                name = f.read().strip()
+            with open(f"/proc/self/task/{tid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:       # the thread ended meanwhile
+            continue
+        kind = "main" if int(tid) == os.getpid() else "llvmpipe" if name.startswith("llvmpipe") else "other"
+        out[kind] = out.get(kind, 0.0) + (int(fields[11]) + int(fields[12])) / tick
+    return out
+
+
 def bench(resolution: str, args) -> dict:
     base = build_config(None)
     over = {"camera": resolution_overrides(resolution, base.camera),
@@ -51,7 +74,7 @@ def bench(resolution: str, args) -> dict:
         # Warm-up scene (GL start-up, shader compilation, first mesh generation) not counted;
         # in its own folder, so that it does not make the first measured scene "already done".
         render_scene(Path(warm), cfg, 1000, 0, catalogue, renderer, gt_pass.frame)
-        cpu0 = time.process_time()
+        cpu0, threads0 = time.process_time(), thread_cpu_s()
         for i in range(args.scenes):
             t = render_scene(Path(tmp), cfg, 0, i, catalogue, renderer, gt_pass.frame)
             if "sampling" not in t:
@@ -62,12 +85,17 @@ def bench(resolution: str, args) -> dict:
             pairs += args.frames
             objects += n * args.frames
         cpu_s = time.process_time() - cpu0
+        threads1 = thread_cpu_s()
     renderer.close()
     gt_pass.close()
     per_pair = {k: v / pairs for k, v in totals.items()}
     per_pair["cpu"] = cpu_s / pairs     # CPU-s of this process, all threads (encoders included)
+    # Where the CPU goes: the live threads' share; the PNG encoders (the writer's pool, whose
+    # threads end with each scene) and any other ended thread are the rest of the total.
+    live = {k: (threads1.get(k, 0.0) - threads0.get(k, 0.0)) / pairs for k in ("main", "llvmpipe", "other")}
+    cpu_split = dict(live, encoders=max(0.0, per_pair["cpu"] - sum(live.values())))
     return {"resolution": resolution, "pairs": pairs, "objects_per_pair": objects / pairs,
-            "s_per_pair": per_pair,
+            "s_per_pair": per_pair, "cpu_s_per_pair_by_thread": cpu_split,
             "gt_s_per_object_per_view": totals["ground_truth"] / (2 * objects),
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
 
@@ -92,6 +120,8 @@ def main() -> None:
                          s_per_pair_min={k: min(r["s_per_pair"][k] for r in runs) for k in stages},
                          s_per_pair_runs=[r["s_per_pair"] for r in runs],
                          gt_s_per_object_per_view=float(np.median([r["gt_s_per_object_per_view"] for r in runs])),
+                         cpu_s_per_pair_by_thread={k: float(np.median([r["cpu_s_per_pair_by_thread"][k] for r in runs]))
+                                                   for k in runs[0]["cpu_s_per_pair_by_thread"]},
                          peak_rss_mb=max(r["peak_rss_mb"] for r in runs)))
     from rich.console import Console
     from rich.table import Table
@@ -105,6 +135,15 @@ def main() -> None:
         t.add_row(r["resolution"], *(f"{s[k]:.3f} ({m[k]:.3f})"
                                      for k in ("sampling", "rgb", "ground_truth", "writing", "total", "cpu")),
                   f"{r['gt_s_per_object_per_view']:.4f}", f"{r['peak_rss_mb']:.0f}")
+    Console(width=180).print(t)
+    t = Table(title="CPU-s per pair by thread (median): main = Python, numpy and GL calls; llvmpipe = Mesa's "
+                    "rasteriser; encoders = the PNG writer's threads")
+    for c in ("resolution", "main", "llvmpipe", "encoders", "other", "total"):
+        t.add_column(c, justify="right")
+    for r in rows:
+        c = r["cpu_s_per_pair_by_thread"]
+        t.add_row(r["resolution"], *(f"{c[k]:.3f}" for k in ("main", "llvmpipe", "encoders", "other")),
+                  f"{sum(c.values()):.3f}")
     Console(width=180).print(t)
     print(f"load average (1 min) before {load_before[0]:.2f}, after {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     out = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform(),

@@ -202,7 +202,8 @@ class IdDepthRasterizer:
 
     # -- drawing ------------------------------------------------------------------------------
 
-    def draw(self, items, K: np.ndarray, rect: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    def draw(self, items, K: np.ndarray, rect: tuple[int, int, int, int], *,
+             with_depth: bool = True) -> tuple[np.ndarray | None, np.ndarray]:
         """Rasterise meshes into a pixel rectangle of the image plane.
 
         Parameters
@@ -214,10 +215,12 @@ class IdDepthRasterizer:
             Camera matrix, OpenCV convention.
         rect : (x0, y0, w, h) ints
             Output column c, row r is image pixel (x0 + c, y0 + r); may extend past the image.
+        with_depth : bool
+            Read the depth back too (False: ``z_m`` is None, the ids alone are read).
 
         Returns
         -------
-        z_m : (h, w) float32
+        z_m : (h, w) float32 or None
             Camera z of the nearest surface, metres; 0 where nothing is drawn.
         ids : (h, w) int16
             ``object_id`` of the nearest surface; 0 where nothing is drawn.
@@ -255,10 +258,12 @@ class IdDepthRasterizer:
         GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
         # Rows come top-down in image order. PyOpenGL does not know GL_RED_INTEGER's
         # component count, so it is handed the target arrays.
-        z_m = np.empty((h, w), dtype=np.float32)
+        z_m = None
         ids = np.empty((h, w), dtype=np.int16)
-        GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
-        GL.glReadPixels(0, 0, w, h, GL.GL_RED, GL.GL_FLOAT, z_m)
+        if with_depth:
+            z_m = np.empty((h, w), dtype=np.float32)
+            GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
+            GL.glReadPixels(0, 0, w, h, GL.GL_RED, GL.GL_FLOAT, z_m)
         GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT1)
         GL.glReadPixels(0, 0, w, h, GL.GL_RED_INTEGER, GL.GL_SHORT, ids)
         GL.glDisable(GL.GL_SCISSOR_TEST)

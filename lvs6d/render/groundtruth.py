@@ -212,7 +212,7 @@ class GroundTruthPass:
             region = (0, 0, 0, 0)                                          # x0, y0, x1, y1
             if rect is not None:
                 x0, y0, w, h = rect
-                _, sil_ids = self._raster.draw([(mesh, T, 1)], K, rect)
+                _, sil_ids = self._raster.draw([(mesh, T, 1)], K, rect, with_depth=False)
                 sil = sil_ids != 0                                         # (h, w) bool
                 region = (max(x0, 0), max(y0, 0), min(x0 + w, W), min(y0 + h, H))
                 rx0, ry0, rx1, ry1 = region
