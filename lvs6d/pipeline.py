@@ -71,13 +71,23 @@ def stale_temp_ids(root: Path, split: str, pending: PendingScenes) -> list[int]:
 def render_scene(root: Path, cfg, seed: int, scene_index: int, catalogue: Catalogue, renderer,
                  compute_frame_gt: Callable, on_pair: Callable[[], None] | None = None) -> dict:
     """Sample, render and write scene ``scene_index``; returns its per-stage timings (s)."""
+    if L.is_done(root, cfg.output.split, scene_index):
+        # A retried task whose first attempt finished after all (Ray): nothing to do.
+        return {ALREADY_DONE: 1.0}
+    from threadpoolctl import threadpool_limits
+    # The numpy of a scene is small products (poses, vertices): a second BLAS thread only spins
+    # between them (0.3 CPU-s of a 1920 x 1200 pair, the llvmpipe and encoder threads' time).
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _render_scene(root, cfg, seed, scene_index, catalogue, renderer, compute_frame_gt, on_pair)
+
+
+def _render_scene(root: Path, cfg, seed: int, scene_index: int, catalogue: Catalogue, renderer,
+                  compute_frame_gt: Callable, on_pair: Callable[[], None] | None) -> dict:
+    """:func:`render_scene` once the scene is known to be pending."""
     from lvs6d.render.camera_effects import apply_pair_effects, build_camera_effects, sample_pair_effects
     from lvs6d.render.stereo_gt import stereo_ground_truth
     from lvs6d.scene.sampler import sample_scene, scene_streams
 
-    if L.is_done(root, cfg.output.split, scene_index):
-        # A retried task whose first attempt finished after all (Ray): nothing to do.
-        return {ALREADY_DONE: 1.0}
     t = {"sampling": 0.0, "rgb": 0.0, "ground_truth": 0.0, "writing": 0.0}
     t0 = time.perf_counter()
     scene = sample_scene(cfg, catalogue, seed, scene_index)

@@ -20,6 +20,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--test-split", default="test", help="held-out split to report accuracy on (default test; "
                                                         "skipped when DIR has no such folder)")
     p.add_argument("--epochs", type=int, default=60, help="passes over the training objects (default 60)")
+    p.add_argument("--input-hw", default="210x336", metavar="HxW",
+                   help="size the images are resized to before the backbone (default 210x336; "
+                        "300x480 names better, docs/model.md)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
     p.add_argument("--quiet", action="store_true")
@@ -30,13 +33,18 @@ def run(args: argparse.Namespace) -> int:
     root = Path(args.dir)
     if args.epochs < 1:
         raise ValueError(f"--epochs {args.epochs}: must be >= 1")
+    import re
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", args.input_hw)
+    if not m or not (16 <= int(m.group(1)) <= 4096 and 16 <= int(m.group(2)) <= 4096):
+        raise ValueError(f"--input-hw {args.input_hw!r}: expected HxW with each side 16-4096 pixels, e.g. 300x480")
+    input_hw = (int(m.group(1)), int(m.group(2)))
     if not (root / args.split).is_dir():
         raise FileNotFoundError(f"{root / args.split}: no such split folder")
     require_model_extra("lvs6d train-classifier", args.threads)
     from lvs6d.model.classifier import save_box_classifier, train_box_classifier
 
     res = train_box_classifier(root, train_split=args.split, test_split=args.test_split, epochs=args.epochs,
-                               seed=args.seed, progress=None if args.quiet else print)
+                               input_hw=input_hw, seed=args.seed, progress=None if args.quiet else print)
     path = save_box_classifier(Path(args.out) / "checkpoint.pt", res)
     if res.accuracy is None:
         print(f"train-classifier: {res.n_train} objects, {len(res.category_names)} categories, "
