@@ -169,6 +169,8 @@ def test_train_classifier_and_predict_bad_input(trained, classifier, tmp_path, c
     assert "nope: no such split folder" in capsys.readouterr().err
     assert main(["train-classifier", str(root), "--out", str(tmp_path / "c"), "--epochs", "0"]) == 2
     assert not (tmp_path / "c").exists()
+    assert main(["train-classifier", str(root), "--out", str(tmp_path / "c"), "--input-hw", "300"]) == 2
+    assert "--input-hw '300': expected HxW" in capsys.readouterr().err and not (tmp_path / "c").exists()
     args = ["predict", "--dataset", str(root), "--checkpoint", ck, "--out", str(tmp_path / "x")]
     assert main(args + ["--classifier", str(classifier), "--clip-checkpoint", "c.pt"]) == 2
     assert "one of --classifier and --clip-checkpoint" in capsys.readouterr().err
@@ -184,7 +186,8 @@ def test_train_classifier_prints_held_out_accuracy(trained, tmp_path, capsys):
     copy = tmp_path / "ds"
     shutil.copytree(root, copy, ignore=shutil.ignore_patterns("shapes"))   # no shape samples needed
     shutil.copytree(copy / "train", copy / "test")   # a "held-out" split of the training frames
-    assert main(["train-classifier", str(copy), "--out", str(tmp_path / "c"), "--epochs", "6", "--quiet"]) == 0
+    assert main(["train-classifier", str(copy), "--out", str(tmp_path / "c"), "--epochs", "6", "--quiet",
+                 "--input-hw", "150x240"]) == 0
     text = capsys.readouterr().out
     m = re.search(r"test accuracy ([0-9.]+) on (\d+) objects \(most frequent category ([0-9.]+)\)", text)
     assert m, text
@@ -194,6 +197,7 @@ def test_train_classifier_prints_held_out_accuracy(trained, tmp_path, capsys):
 
     extra = load_checkpoint(tmp_path / "c" / "checkpoint.pt")["extra"]
     assert abs(extra["accuracy"] - float(m.group(1))) < 1e-3 and extra["n_test"] == int(m.group(2))
+    assert tuple(load_checkpoint(tmp_path / "c" / "checkpoint.pt")["config"]["input_hw"]) == (150, 240)   # predict resizes so
 
 
 def test_predict_without_checkpoint_uses_the_bundled_weights(trained, classifier, tmp_path, monkeypatch, capsys):
