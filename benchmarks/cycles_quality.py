@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from lvs6d.catalogue import build_catalogue
+from lvs6d.commands.config_args import parse_size
 from lvs6d.commands.render import resolution_overrides
 from lvs6d.config import build_config
 from lvs6d.eval.image_quality import mse, psnr, ssim
@@ -113,7 +114,10 @@ def _scene(resolution: str, window: str | None = None):
     scene = sample_scene(cfg, catalogue, 0, 0)
     assets = {o.obj_id: catalogue.load(o.key) for o in scene.objects}
     if window:
-        w, h = (int(v) for v in window.lower().split("x"))
+        size = parse_size(window)
+        if size is None:
+            raise ValueError(f"--window: expected WxH (e.g. 480x300), got {window!r}")
+        w, h = size
         K = scene.rig.intrinsics
         x0, y0 = round(K.cx - w / 2), round(K.cy - h / 2)
         crop = dataclasses.replace(K, width_px=w, height_px=h, cx=K.cx - x0, cy=K.cy - y0)

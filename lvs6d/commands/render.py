@@ -6,7 +6,7 @@ import argparse
 import re
 from pathlib import Path
 
-from lvs6d.commands.config_args import add_config_args, config_from_args
+from lvs6d.commands.config_args import add_config_args, config_from_args, parse_size
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -55,10 +55,10 @@ def parse_shard(text: str) -> tuple[int, int]:
 def resolution_overrides(text: str, camera_cfg) -> dict:
     """Camera overrides for ``--resolution WxH``: size and intrinsics scaled together."""
     from lvs6d.scene.rig import build_rig
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
-    if not m:
+    size = parse_size(text)
+    if size is None:
         raise ValueError(f"--resolution: expected WxH (e.g. 960x600), got {text!r}")
-    w, h = int(m.group(1)), int(m.group(2))
+    w, h = size
     k = build_rig(camera_cfg).intrinsics.resized(w, h)
     return {"width_px": w, "height_px": h, "fx_px": k.fx, "fy_px": k.fy, "cx_px": k.cx, "cy_px": k.cy}
 

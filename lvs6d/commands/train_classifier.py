@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from lvs6d.commands.config_args import parse_size
 from lvs6d.commands.train_vae import require_model_extra
 
 
@@ -33,11 +34,9 @@ def run(args: argparse.Namespace) -> int:
     root = Path(args.dir)
     if args.epochs < 1:
         raise ValueError(f"--epochs {args.epochs}: must be >= 1")
-    import re
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", args.input_hw)
-    if not m or not (16 <= int(m.group(1)) <= 4096 and 16 <= int(m.group(2)) <= 4096):
+    input_hw = parse_size(args.input_hw)
+    if input_hw is None or not all(16 <= v <= 4096 for v in input_hw):
         raise ValueError(f"--input-hw {args.input_hw!r}: expected HxW with each side 16-4096 pixels, e.g. 300x480")
-    input_hw = (int(m.group(1)), int(m.group(2)))
     if not (root / args.split).is_dir():
         raise FileNotFoundError(f"{root / args.split}: no such split folder")
     require_model_extra("lvs6d train-classifier", args.threads)

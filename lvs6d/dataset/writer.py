@@ -58,13 +58,11 @@ def check_compatible(root: Path, cfg, seed: int, renderer: str) -> dict | None:
         problems.append(f"format {info.get('format')} v{info.get('format_version')}")
     # The splits of one dataset (train, test) are runs of one config: output.split aside.
     old = info.get("config", {})
-    # A key the folder's (older) lvs6d did not have yet is the same config when this run
-    # leaves it at its default: that version behaved as the default does.
+    # A key the folder's (older) lvs6d did not have yet reads as its default: that version
+    # behaved as the default does.
     default = build_config(None).to_dict()
     diff = [f"{s}.{k}" for s, sec in cfg.to_dict().items() for k, v in sec.items()
-            if (s, k) != ("output", "split")
-            and not (k not in old.get(s, {}) and v == default.get(s, {}).get(k, object()))
-            and old.get(s, {}).get(k) != v]
+            if (s, k) != ("output", "split") and old.get(s, {}).get(k, default[s][k]) != v]
     if diff or set(old) != set(cfg.to_dict()):
         problems.append("a different config" + (f" ({', '.join(diff)} differ)" if diff else ""))
     if info.get("seed") != int(seed):
