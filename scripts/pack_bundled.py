@@ -44,7 +44,7 @@ def _same_classifier(a: Path, b: Path) -> bool:
     x = torch.rand(1, 3, H, W, generator=torch.Generator().manual_seed(0))
     boxes = torch.tensor([[10.0, 10.0, 60.0, 50.0], [0.3 * W, 0.2 * H, 0.8 * W, 0.9 * H]])
     with torch.no_grad():
-        return torch.equal(ma(x, boxes), mb(x, boxes))
+        return torch.equal(ma.head(ma.pooled(x, boxes)), mb.head(mb.pooled(x, boxes)))   # names and box deltas
 
 
 def main() -> None:

@@ -42,6 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="stereo (default): slide each object along its viewing ray onto the pair's "
                         "block-matched depth (OpenCV SGBM at the images' resolution); none: the network's "
                         "own placement")
+    p.add_argument("--box-refine", default="head", choices=("none", "head"),
+                   help="head (default): a classifier that regresses box corrections (the bundled one "
+                        "does) moves each object across the image and rescales it before the stereo "
+                        "refinement; none: the detector's spheres")
     p.add_argument("--device", default="cpu")
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
     p.set_defaults(func=run)
@@ -108,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
         namer = ClassifierNamer(cls, cls_state["extra"]["category_names"], cls_cfg["input_hw"], device=args.device)
     options = PredictOptions(score_threshold=args.score_threshold, max_objects=args.max_objects,
                              mesh_resolution=args.mesh_resolution, namer=namer, device=args.device,
-                             refine=args.refine)
+                             refine=args.refine, box_refine=args.box_refine == "head")
     if args.dataset:
         from lvs6d.model.dataset_predict import predict_dataset
 

@@ -234,7 +234,7 @@ def load_classifier(path: str | Path, map_location="cpu"):
     state = load_checkpoint(path, kind="classifier", map_location=map_location)
     cfg = state["config"]
     state["extra"]["category_names"] = category_names_of(state["extra"], cfg["n_classes"], str(path))
-    arch = {k: cfg[k] for k in ("layer", "pool", "hidden", "dropout")}
+    arch = {k: cfg[k] for k in ("layer", "pool", "hidden", "dropout", "mode", "crop_px", "context", "box_deltas")}
     with _weights_source(state):
         model = build_box_classifier(cfg["n_classes"], **arch)
     _load_weights(model, state, path)

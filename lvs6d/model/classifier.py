@@ -1,17 +1,25 @@
-"""Closed-set category naming: a classifier on the pre-trained backbone's features in a box.
+"""Closed-set category naming (and box correction): a classifier on the pre-trained backbone's
+features in a box.
 
-The alternative to CLIP naming (which stays optional): the frozen EfficientNet-Lite0
-(:mod:`lvs6d.model.efficientnet`) reads the left image once; each object's projected 2D box is
-pooled from its feature map by :func:`crop_pool` (RoIAlign's bilinear crop-and-average, in plain
-PyTorch: torchvision is no dependency) into a ``pool`` x ``pool`` grid, and a small MLP maps it to the dataset's categories. The box of an object is
-its bounding sphere projected (:func:`sphere_box_xyxy`), which a prediction has too
-(``center_m``, ``scale_m``), so the classifier names predictions the way it was trained.
+The alternative to CLIP naming (which stays optional). The box of an object is its bounding
+sphere projected (:func:`sphere_box_xyxy`), which a prediction has too (``center_m``,
+``scale_m``), so the classifier names predictions the way it was trained. Two ways to read a
+box (:data:`MODES`), both with the frozen EfficientNet-Lite0 (:mod:`lvs6d.model.efficientnet`):
 
-Because the backbone is frozen, training pools the features of every training object once and
-then fits the head alone (:func:`train_box_classifier`). :func:`save_box_classifier` writes a
-``kind = "classifier"`` checkpoint (:mod:`lvs6d.model.checkpoint`: the whole module, frozen
-backbone included, its :data:`CONFIG_KEYS` config and the category names);
-:class:`ClassifierNamer` names the objects of ``lvs6d predict --classifier``.
+- "roi": the left image goes through the backbone once; each box is pooled from its feature map
+  by :func:`crop_pool` (RoIAlign's bilinear crop-and-average, in plain PyTorch: torchvision is
+  no dependency) into a ``pool`` x ``pool`` grid;
+- "crop" (what ``lvs6d train-classifier`` builds): each box is cut out of the image
+  (:func:`crop_pool` on the pixels), resized to ``crop_px`` square and run through the backbone
+  alone, so that a small object fills the backbone's input instead of a fraction of a cell.
+
+A small MLP maps the features to the dataset's categories and, with ``box_deltas``, to the
+correction that moves the box onto the object's true sphere box (:func:`box_deltas`: R-CNN's
+box regression, centre offset in half-sizes and log scale). Training is in
+:mod:`lvs6d.model.classifier_train`. :func:`save_box_classifier` writes a ``kind =
+"classifier"`` checkpoint (:mod:`lvs6d.model.checkpoint`: the whole module, frozen backbone
+included, its :data:`CONFIG_KEYS` config and the category names); :class:`ClassifierNamer` names
+(and moves) the objects of ``lvs6d predict --classifier``.
 """
 
 from __future__ import annotations
@@ -56,129 +64,130 @@ def crop_pool(feat: torch.Tensor, boxes: torch.Tensor, *, stride: float, out: in
     return F.avg_pool2d(s, samples)
 
 
+MODES = ("roi", "crop")
+"""How a box's features are read: "roi" pools them from the feature map of the whole image
+(one backbone pass per image); "crop" cuts the box (``context`` x its half-size about its centre)
+out of the image, resizes it to ``crop_px`` square and runs the backbone on it (one pass per
+object: small objects keep their detail, where a stride-16 map of a 300 x 480 image gives a
+5 cm object at 1.5 m less than one cell)."""
+
+# Crops through the backbone at once (memory, not results: each crop is independent).
+CROP_BATCH = 64
+
+
+def box_uvr(boxes: torch.Tensor) -> torch.Tensor:
+    """(N, 4) pixel boxes (x0, y0, x1, y1) -> (N, 3) centre u, v and half-size r (pixels; the
+    mean of the two half-sides)."""
+    u, v = (boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2
+    return torch.stack([u, v, (boxes[:, 2] - boxes[:, 0] + boxes[:, 3] - boxes[:, 1]) / 4], dim=-1)
+
+
+def apply_box_deltas(boxes: torch.Tensor, deltas: torch.Tensor) -> torch.Tensor:
+    """Boxes (N, 4) pixels moved by deltas (N, 3) = (du, dv, log s): the centre by (du, dv) x the
+    box's half-size r, the half-size scaled by s (aspect kept). The inverse of :func:`box_deltas`."""
+    uvr = box_uvr(boxes)
+    hw = (boxes[:, 2] - boxes[:, 0]) / 2, (boxes[:, 3] - boxes[:, 1]) / 2
+    u, v = uvr[:, 0] + deltas[:, 0] * uvr[:, 2], uvr[:, 1] + deltas[:, 1] * uvr[:, 2]
+    k = torch.exp(deltas[:, 2])
+    return torch.stack([u - k * hw[0], v - k * hw[1], u + k * hw[0], v + k * hw[1]], dim=-1)
+
+
+def box_deltas(boxes: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """(N, 3) deltas that move ``boxes`` (N, 4) onto ``target`` (N, 4): target centre minus box
+    centre in box half-sizes, and the log of the half-size ratio (R-CNN's box regression target,
+    one scale for a square sphere box)."""
+    a, b = box_uvr(boxes), box_uvr(target)
+    return torch.stack([(b[:, 0] - a[:, 0]) / a[:, 2], (b[:, 1] - a[:, 1]) / a[:, 2], torch.log(b[:, 2] / a[:, 2])], -1)
+
+
 class BoxClassifier(nn.Module):
-    """Frozen EfficientNet-Lite0 features in boxes -> category logits.
+    """Frozen EfficientNet-Lite0 features in boxes -> category logits (and box corrections).
 
     ``forward(image, boxes)``: image (1, 3, H, W) in [0, 1], boxes (N, 4) pixels of that image
-    -> logits (N, n_classes).
+    -> logits (N, n_classes). With ``box_deltas`` the head also regresses, per box, the deltas
+    (:func:`box_deltas`) that move it onto the object's true sphere box: :meth:`outputs`.
     """
 
     def __init__(self, *, n_classes: int, layer: int = 10, pool: int = 4, hidden: int = 256,
-                 dropout: float = 0.2, checkpoint: str = "") -> None:
+                 dropout: float = 0.2, checkpoint: str = "", mode: str = "roi", crop_px: int = 112,
+                 context: float = 1.3, box_deltas: bool = False) -> None:
         super().__init__()
+        if mode not in MODES:
+            raise ValueError(f"classifier mode must be one of {MODES}, got {mode!r}")
         self.arch = {"n_classes": int(n_classes), "layer": int(layer), "pool": int(pool), "hidden": int(hidden),
-                     "dropout": float(dropout)}
+                     "dropout": float(dropout), "mode": mode, "crop_px": int(crop_px), "context": float(context),
+                     "box_deltas": bool(box_deltas)}
         from lvs6d.model.backbone import FrozenBackbone
         from lvs6d.model.efficientnet import EFFICIENTNET_LITE0_STRIDES, EfficientNetLite0Backbone
 
         self.backbone = FrozenBackbone(EfficientNetLite0Backbone(layers=(layer,), checkpoint=checkpoint))
         self.stride = float(EFFICIENTNET_LITE0_STRIDES[layer])
-        self.pool = pool
+        self.pool, self.mode, self.crop_px, self.context = pool, mode, int(crop_px), float(context)
+        self.n_classes, self.has_box_deltas = int(n_classes), bool(box_deltas)
         c = self.backbone.out_dim
         self.head = nn.Sequential(nn.Flatten(), nn.LayerNorm(c * pool * pool), nn.Linear(c * pool * pool, hidden),
-                                  nn.GELU(), nn.Dropout(dropout), nn.Linear(hidden, n_classes))
+                                  nn.GELU(), nn.Dropout(dropout), nn.Linear(hidden, n_classes + 3 * self.has_box_deltas))
 
-    def pooled(self, image: torch.Tensor, boxes: torch.Tensor) -> torch.Tensor:
-        """(N, C, pool, pool) backbone features of ``boxes`` in ``image`` (1, 3, H, W)."""
-        feat = self.backbone(image)[0]
-        return crop_pool(feat, boxes, stride=self.stride, out=self.pool)
+    def crops(self, image: torch.Tensor, boxes: torch.Tensor) -> torch.Tensor:
+        """(N, 3, crop_px, crop_px) bilinear crops of ``image`` (1, 3, H, W): each box's centre,
+        ``context`` x its half-size each way (zero outside the image)."""
+        uvr = box_uvr(boxes)
+        h = self.context * uvr[:, 2:3]
+        square = torch.cat([uvr[:, :2] - h, uvr[:, :2] + h], dim=-1)
+        return crop_pool(image[0], square, stride=1.0, out=self.crop_px, samples=2)
+
+    def pooled(self, image: torch.Tensor, boxes: torch.Tensor, mirrored: bool = False) -> torch.Tensor:
+        """(N, C, pool, pool) backbone features of ``boxes`` in ``image`` (1, 3, H, W); ``mirrored``
+        (crop mode): of the crops flipped left to right."""
+        if self.mode == "roi":
+            feat = self.backbone(image)[0]
+            return crop_pool(feat, boxes, stride=self.stride, out=self.pool)
+        crops = self.crops(image, boxes)
+        if mirrored:
+            crops = crops.flip(-1)
+        if not len(crops):
+            return crops.new_zeros(0, self.backbone.out_dim, self.pool, self.pool)
+        return torch.cat([F.adaptive_avg_pool2d(self.backbone(crops[i:i + CROP_BATCH]), self.pool)
+                          for i in range(0, len(crops), CROP_BATCH)])
+
+    def split(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The head's output (N, n_classes [+ 3]) -> (logits (N, n_classes), deltas (N, 3) or None)."""
+        return out[:, :self.n_classes], (out[:, self.n_classes:] if self.has_box_deltas else None)
+
+    def outputs(self, image: torch.Tensor, boxes: torch.Tensor,
+                mirror_average: bool = False) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """(logits (N, n_classes), box deltas (N, 3) or None without ``box_deltas``).
+        ``mirror_average`` (crop mode): the mean of the outputs for each crop and its mirror image
+        (the mirror's horizontal offset negated), a test-time average."""
+        logits, deltas = self.split(self.head(self.pooled(image, boxes)))
+        if not mirror_average or self.mode != "crop":
+            return logits, deltas
+        logits_m, deltas_m = self.split(self.head(self.pooled(image, boxes, mirrored=True)))
+        logits = (logits + logits_m) / 2
+        if deltas is not None:
+            deltas = (deltas + deltas_m * deltas_m.new_tensor([-1.0, 1.0, 1.0])) / 2
+        return logits, deltas
 
     def forward(self, image: torch.Tensor, boxes: torch.Tensor) -> torch.Tensor:
-        return self.head(self.pooled(image, boxes))
-
-
-@dataclass(frozen=True)
-class ClassifierResult:
-    """A trained classifier and how it did: ``accuracy`` on the evaluation split, the share of
-    its most frequent category (``majority``), the per-split object counts; ``accuracy`` and
-    ``majority`` are None (and ``n_test`` 0) when there was no evaluation split."""
-
-    model: BoxClassifier
-    accuracy: float | None
-    majority: float | None
-    n_train: int
-    n_test: int
-    category_names: dict
-    input_hw: tuple[int, int] = (210, 336)
-    """(H, W) pixels the images were resized to (with their K) before the backbone."""
-    epochs: int = 0
-
-
-@torch.no_grad()
-def pooled_objects(model: BoxClassifier, dataset, min_visible_px: int = 200) -> tuple[torch.Tensor, torch.Tensor]:
-    """Every object of ``dataset`` (a ``StereoSceneDataset``) with at least ``min_visible_px``
-    visible left pixels: (M, C, pool, pool) features of its sphere box, (M,) category ids."""
-    feats, labels = [], []
-    for i in range(len(dataset)):
-        item = dataset[i]
-        o = item["objects"]
-        keep = o["px_count_visib_left"] >= min_visible_px
-        if not bool(keep.any()):
-            continue
-        boxes = sphere_box_xyxy(o["center_m"][keep], o["scale_m"][keep], item["K"])
-        feats.append(model.pooled(item["image_left"][None], boxes))
-        labels.append(o["category_id"][keep])
-    if not feats:
-        raise ValueError("no objects with enough visible pixels to classify")
-    return torch.cat(feats), torch.cat(labels)
-
-
-def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split: str | None = "test",
-                         input_hw=(210, 336), epochs: int = 60, lr: float = 1e-3, seed: int = 0,
-                         progress=None) -> ClassifierResult:
-    """Fit a :class:`BoxClassifier`'s head on ``train_split``'s objects; accuracy on ``test_split``'s
-    (None, or a split folder the dataset lacks: no evaluation). ``progress``: ``f(str)`` or None."""
-    from lvs6d.data import ItemContents, StereoSceneDataset
-
-    if epochs < 1:
-        raise ValueError(f"epochs must be >= 1, got {epochs}")
-    torch.manual_seed(seed)
-    hw = (int(input_hw[0]), int(input_hw[1]))
-    no_points = ItemContents(with_shape_points=False)
-    train = StereoSceneDataset(dataset_dir, split=train_split, resize=hw, min_visible_px=0, contents=no_points)
-    evaluate = test_split is not None and (Path(dataset_dir) / test_split).is_dir()
-    test = (StereoSceneDataset(dataset_dir, split=test_split, resize=hw, min_visible_px=0, contents=no_points)
-            if evaluate else None)
-    names = {int(i): str(n) for n, i in train.meta.category_ids.items()}
-    if not names:
-        raise ValueError(f"{dataset_dir}: the dataset names no categories")
-    model = BoxClassifier(n_classes=max(names) + 1)
-    xtr, ytr = pooled_objects(model, train)
-    xte, yte = pooled_objects(model, test) if evaluate else (None, None)
-    opt = torch.optim.AdamW(model.head.parameters(), lr=lr, weight_decay=1e-2)
-    rng = np.random.default_rng(seed)
-    model.head.train()
-    for epoch in range(epochs):
-        for idx in np.array_split(rng.permutation(len(xtr)), max(1, len(xtr) // 32)):
-            i = torch.as_tensor(idx)
-            loss = F.cross_entropy(model.head(xtr[i]), ytr[i])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-        if progress is not None and (epoch + 1) % max(1, epochs // 10) == 0:
-            progress(f"epoch {epoch + 1}/{epochs} loss {loss.item():.4f}")
-    model.eval()
-    acc = majority = None
-    if evaluate:
-        with torch.no_grad():
-            acc = float((model.head(xte).argmax(-1) == yte).float().mean())
-        majority = float(torch.bincount(yte).max()) / len(yte)
-    return ClassifierResult(model=model, accuracy=acc, majority=majority, n_train=len(xtr),
-                            n_test=0 if xte is None else len(xte), category_names=names, input_hw=hw, epochs=epochs)
+        return self.outputs(image, boxes)[0]
 
 
 # The config of a classifier checkpoint: the module's arguments and how its images are prepared.
 CONFIG_KEYS = ("n_classes", "layer", "pool", "hidden", "dropout", "input_hw", "min_visible_px")
+# Keys added with crop mode and box deltas; a checkpoint written before them reads as these.
+OPTIONAL_KEYS = {"mode": "roi", "crop_px": 112, "context": 1.3, "box_deltas": False}
 
 
-def save_box_classifier(path, result: ClassifierResult) -> Path:
-    """Write ``result``'s classifier as a ``kind = "classifier"`` checkpoint (atomically); its path."""
+def save_box_classifier(path, result) -> Path:
+    """Write ``result``'s classifier (a :class:`~lvs6d.model.classifier_train.ClassifierResult`) as
+    a ``kind = "classifier"`` checkpoint (atomically); its path."""
     from lvs6d.model.checkpoint import save_checkpoint
 
     cfg = dict(result.model.arch, input_hw=list(result.input_hw), min_visible_px=200)
     extra = {"category_names": {int(k): str(v) for k, v in result.category_names.items()},
              "accuracy": result.accuracy, "majority": result.majority, "n_train": int(result.n_train),
-             "n_test": int(result.n_test)}
+             "n_test": int(result.n_test), "accuracy_jittered": result.accuracy_jittered,
+             "centre_error_before": result.centre_error_before, "centre_error_after": result.centre_error_after}
     return save_checkpoint(path, kind="classifier", cfg=cfg, model=result.model, step=result.epochs, extra=extra)
 
 
@@ -189,26 +198,41 @@ def _int_in(cfg: dict, key: str, lo: int, hi: int, where: str) -> int:
     return v
 
 
+def _number_in(cfg: dict, key: str, lo: float, hi: float, where: str, rule: str) -> float:
+    v = cfg[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo <= v < hi):
+        raise ValueError(f"{where}: config {key} must be a number in {rule}, got {v!r}")
+    return float(v)
+
+
 def classifier_config(data, where: str) -> dict:
-    """A classifier checkpoint's config (untrusted) checked: exactly :data:`CONFIG_KEYS`, integers
-    and ranges; ValueError naming ``where`` (the file) and the key otherwise."""
+    """A classifier checkpoint's config (untrusted) checked: :data:`CONFIG_KEYS` and no key outside
+    them and :data:`OPTIONAL_KEYS` (missing optional ones take their defaults), types and ranges;
+    ValueError naming ``where`` (the file) and the key otherwise."""
     from lvs6d.model.efficientnet import EFFICIENTNET_LITE0_CHANNELS
 
-    if not isinstance(data, dict) or set(data) != set(CONFIG_KEYS):
+    if (not isinstance(data, dict) or not set(CONFIG_KEYS) <= set(data)
+            or not set(data) <= set(CONFIG_KEYS) | set(OPTIONAL_KEYS)):
         got = sorted(map(str, data)) if isinstance(data, dict) else type(data).__name__
-        raise ValueError(f"{where}: a classifier config needs the keys {list(CONFIG_KEYS)}, got {got}")
+        raise ValueError(f"{where}: a classifier config needs the keys {list(CONFIG_KEYS)} (and may have "
+                         f"{list(OPTIONAL_KEYS)}), got {got}")
+    data = {**OPTIONAL_KEYS, **data}
     cfg = {"n_classes": _int_in(data, "n_classes", 1, 100_000, where),
            "layer": _int_in(data, "layer", 0, len(EFFICIENTNET_LITE0_CHANNELS) - 1, where),
            "pool": _int_in(data, "pool", 1, 32, where), "hidden": _int_in(data, "hidden", 1, 65_536, where),
-           "min_visible_px": _int_in(data, "min_visible_px", 0, 10**9, where)}
-    d = data["dropout"]
-    if isinstance(d, bool) or not isinstance(d, (int, float)) or not 0.0 <= d < 1.0:
-        raise ValueError(f"{where}: config dropout must be a number in [0, 1), got {d!r}")
+           "min_visible_px": _int_in(data, "min_visible_px", 0, 10**9, where),
+           "crop_px": _int_in(data, "crop_px", 16, 1024, where),
+           "dropout": _number_in(data, "dropout", 0.0, 1.0, where, "[0, 1)"),
+           "context": _number_in(data, "context", 0.5, 4.0, where, "[0.5, 4)")}
+    if data["mode"] not in MODES:
+        raise ValueError(f"{where}: config mode must be one of {list(MODES)}, got {data['mode']!r}")
+    if not isinstance(data["box_deltas"], bool):
+        raise ValueError(f"{where}: config box_deltas must be true or false, got {data['box_deltas']!r}")
     hw = data["input_hw"]
     if (not isinstance(hw, (list, tuple)) or len(hw) != 2
             or any(isinstance(x, bool) or not isinstance(x, int) or not 16 <= x <= 8192 for x in hw)):
         raise ValueError(f"{where}: config input_hw must be [height_px, width_px], integers in [16, 8192], got {hw!r}")
-    return dict(cfg, dropout=float(d), input_hw=(hw[0], hw[1]))
+    return dict(cfg, mode=data["mode"], box_deltas=data["box_deltas"], input_hw=(hw[0], hw[1]))
 
 
 def category_names_of(extra, n_classes: int, where: str) -> dict[int, str]:
@@ -229,21 +253,25 @@ class ClassifierNamer:
     """Names the objects of one image by a :class:`BoxClassifier`: ``f(rgb, K, center_m, scale_m)``
     with rgb (H, W, 3) uint8, K (3, 3) its intrinsics (pixels), centres (N, 3) metres in that
     camera's frame and bounding-sphere radii (N,) metres -> N category names, each one of
-    ``category_names`` (ids without a name are never chosen)."""
+    ``category_names`` (ids without a name are never chosen). ``mirror_average`` (crop mode):
+    names and box corrections from each crop and its mirror image averaged
+    (:meth:`BoxClassifier.outputs`; measured on two development splits: APE 0.08-0.10 cm lower,
+    AP25 the same or higher)."""
 
     def __init__(self, model: BoxClassifier, category_names: dict[int, str], input_hw: tuple[int, int],
-                 device: str = "cpu") -> None:
+                 device: str = "cpu", mirror_average: bool = True) -> None:
         self.model = model.eval().to(device)
         self.names = dict(category_names)
+        self.mirror_average = bool(mirror_average)
         self.input_hw = (int(input_hw[0]), int(input_hw[1]))
         self.device = device
         n = model.arch["n_classes"]
         self.allowed = torch.full((n,), float("-inf"), device=device)
         self.allowed[torch.as_tensor(sorted(self.names), dtype=torch.long)] = 0.0
 
-    @torch.no_grad()
-    def logits(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray, scale_m: np.ndarray) -> torch.Tensor:
-        """(N, n_classes) logits of the sphere boxes, the image resized (with K) as in training."""
+    def _inputs(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray, scale_m: np.ndarray):
+        """(image (1, 3, h, w), K of that image (3, 3), sphere boxes (N, 4) in it): the image
+        resized (with K) as in training."""
         from lvs6d.data.resize import resize_image, resize_K
 
         H, W = rgb.shape[:2]
@@ -253,7 +281,37 @@ class ClassifierNamer:
                              device=self.device)
         c = torch.as_tensor(np.asarray(center_m, np.float64).reshape(-1, 3), dtype=torch.float32, device=self.device)
         s = torch.as_tensor(np.asarray(scale_m, np.float64).reshape(-1), dtype=torch.float32, device=self.device)
-        return self.model(img, sphere_box_xyxy(c, s, Kr))
+        return img, Kr, sphere_box_xyxy(c, s, Kr)
+
+    @torch.no_grad()
+    def logits(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray, scale_m: np.ndarray) -> torch.Tensor:
+        """(N, n_classes) logits of the sphere boxes, the image resized (with K) as in training."""
+        img, _, boxes = self._inputs(rgb, K, center_m, scale_m)
+        return self.model.outputs(img, boxes, self.mirror_average)[0]
+
+    @property
+    def has_box_deltas(self) -> bool:
+        """Whether the head regresses box corrections (:meth:`refined_spheres` moves objects)."""
+        return self.model.has_box_deltas
+
+    @torch.no_grad()
+    def refined_spheres(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray,
+                        scale_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The spheres (centres (N, 3) m, radii (N,) m, camera frame of ``K``) moved by the head's
+        box deltas at their own depth: the centre's projection and the projected radius as the
+        head reads them from the image; the depth is the detector's (the stereo refinement's
+        business). Unchanged without box deltas."""
+        c = np.asarray(center_m, np.float64).reshape(-1, 3)
+        s = np.asarray(scale_m, np.float64).reshape(-1)
+        if not self.has_box_deltas or not len(s):
+            return c, s
+        img, Kr, boxes = self._inputs(rgb, K, c, s)
+        deltas = self.model.outputs(img, boxes, self.mirror_average)[1]
+        uvr = box_uvr(apply_box_deltas(boxes, deltas)).double().cpu().numpy()
+        k = Kr.double().cpu().numpy()
+        z = c[:, 2]
+        x, y = (uvr[:, 0] - k[0, 2]) * z / k[0, 0], (uvr[:, 1] - k[1, 2]) * z / k[1, 1]
+        return np.stack([x, y, z], axis=-1), uvr[:, 2] * z / ((k[0, 0] + k[1, 1]) / 2)
 
     def __call__(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray, scale_m: np.ndarray) -> list[str]:
         return [name for name, _ in self.named(rgb, K, center_m, scale_m)]

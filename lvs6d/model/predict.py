@@ -156,6 +156,10 @@ class PredictOptions:
     refine: str = "none"
     """"stereo": move each object along its ray onto the pair's block-matched depth
     (:mod:`lvs6d.model.refine`); "none": the network's own placement."""
+    box_refine: bool = True
+    """With a :class:`~lvs6d.model.classifier.ClassifierNamer` whose head regresses box
+    corrections: move each object's centre across the image and scale its radius by them (at its
+    depth), before the stereo refinement and the naming (False: the detector's spheres)."""
 
 
 @torch.no_grad()
@@ -211,6 +215,12 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
         out.append(PredictedObject(score=float(scores[i]), category=category, center_m=c, scale_m=radius,
                                    R_cam_from_obj=R, latent=det.latent[0, i].cpu().numpy(), vertices_m=verts,
                                    faces=faces))
+    if isinstance(namer, ClassifierNamer) and namer.has_box_deltas and options.box_refine and out:
+        c2, s2 = namer.refined_spheres(left_rgb, K, np.stack([o.center_m for o in out]),
+                                       np.array([o.scale_m for o in out]))
+        # moved, two detections of one object can meet: duplicates again, dropped as before
+        keep = suppress_duplicates(c2, s2, list(range(len(out))), max_objects)
+        out = [moved(out[i], c2[i], s2[i]) for i in keep]
     out = build_refiner(options.refine)(out, left_rgb, right_rgb, np.asarray(K, float), float(baseline_m))
     if isinstance(namer, ClassifierNamer) and out:
         named = namer.named(left_rgb, K, np.stack([o.center_m for o in out]), np.array([o.scale_m for o in out]))
@@ -220,6 +230,14 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
                for o, (n, p) in zip(out, named)]
         out = sorted((o for o in out if o.score >= thr), key=lambda o: -o.score)   # the threshold holds for what is reported
     return out
+
+
+def moved(o: PredictedObject, center_m: np.ndarray, scale_m: float) -> PredictedObject:
+    """``o`` with its centre at ``center_m`` (3,) m and its radius ``scale_m`` m, its mesh moved and
+    scaled with it."""
+    c, k = np.asarray(o.center_m, float), float(scale_m) / float(o.scale_m)
+    new_c = np.asarray(center_m, float)
+    return replace(o, center_m=new_c, scale_m=float(scale_m), vertices_m=new_c + k * (o.vertices_m - c))
 
 
 def _crop(rgb: np.ndarray, verts: np.ndarray, c: np.ndarray, s: float, K: np.ndarray) -> np.ndarray:

@@ -1,11 +1,13 @@
-"""The box classifier's pooling (RoIAlign in plain PyTorch) and projected sphere boxes."""
+"""The box classifier: its pooling (RoIAlign in plain PyTorch), crops, projected sphere boxes,
+box deltas, training, checkpoints and naming."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
-from lvs6d.model.classifier import crop_pool, sphere_box_xyxy
+from lvs6d.model.classifier import apply_box_deltas, box_deltas, box_uvr, crop_pool, sphere_box_xyxy
 
 
 def test_crop_pool_is_the_mean_of_bilinear_samples_in_each_bin():
@@ -31,14 +33,57 @@ def test_sphere_box_is_the_projected_extent():
     assert torch.allclose(box, torch.tensor([[370 - 100.0, 220 - 80.0, 370 + 100.0, 220 + 80.0]]))
 
 
+def test_box_deltas_invert_and_move_boxes_onto_their_targets():
+    rng = np.random.default_rng(0)
+    c = rng.uniform(50, 400, (20, 2))
+    r = rng.uniform(5, 60, (20, 1))
+    boxes = torch.as_tensor(np.hstack([c - r, c + r]), dtype=torch.float64)
+    target = torch.as_tensor(np.hstack([c + rng.normal(0, 5, (20, 2)) - 1.3 * r, c + 1.3 * r]),
+                             dtype=torch.float64)
+    d = box_deltas(boxes, target)
+    assert torch.allclose(box_uvr(apply_box_deltas(boxes, d)), box_uvr(target), atol=1e-9)
+    assert torch.allclose(box_deltas(boxes, boxes), torch.zeros(20, 3, dtype=torch.float64))
+    # a pure shift by half the half-size to the right: du = 0.5, no scale
+    shifted = boxes + torch.as_tensor(np.hstack([r / 2, 0 * r, r / 2, 0 * r]))
+    assert torch.allclose(box_deltas(boxes, shifted), torch.tensor([0.5, 0.0, 0.0], dtype=torch.float64).expand(20, 3))
+
+
+def test_jitter_is_seeded_and_its_deltas_lead_back():
+    from lvs6d.model.classifier_train import JITTER_CENTRE, jitter_boxes
+
+    true = torch.tensor([[100.0, 80.0, 140.0, 120.0]]).repeat(4000, 1)
+    a, b = jitter_boxes(true, np.random.default_rng(3)), jitter_boxes(true, np.random.default_rng(3))
+    assert torch.equal(a, b) and not torch.equal(a, true)
+    d = box_deltas(a, true)
+    assert torch.allclose(box_uvr(apply_box_deltas(a, d)), box_uvr(true), atol=1e-3)
+    # the centre moved by about JITTER_CENTRE radii (std) per axis
+    assert float(box_deltas(true, a)[:, 0].std()) == pytest.approx(JITTER_CENTRE, rel=0.1)
+
+
+def test_crops_are_the_box_context_resized():
+    from lvs6d.model.classifier import BoxClassifier
+
+    m = BoxClassifier(n_classes=3, mode="crop", crop_px=16, context=1.0, layer=2, pool=2)
+    H, W = 60, 80
+    yy, xx = torch.meshgrid(torch.arange(H) + 0.5, torch.arange(W) + 0.5, indexing="ij")
+    image = torch.stack([xx, yy, xx + yy]).float()[None] / 200.0           # linear: bilinear is exact
+    box = torch.tensor([[20.0, 10.0, 36.0, 26.0]])                          # 16 x 16 px: one pixel per output
+    crop = m.crops(image, box)
+    assert crop.shape == (1, 3, 16, 16)
+    assert torch.allclose(crop[0, 0, 0, :] * 200, torch.arange(16) + 20.5, atol=1e-4)    # x of the pixel centres
+    assert torch.allclose(crop[0, 1, :, 0] * 200, torch.arange(16) + 10.5, atol=1e-4)
+    assert m.pooled(image, box).shape == (1, 24, 2, 2)      # block 2: 24 channels, pooled 2 x 2
+
+
 # -- a classifier trained on the tiny rendered dataset, saved and loaded ------------------------
 
 @pytest.fixture(scope="module")
 def trained_classifier(tiny_dataset, tmp_path_factory):
-    from lvs6d.model.classifier import save_box_classifier, train_box_classifier
+    from lvs6d.model.classifier import save_box_classifier
+    from lvs6d.model.classifier_train import train_box_classifier
 
     torch.set_num_threads(1)
-    res = train_box_classifier(tiny_dataset, train_split="train", test_split="test", epochs=8, seed=0)
+    res = train_box_classifier(tiny_dataset, train_split="train", test_split="test", epochs=120, seed=0, copies=6)
     path = save_box_classifier(tmp_path_factory.mktemp("cls") / "checkpoint.pt", res)
     return tiny_dataset, res, path
 
@@ -94,6 +139,10 @@ def test_crafted_checkpoint_is_refused_and_not_run(trained_classifier, tmp_path)
     ("layer", 99, "config layer must be an integer"),
     ("input_hw", [0, 10], "config input_hw"),
     ("n_classes", 1, "category_names"),           # names an id >= n_classes
+    ("mode", "pixels", "config mode must be one of"),
+    ("box_deltas", "yes", "config box_deltas must be true or false"),
+    ("context", 10.0, r"config context must be a number in \[0.5, 4\)"),
+    ("crop_px", 4, "config crop_px must be an integer"),
 ])
 def test_bad_classifier_config_names_file_and_key(trained_classifier, tmp_path, key, value, match):
     from lvs6d.model.checkpoint import load_checkpoint, load_classifier
@@ -120,15 +169,16 @@ def test_a_detector_checkpoint_is_not_a_classifier(trained_classifier, tmp_path)
 
 def test_trained_classifier_beats_chance_on_its_training_objects(trained_classifier):
     from lvs6d.data import ItemContents, StereoSceneDataset
-    from lvs6d.model.classifier import pooled_objects
+    from lvs6d.model.classifier_train import object_features
 
     root, res, _ = trained_classifier
     ds = StereoSceneDataset(root, split="train", resize=res.input_hw, min_visible_px=0,
                             contents=ItemContents(with_shape_points=False))
-    x, y = pooled_objects(res.model, ds)
-    assert res.n_train == len(y) >= 3
+    f = object_features(res.model, ds, np.random.default_rng(0))
+    x, y = f.x.float(), f.y
+    assert res.n_train == len(y) >= 3 and bool(f.exact.all())
     with torch.no_grad():
-        acc = float((res.model.head(x).argmax(-1) == y).float().mean())
+        acc = float((res.model.split(res.model.head(x))[0].argmax(-1) == y).float().mean())
     majority = float(torch.bincount(y).max()) / len(y)
     assert acc > majority and acc > 1.0 / len(res.category_names)
     assert res.accuracy is None and res.n_test == 0      # the tiny dataset has no test split
@@ -148,3 +198,71 @@ def test_namer_chooses_only_named_categories(trained_classifier):
     only = ClassifierNamer(res.model, {one: res.category_names[one]}, res.input_hw)
     assert only(rgb, K, c, s) == [res.category_names[one]] * len(c)
     assert full(rgb, K, c[:0], s[:0]) == []
+
+
+def test_refined_spheres_move_misplaced_objects_back(trained_classifier):
+    """On its training frames, spheres misplaced the way a detector misplaces them (a fresh
+    jitter) come back closer to the objects' true ones, at their own depth."""
+    from lvs6d.model.classifier import ClassifierNamer
+    from lvs6d.model.classifier_train import jitter_boxes
+
+    root, res, _ = trained_classifier
+    rgb, K, c, s, _ = _first_frame(root)
+    Kt = torch.as_tensor(K, dtype=torch.float32)
+    true = sphere_box_xyxy(torch.as_tensor(c, dtype=torch.float32), torch.as_tensor(s, dtype=torch.float32), Kt)
+    errs_before, errs_after = [], []
+    namer = ClassifierNamer(res.model, res.category_names, res.input_hw)
+    assert namer.has_box_deltas
+    for seed in range(4):
+        uvr = box_uvr(jitter_boxes(true, np.random.default_rng(100 + seed))).double().numpy()
+        z = c[:, 2]
+        cj = np.stack([(uvr[:, 0] - K[0, 2]) * z / K[0, 0], (uvr[:, 1] - K[1, 2]) * z / K[1, 1], z], -1)
+        sj = uvr[:, 2] * z / K[0, 0]
+        c2, s2 = namer.refined_spheres(rgb, K, cj, sj)
+        assert np.allclose(c2[:, 2], z) and np.all(s2 > 0)
+        errs_before.append(np.linalg.norm(cj - c, axis=1) / s)
+        errs_after.append(np.linalg.norm(c2 - c, axis=1) / s)
+    assert np.mean(errs_after) < 0.8 * np.mean(errs_before)
+
+
+def test_checkpoint_written_before_crop_mode_reads_as_roi(tiny_dataset, tmp_path):
+    """A config without the crop-mode keys (an older checkpoint) loads as the RoI classifier it was."""
+    from lvs6d.model.checkpoint import load_checkpoint, load_classifier
+    from lvs6d.model.classifier import OPTIONAL_KEYS, ClassifierNamer, save_box_classifier
+    from lvs6d.model.classifier_train import ROI_ARCH, train_box_classifier
+
+    torch.set_num_threads(1)
+    res = train_box_classifier(tiny_dataset, test_split=None, epochs=1, copies=1, arch=ROI_ARCH,
+                               input_hw=(150, 240))
+    state = load_checkpoint(save_box_classifier(tmp_path / "new.pt", res))
+    state["config"] = {k: (list(v) if k == "input_hw" else v) for k, v in state["config"].items()
+                       if k not in OPTIONAL_KEYS}
+    torch.save(state, tmp_path / "old.pt")
+    model, cfg, _ = load_classifier(tmp_path / "old.pt")
+    assert cfg["mode"] == "roi" and not model.has_box_deltas
+    rgb, K, c, s, _ = _first_frame(tiny_dataset)
+    assert torch.equal(ClassifierNamer(model, res.category_names, cfg["input_hw"]).logits(rgb, K, c, s),
+                       ClassifierNamer(res.model, res.category_names, res.input_hw).logits(rgb, K, c, s))
+
+
+def test_mirror_average_is_the_mean_over_the_mirrored_image():
+    """The mirror average of a crop head equals averaging its outputs on the image and on the
+    image flipped left to right (boxes flipped with it, the horizontal correction negated)."""
+    from lvs6d.model.classifier import BoxClassifier
+
+    torch.manual_seed(0)
+    m = BoxClassifier(n_classes=4, mode="crop", crop_px=32, layer=3, pool=2, box_deltas=True).eval()
+    with torch.no_grad():
+        for p in m.head.parameters():
+            p.normal_(0, 0.1)
+    W = 96
+    image = torch.rand(1, 3, 64, W)
+    boxes = torch.tensor([[10.0, 8.0, 40.0, 38.0], [50.0, 20.0, 80.0, 50.0]])
+    flipped = torch.stack([W - boxes[:, 2], boxes[:, 1], W - boxes[:, 0], boxes[:, 3]], -1)
+    with torch.no_grad():
+        la, da = m.outputs(image, boxes, mirror_average=True)
+        l1, d1 = m.outputs(image, boxes)
+        l2, d2 = m.outputs(image.flip(-1), flipped)
+    assert torch.allclose(la, (l1 + l2) / 2, atol=1e-4)
+    assert torch.allclose(da, (d1 + d2 * torch.tensor([-1.0, 1.0, 1.0])) / 2, atol=1e-4)
+    assert not torch.allclose(l1, l2, atol=1e-3)        # the mirror is another input

@@ -146,7 +146,8 @@ def test_predict_names_objects_with_the_classifier(trained, classifier, tmp_path
     pair = ["--left", str(left), "--right", str(right), "--K", ",".join(f"{v:.6f}" for v in K.ravel()),
             "--baseline", "0.13"]
     assert main(["predict", *pair, *common, "--out", str(tmp_path / "bank")]) == 0
-    assert main(["predict", *pair, *common, "--out", str(tmp_path / "cls"), "--classifier", str(classifier)]) == 0
+    assert main(["predict", *pair, *common, "--out", str(tmp_path / "cls"), "--classifier", str(classifier),
+                 "--box-refine", "none"]) == 0
     bank = load_predictions(tmp_path / "bank" / "predictions.json").frames[0].objects
     named = load_predictions(tmp_path / "cls" / "predictions.json").frames[0].objects
     assert len(named) == len(bank) == 3 and {o.category for o in named} <= names
@@ -155,6 +156,15 @@ def test_predict_names_objects_with_the_classifier(trained, classifier, tmp_path
     objectness = {o.center_m: o.score for o in bank}
     assert all(0 < o.score <= objectness[o.center_m] for o in named)
     assert [o.score for o in named] == sorted((o.score for o in named), reverse=True)
+    # the classifier's box corrections (the default) move the objects across the image at their
+    # own depth (without the stereo refinement, which would move them in depth)
+    for kind in ("none", "head"):
+        assert main(["predict", *pair, *common, "--out", str(tmp_path / kind), "--classifier", str(classifier),
+                     "--refine", "none", "--box-refine", kind]) == 0
+    fixed, moved = (sorted(load_predictions(tmp_path / k / "predictions.json").frames[0].objects,
+                           key=lambda o: o.center_m[2]) for k in ("none", "head"))
+    assert [o.center_m[2] for o in moved] == pytest.approx([o.center_m[2] for o in fixed], abs=1e-6)
+    assert any(np.linalg.norm(np.subtract(a.center_m[:2], b.center_m[:2])) > 1e-4 for a, b in zip(fixed, moved))
     assert main(["predict", "--dataset", str(root), "--split", "train", *common, "--out", str(tmp_path / "d"),
                  "--classifier", str(classifier)]) == 0
     frames = load_predictions(tmp_path / "d" / "predictions.json").frames
@@ -171,6 +181,8 @@ def test_train_classifier_and_predict_bad_input(trained, classifier, tmp_path, c
     assert not (tmp_path / "c").exists()
     assert main(["train-classifier", str(root), "--out", str(tmp_path / "c"), "--input-hw", "300"]) == 2
     assert "--input-hw '300': expected HxW" in capsys.readouterr().err and not (tmp_path / "c").exists()
+    assert main(["train-classifier", str(root), "--out", str(tmp_path / "c"), "--copies", "0"]) == 2
+    assert "--copies 0: must be 1-16" in capsys.readouterr().err and not (tmp_path / "c").exists()
     args = ["predict", "--dataset", str(root), "--checkpoint", ck, "--out", str(tmp_path / "x")]
     assert main(args + ["--classifier", str(classifier), "--clip-checkpoint", "c.pt"]) == 2
     assert "one of --classifier and --clip-checkpoint" in capsys.readouterr().err
