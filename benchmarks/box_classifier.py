@@ -34,11 +34,11 @@ def main() -> None:
     out = a.out or str(Path(__file__).parent / "results" / f"box_classifier_{a.mode}.json")
     torch.set_num_threads(a.threads)
     from lvs6d.commands.config_args import parse_size
-    from lvs6d.model.classifier_train import DEFAULT_ARCH, ROI_ARCH, train_box_classifier
+    from lvs6d.model.classifier_train import DEFAULT_ARCH, ROI_ARCH, ClassifierTraining, train_box_classifier
 
     t0 = time.time()
-    r = train_box_classifier(a.dataset, epochs=a.epochs, input_hw=parse_size(a.input_hw), copies=a.copies,
-                             arch=DEFAULT_ARCH if a.mode == "crop" else ROI_ARCH)
+    training = ClassifierTraining(epochs=a.epochs, input_hw=parse_size(a.input_hw), copies=a.copies)
+    r = train_box_classifier(a.dataset, training=training, arch=DEFAULT_ARCH if a.mode == "crop" else ROI_ARCH)
     row = {"mode": a.mode, "test_accuracy": r.accuracy, "test_accuracy_jittered": r.accuracy_jittered,
            "majority_share": r.majority, "box_centre_error_before_radii": r.centre_error_before,
            "box_centre_error_after_radii": r.centre_error_after, "train_objects": r.n_train,

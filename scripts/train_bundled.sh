@@ -4,8 +4,8 @@
 # (scripts/pack_bundled.py) and measures them on a fresh test split (benchmarks/train_tiny.py).
 # About 2 hours on 2 CPU cores (the times of lvs6d/model/weights/MODEL_CARD.md); every step
 # resumes when rerun (the renders and the training runs pick up where they stopped). The
-# prediction threshold 0.2 was chosen on the development split (docs/model.md, "The bundled
-# model"); the mesh iso-level is the one train-vae chooses.
+# prediction threshold 0.05 (on objectness x category probability) was chosen on the development
+# split (docs/model.md, "The bundled model"); the mesh iso-level is the one train-vae chooses.
 #
 #   bash scripts/train_bundled.sh                    work in /tmp/lvs6d-bundled
 #   WORK=/data/run DET_STEPS=6000 bash scripts/train_bundled.sh
@@ -35,6 +35,6 @@ lv train "$WORK/data" --vae "$WORK/vae/checkpoint.pt" --out "$WORK/det" --preset
 
 "$PY" scripts/pack_bundled.py --detector "$WORK/det/checkpoint.pt" --classifier "$WORK/cls/checkpoint.pt" \
    --info "data=$TRAIN_SCENES scenes x 4 pairs, 480 x 300, seed 0" --info "vae_steps=$VAE_STEPS" \
-   --info "detector_steps=$DET_STEPS" --set score_threshold=0.2
+   --info "detector_steps=$DET_STEPS" --info "classifier_epochs=30" --set score_threshold=0.05
 "$PY" benchmarks/train_tiny.py --bundled --test-dataset "$WORK/dev" --work "$WORK/measure" --threads 2 \
    --out "$WORK/bundled_dev.json"

@@ -51,10 +51,10 @@ def run(args: argparse.Namespace) -> int:
         raise FileNotFoundError(f"{root / args.split}: no such split folder")
     require_model_extra("lvs6d train-classifier", args.threads)
     from lvs6d.model.classifier import save_box_classifier
-    from lvs6d.model.classifier_train import DEFAULT_ARCH, ROI_ARCH, train_box_classifier
+    from lvs6d.model.classifier_train import DEFAULT_ARCH, ROI_ARCH, ClassifierTraining, train_box_classifier
 
-    res = train_box_classifier(root, train_split=args.split, test_split=args.test_split, epochs=args.epochs,
-                               input_hw=input_hw, seed=args.seed, copies=args.copies,
+    training = ClassifierTraining(epochs=args.epochs, seed=args.seed, copies=args.copies, input_hw=input_hw)
+    res = train_box_classifier(root, train_split=args.split, test_split=args.test_split, training=training,
                                arch=DEFAULT_ARCH if args.mode == "crop" else ROI_ARCH,
                                progress=None if args.quiet else print)
     path = save_box_classifier(Path(args.out) / "checkpoint.pt", res)

@@ -100,6 +100,24 @@ def box_deltas(boxes: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return torch.stack([(b[:, 0] - a[:, 0]) / a[:, 2], (b[:, 1] - a[:, 1]) / a[:, 2], torch.log(b[:, 2] / a[:, 2])], -1)
 
 
+@dataclass(frozen=True)
+class ClassifierArch:
+    """A :class:`BoxClassifier`'s shape: ``mode`` (:data:`MODES`), the backbone block ``layer``
+    (0-15) and its ``pool`` x ``pool`` pooling, the MLP's ``hidden`` units and ``dropout``; in
+    crop mode the crop's side ``crop_px`` (pixels) and ``context`` (crop half-side / box
+    half-size), and whether the head regresses ``box_deltas``. The default is the earlier RoI
+    classifier (names only)."""
+
+    mode: str = "roi"
+    layer: int = 10
+    pool: int = 4
+    hidden: int = 256
+    dropout: float = 0.2
+    crop_px: int = 112
+    context: float = 1.3
+    box_deltas: bool = False
+
+
 class BoxClassifier(nn.Module):
     """Frozen EfficientNet-Lite0 features in boxes -> category logits (and box corrections).
 
@@ -108,22 +126,21 @@ class BoxClassifier(nn.Module):
     (:func:`box_deltas`) that move it onto the object's true sphere box: :meth:`outputs`.
     """
 
-    def __init__(self, *, n_classes: int, layer: int = 10, pool: int = 4, hidden: int = 256,
-                 dropout: float = 0.2, checkpoint: str = "", mode: str = "roi", crop_px: int = 112,
-                 context: float = 1.3, box_deltas: bool = False) -> None:
+    def __init__(self, *, n_classes: int, arch: ClassifierArch = ClassifierArch(), checkpoint: str = "") -> None:
         super().__init__()
-        if mode not in MODES:
-            raise ValueError(f"classifier mode must be one of {MODES}, got {mode!r}")
+        if arch.mode not in MODES:
+            raise ValueError(f"classifier mode must be one of {MODES}, got {arch.mode!r}")
+        layer, pool, hidden, dropout = arch.layer, arch.pool, arch.hidden, arch.dropout
         self.arch = {"n_classes": int(n_classes), "layer": int(layer), "pool": int(pool), "hidden": int(hidden),
-                     "dropout": float(dropout), "mode": mode, "crop_px": int(crop_px), "context": float(context),
-                     "box_deltas": bool(box_deltas)}
+                     "dropout": float(dropout), "mode": arch.mode, "crop_px": int(arch.crop_px),
+                     "context": float(arch.context), "box_deltas": bool(arch.box_deltas)}
         from lvs6d.model.backbone import FrozenBackbone
         from lvs6d.model.efficientnet import EFFICIENTNET_LITE0_STRIDES, EfficientNetLite0Backbone
 
         self.backbone = FrozenBackbone(EfficientNetLite0Backbone(layers=(layer,), checkpoint=checkpoint))
         self.stride = float(EFFICIENTNET_LITE0_STRIDES[layer])
-        self.pool, self.mode, self.crop_px, self.context = pool, mode, int(crop_px), float(context)
-        self.n_classes, self.has_box_deltas = int(n_classes), bool(box_deltas)
+        self.pool, self.mode, self.crop_px, self.context = pool, arch.mode, int(arch.crop_px), float(arch.context)
+        self.n_classes, self.has_box_deltas = int(n_classes), bool(arch.box_deltas)
         c = self.backbone.out_dim
         self.head = nn.Sequential(nn.Flatten(), nn.LayerNorm(c * pool * pool), nn.Linear(c * pool * pool, hidden),
                                   nn.GELU(), nn.Dropout(dropout), nn.Linear(hidden, n_classes + 3 * self.has_box_deltas))
@@ -326,6 +343,6 @@ class ClassifierNamer:
         return [(self.names[int(i)], float(q)) for i, q in zip(ids.cpu().tolist(), p.cpu().tolist())]
 
 
-def build_box_classifier(n_classes: int, **kw) -> BoxClassifier:
+def build_box_classifier(n_classes: int, arch: ClassifierArch = ClassifierArch(), checkpoint: str = "") -> BoxClassifier:
     """Factory of a :class:`BoxClassifier`."""
-    return BoxClassifier(n_classes=n_classes, **kw)
+    return BoxClassifier(n_classes=n_classes, arch=arch, checkpoint=checkpoint)

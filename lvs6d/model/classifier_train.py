@@ -24,7 +24,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from lvs6d.model.classifier import BoxClassifier, apply_box_deltas, box_deltas, sphere_box_xyxy
+from lvs6d.model.classifier import BoxClassifier, ClassifierArch, apply_box_deltas, box_deltas, sphere_box_xyxy
 
 JITTER_CENTRE = 0.25
 JITTER_LOG_RADIUS = 0.25
@@ -126,15 +126,31 @@ def _evaluate(model: BoxClassifier, f: ObjectFeatures) -> dict:
     return out
 
 
+@dataclass(frozen=True)
+class ClassifierTraining:
+    """How :func:`train_box_classifier` fits the head: ``epochs`` over the cached features, the
+    peak learning rate ``lr``, the ``seed`` of the jitter, the shuffles and the head's
+    initialisation, ``copies`` boxes per training object (its true one, then jittered ones), and
+    ``input_hw`` (H, W) pixels the images are resized to (with their K) before the boxes are read."""
+
+    epochs: int = 30
+    lr: float = 1e-3
+    seed: int = 0
+    copies: int = 3
+    input_hw: tuple[int, int] = (300, 480)
+
+
 def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split: str | None = "test",
-                         input_hw=(300, 480), epochs: int = 30, lr: float = 1e-3, seed: int = 0, copies: int = 3,
-                         arch: dict | None = None, progress=None) -> ClassifierResult:
-    """Fit a :class:`BoxClassifier`'s head on ``train_split``'s objects (``copies`` boxes each);
-    accuracy on ``test_split``'s (None, or a split folder the dataset lacks: no evaluation).
-    ``arch``: :class:`BoxClassifier` arguments (default: crops, block 10, 4 x 4, box deltas).
+                         training: ClassifierTraining = ClassifierTraining(), arch: ClassifierArch | None = None,
+                         progress=None) -> ClassifierResult:
+    """Fit a :class:`BoxClassifier`'s head on ``train_split``'s objects (``training``); accuracy on
+    ``test_split``'s (None, or a split folder the dataset lacks: no evaluation). ``arch``: the
+    classifier's shape (default :data:`DEFAULT_ARCH`: crops, block 10, 4 x 4, box deltas).
     ``progress``: ``f(str)`` or None."""
     from lvs6d.data import ItemContents, StereoSceneDataset
 
+    epochs, lr, seed, copies, input_hw = (training.epochs, training.lr, training.seed, training.copies,
+                                          training.input_hw)
     if epochs < 1:
         raise ValueError(f"epochs must be >= 1, got {epochs}")
     if copies < 1:
@@ -148,8 +164,7 @@ def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split:
     names = {int(i): str(n) for n, i in train.meta.category_ids.items()}
     if not names:
         raise ValueError(f"{dataset_dir}: the dataset names no categories")
-    arch = dict(DEFAULT_ARCH if arch is None else arch)
-    model = BoxClassifier(n_classes=max(names) + 1, **arch)
+    model = BoxClassifier(n_classes=max(names) + 1, arch=DEFAULT_ARCH if arch is None else arch)
     tr = object_features(model, train, rng, copies, progress=progress)
     te = None
     if evaluate:
@@ -180,10 +195,10 @@ def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split:
 
 
 # What train-classifier builds unless told otherwise (docs/model.md, "Naming the objects").
-DEFAULT_ARCH = {"mode": "crop", "layer": 10, "pool": 4, "hidden": 512, "dropout": 0.3, "crop_px": 112,
-                "context": 1.3, "box_deltas": True}
+DEFAULT_ARCH = ClassifierArch(mode="crop", layer=10, pool=4, hidden=512, dropout=0.3, crop_px=112, context=1.3,
+                              box_deltas=True)
 # The earlier classifier: block 10 of the whole image, 4 x 4 RoI pool, names only.
-ROI_ARCH = {"mode": "roi", "layer": 10, "pool": 4, "hidden": 256, "dropout": 0.2}
+ROI_ARCH = ClassifierArch()
 
 
 def build_classifier_trainer(**defaults):

@@ -61,9 +61,9 @@ def test_jitter_is_seeded_and_its_deltas_lead_back():
 
 
 def test_crops_are_the_box_context_resized():
-    from lvs6d.model.classifier import BoxClassifier
+    from lvs6d.model.classifier import BoxClassifier, ClassifierArch
 
-    m = BoxClassifier(n_classes=3, mode="crop", crop_px=16, context=1.0, layer=2, pool=2)
+    m = BoxClassifier(n_classes=3, arch=ClassifierArch(mode="crop", crop_px=16, context=1.0, layer=2, pool=2))
     H, W = 60, 80
     yy, xx = torch.meshgrid(torch.arange(H) + 0.5, torch.arange(W) + 0.5, indexing="ij")
     image = torch.stack([xx, yy, xx + yy]).float()[None] / 200.0           # linear: bilinear is exact
@@ -80,10 +80,11 @@ def test_crops_are_the_box_context_resized():
 @pytest.fixture(scope="module")
 def trained_classifier(tiny_dataset, tmp_path_factory):
     from lvs6d.model.classifier import save_box_classifier
-    from lvs6d.model.classifier_train import train_box_classifier
+    from lvs6d.model.classifier_train import ClassifierTraining, train_box_classifier
 
     torch.set_num_threads(1)
-    res = train_box_classifier(tiny_dataset, train_split="train", test_split="test", epochs=120, seed=0, copies=6)
+    res = train_box_classifier(tiny_dataset, train_split="train", test_split="test",
+                               training=ClassifierTraining(epochs=120, seed=0, copies=6))
     path = save_box_classifier(tmp_path_factory.mktemp("cls") / "checkpoint.pt", res)
     return tiny_dataset, res, path
 
@@ -229,11 +230,11 @@ def test_checkpoint_written_before_crop_mode_reads_as_roi(tiny_dataset, tmp_path
     """A config without the crop-mode keys (an older checkpoint) loads as the RoI classifier it was."""
     from lvs6d.model.checkpoint import load_checkpoint, load_classifier
     from lvs6d.model.classifier import OPTIONAL_KEYS, ClassifierNamer, save_box_classifier
-    from lvs6d.model.classifier_train import ROI_ARCH, train_box_classifier
+    from lvs6d.model.classifier_train import ROI_ARCH, ClassifierTraining, train_box_classifier
 
     torch.set_num_threads(1)
-    res = train_box_classifier(tiny_dataset, test_split=None, epochs=1, copies=1, arch=ROI_ARCH,
-                               input_hw=(150, 240))
+    res = train_box_classifier(tiny_dataset, test_split=None, arch=ROI_ARCH,
+                               training=ClassifierTraining(epochs=1, copies=1, input_hw=(150, 240)))
     state = load_checkpoint(save_box_classifier(tmp_path / "new.pt", res))
     state["config"] = {k: (list(v) if k == "input_hw" else v) for k, v in state["config"].items()
                        if k not in OPTIONAL_KEYS}
@@ -248,10 +249,10 @@ def test_checkpoint_written_before_crop_mode_reads_as_roi(tiny_dataset, tmp_path
 def test_mirror_average_is_the_mean_over_the_mirrored_image():
     """The mirror average of a crop head equals averaging its outputs on the image and on the
     image flipped left to right (boxes flipped with it, the horizontal correction negated)."""
-    from lvs6d.model.classifier import BoxClassifier
+    from lvs6d.model.classifier import BoxClassifier, ClassifierArch
 
     torch.manual_seed(0)
-    m = BoxClassifier(n_classes=4, mode="crop", crop_px=32, layer=3, pool=2, box_deltas=True).eval()
+    m = BoxClassifier(n_classes=4, arch=ClassifierArch(mode="crop", crop_px=32, layer=3, pool=2, box_deltas=True)).eval()
     with torch.no_grad():
         for p in m.head.parameters():
             p.normal_(0, 0.1)
