@@ -5,13 +5,19 @@ a CSV loss log (``OUT/log.csv``, appended on resume), a progress line every ``lo
 steps, and a checkpoint (``OUT/checkpoint.pt``, config inside) every ``checkpoint_every`` steps
 and at the end; ``resume=True`` continues from ``OUT/checkpoint.pt`` (weights, optimiser,
 scheduler, step). The detector's VAE comes from a VAE checkpoint and stays frozen in eval mode.
+A run holds an exclusive ``flock`` on ``OUT/.lvs6d-train.lock`` while it trains: a second run
+into the same folder (a resumed one included) is refused before it writes anything, and the
+kernel drops the lock when a run dies, ``kill -9`` included.
 """
 
 from __future__ import annotations
 
 import csv
+import fcntl
 import math
+import os
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -24,6 +30,7 @@ from lvs6d.model.config import ModelConfig, TrainConfig
 
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.csv"
+LOCK = ".lvs6d-train.lock"
 # Latent means (with their categories) a detector checkpoint keeps to name predictions.
 LATENT_BANK_SIZE = 4096
 # Loss terms shown on the progress line (all of them go to the CSV log).
@@ -122,10 +129,32 @@ def _forever(loader, set_epoch: Callable[[int], None] | None):
         epoch += 1
 
 
+@contextmanager
+def training_lock(out_dir: Path):
+    """Hold the exclusive lock of the run folder ``out_dir`` (module doc); RuntimeError naming the
+    folder when another live run holds it."""
+    path = out_dir / LOCK
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RuntimeError(f"{out_dir}: another training run is writing this folder (it holds {path}); "
+                               f"wait for it to end, or train into another --out") from None
+        yield
+    finally:
+        os.close(fd)          # closing the descriptor releases the lock
+
+
 def _loop(trainee: _Trainee, *, cfg: ModelConfig, tc: TrainConfig, out_dir: Path, run: TrainRun) -> TrainResult:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with training_lock(out_dir):
+        return _locked_loop(trainee, cfg=cfg, tc=tc, out_dir=out_dir, run=run)
+
+
+def _locked_loop(trainee: _Trainee, *, cfg: ModelConfig, tc: TrainConfig, out_dir: Path, run: TrainRun) -> TrainResult:
     model, params, kind, batches = trainee.model, trainee.params, trainee.kind, trainee.batches
     step_fn, extra_fn, resume, progress = trainee.step_fn, trainee.extra_fn, run.resume, run.progress
-    out_dir.mkdir(parents=True, exist_ok=True)
     ckpt = out_dir / CHECKPOINT
     opt, sched = make_optimizer(params, tc)
     step = 0
