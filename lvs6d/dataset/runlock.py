@@ -152,8 +152,10 @@ def holds(root: Path, split: str, scene_ids: Iterable[int]) -> bool:
     return all(any(c.covers([i]) for c in mine) for i in scene_ids)
 
 
-def _flock(fd: int, op: int, path: Path, wait_s: float) -> bool:
-    """``flock(fd, op)``, polling up to ``wait_s`` (0: one try); False if still held by another."""
+def try_flock(fd: int, op: int, path: Path, wait_s: float) -> bool:
+    """``flock(fd, op)``, polling up to ``wait_s`` (0: one try); False if still held by another;
+    :class:`RunLockedError` naming ``path`` on a file system without ``flock``. (The training
+    runs' folder lock, :func:`lvs6d.model.engine.training_lock`, takes its lock here too.)"""
     deadline = time.monotonic() + wait_s
     while True:
         try:
@@ -168,7 +170,7 @@ def _flock(fd: int, op: int, path: Path, wait_s: float) -> bool:
                 raise RunLockedError(
                     f"{path}: this file system does not support flock ({e.strerror}), so concurrent "
                     "runs cannot be kept apart; mount it with locking (NFS without 'nolock', Lustre "
-                    "with '-o flock') or render into a local folder (docs/scaling.md)") from None
+                    "with '-o flock') or render or train into a local folder (docs/scaling.md)") from None
             raise
 
 
@@ -179,7 +181,7 @@ def _alive(lock_dir: Path, run_id: str) -> bool:
     except FileNotFoundError:
         return False
     try:
-        if _flock(fd, fcntl.LOCK_SH, lock_dir, 0.0):
+        if try_flock(fd, fcntl.LOCK_SH, lock_dir, 0.0):
             fcntl.flock(fd, fcntl.LOCK_UN)
             return False
         return True
@@ -245,7 +247,7 @@ class RunLock:
         """An fd of the registry, locked exclusively (the caller closes it)."""
         fd = os.open(self.lock_dir / REGISTRY, os.O_RDWR | os.O_CREAT, 0o644)
         try:
-            if not _flock(fd, fcntl.LOCK_EX, self.lock_dir / REGISTRY, self.wait_s):
+            if not try_flock(fd, fcntl.LOCK_EX, self.lock_dir / REGISTRY, self.wait_s):
                 raise RunLockedError(f"{self.lock_dir / REGISTRY}: still locked after {self.wait_s:.0f} s "
                                      "(a run hung while taking or giving back its claim?)")
         except BaseException:
@@ -325,7 +327,7 @@ def live_holders(root: Path) -> list[Holder]:
         return []
     fd = os.open(lock_dir / REGISTRY, os.O_RDONLY)
     try:
-        _flock(fd, fcntl.LOCK_SH, lock_dir / REGISTRY, 30.0)
+        try_flock(fd, fcntl.LOCK_SH, lock_dir / REGISTRY, 30.0)
         return [h for h in _read_registry(fd, lock_dir) if _alive(lock_dir, h.run_id)]
     finally:
         os.close(fd)

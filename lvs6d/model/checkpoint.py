@@ -229,14 +229,13 @@ def load_unipr(path: str | Path, map_location="cpu"):
 def load_classifier(path: str | Path, map_location="cpu"):
     """(BoxClassifier in eval mode, its config dict, the checkpoint dict) from a classifier
     checkpoint; ValueError naming the file when its weights do not fit its config."""
-    from lvs6d.model.classifier import ClassifierArch, build_box_classifier, category_names_of
+    from lvs6d.model.classifier import arch_of, build_box_classifier, category_names_of
 
     state = load_checkpoint(path, kind="classifier", map_location=map_location)
     cfg = state["config"]
     state["extra"]["category_names"] = category_names_of(state["extra"], cfg["n_classes"], str(path))
-    arch = {k: cfg[k] for k in ("layer", "pool", "hidden", "dropout", "mode", "crop_px", "context", "box_deltas")}
     with _weights_source(state):
-        model = build_box_classifier(cfg["n_classes"], ClassifierArch(**arch))
+        model = build_box_classifier(cfg["n_classes"], arch_of(cfg))
     _load_weights(model, state, path)
     return model.eval(), cfg, state
 

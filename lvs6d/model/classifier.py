@@ -24,7 +24,7 @@ included, its :data:`CONFIG_KEYS` config and the category names); :class:`Classi
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -131,9 +131,7 @@ class BoxClassifier(nn.Module):
         if arch.mode not in MODES:
             raise ValueError(f"classifier mode must be one of {MODES}, got {arch.mode!r}")
         layer, pool, hidden, dropout = arch.layer, arch.pool, arch.hidden, arch.dropout
-        self.arch = {"n_classes": int(n_classes), "layer": int(layer), "pool": int(pool), "hidden": int(hidden),
-                     "dropout": float(dropout), "mode": arch.mode, "crop_px": int(arch.crop_px),
-                     "context": float(arch.context), "box_deltas": bool(arch.box_deltas)}
+        self.arch = {"n_classes": int(n_classes), **asdict(arch)}
         from lvs6d.model.backbone import FrozenBackbone
         from lvs6d.model.efficientnet import EFFICIENTNET_LITE0_STRIDES, EfficientNetLite0Backbone
 
@@ -192,7 +190,7 @@ class BoxClassifier(nn.Module):
 # The config of a classifier checkpoint: the module's arguments and how its images are prepared.
 CONFIG_KEYS = ("n_classes", "layer", "pool", "hidden", "dropout", "input_hw", "min_visible_px")
 # Keys added with crop mode and box deltas; a checkpoint written before them reads as these.
-OPTIONAL_KEYS = {"mode": "roi", "crop_px": 112, "context": 1.3, "box_deltas": False}
+OPTIONAL_KEYS = {k: getattr(ClassifierArch(), k) for k in ("mode", "crop_px", "context", "box_deltas")}
 
 
 def save_box_classifier(path, result) -> Path:
@@ -341,6 +339,11 @@ class ClassifierNamer:
         prob = torch.softmax(self.logits(rgb, K, center_m, scale_m) + self.allowed, dim=-1)
         p, ids = prob.max(-1)
         return [(self.names[int(i)], float(q)) for i, q in zip(ids.cpu().tolist(), p.cpu().tolist())]
+
+
+def arch_of(cfg: dict) -> ClassifierArch:
+    """The :class:`ClassifierArch` of a checked classifier config (:func:`classifier_config`)."""
+    return ClassifierArch(**{f.name: cfg[f.name] for f in fields(ClassifierArch)})
 
 
 def build_box_classifier(n_classes: int, arch: ClassifierArch = ClassifierArch(), checkpoint: str = "") -> BoxClassifier:

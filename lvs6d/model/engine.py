@@ -133,14 +133,14 @@ def _forever(loader, set_epoch: Callable[[int], None] | None):
 def training_lock(out_dir: Path):
     """Hold the exclusive lock of the run folder ``out_dir`` (module doc); RuntimeError naming the
     folder when another live run holds it."""
+    from lvs6d.dataset.runlock import try_flock
+
     path = out_dir / LOCK
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        if not try_flock(fd, fcntl.LOCK_EX, path, 0.0):
             raise RuntimeError(f"{out_dir}: another training run is writing this folder (it holds {path}); "
-                               f"wait for it to end, or train into another --out") from None
+                               f"wait for it to end, or train into another --out")
         yield
     finally:
         os.close(fd)          # closing the descriptor releases the lock

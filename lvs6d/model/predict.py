@@ -64,6 +64,13 @@ class PredictedObject:
     vertices_m: np.ndarray
     faces: np.ndarray
 
+    def moved_to(self, center_m: np.ndarray, scale_m: float) -> PredictedObject:
+        """This object with its centre at ``center_m`` (3,) m and its radius ``scale_m`` m, its mesh
+        moved and scaled with it."""
+        c, k = np.asarray(self.center_m, float), float(scale_m) / float(self.scale_m)
+        new_c = np.asarray(center_m, float)
+        return replace(self, center_m=new_c, scale_m=float(scale_m), vertices_m=new_c + k * (self.vertices_m - c))
+
 
 def load_rgb(path: str | Path) -> np.ndarray:
     """(H, W, 3) uint8 RGB from a PNG / JPEG file; ValueError naming the file otherwise."""
@@ -220,7 +227,7 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
                                        np.array([o.scale_m for o in out]))
         # moved, two detections of one object can meet: duplicates again, dropped as before
         keep = suppress_duplicates(c2, s2, list(range(len(out))), max_objects)
-        out = [moved(out[i], c2[i], s2[i]) for i in keep]
+        out = [out[i].moved_to(c2[i], s2[i]) for i in keep]
     out = build_refiner(options.refine)(out, left_rgb, right_rgb, np.asarray(K, float), float(baseline_m))
     if isinstance(namer, ClassifierNamer) and out:
         named = namer.named(left_rgb, K, np.stack([o.center_m for o in out]), np.array([o.scale_m for o in out]))
@@ -230,14 +237,6 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
                for o, (n, p) in zip(out, named)]
         out = sorted((o for o in out if o.score >= thr), key=lambda o: -o.score)   # the threshold holds for what is reported
     return out
-
-
-def moved(o: PredictedObject, center_m: np.ndarray, scale_m: float) -> PredictedObject:
-    """``o`` with its centre at ``center_m`` (3,) m and its radius ``scale_m`` m, its mesh moved and
-    scaled with it."""
-    c, k = np.asarray(o.center_m, float), float(scale_m) / float(o.scale_m)
-    new_c = np.asarray(center_m, float)
-    return replace(o, center_m=new_c, scale_m=float(scale_m), vertices_m=new_c + k * (o.vertices_m - c))
 
 
 def _crop(rgb: np.ndarray, verts: np.ndarray, c: np.ndarray, s: float, K: np.ndarray) -> np.ndarray:

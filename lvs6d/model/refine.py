@@ -15,7 +15,7 @@ was.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -86,11 +86,7 @@ def refine_objects(objects: list, left_rgb: np.ndarray, right_rgb: np.ndarray, K
             continue
         c = np.asarray(o.center_m, float)
         k = (c[2] + shift) / c[2]                    # along the ray: the centre's projection stays put
-        new_c = c * k
-        if p.scale_with_depth:
-            out.append(replace(o, center_m=new_c, scale_m=o.scale_m * k, vertices_m=new_c + k * (o.vertices_m - c)))
-        else:
-            out.append(replace(o, center_m=new_c, vertices_m=o.vertices_m + (new_c - c)))
+        out.append(o.moved_to(c * k, o.scale_m * k if p.scale_with_depth else o.scale_m))
     return out
 
 
