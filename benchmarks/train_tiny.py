@@ -210,9 +210,10 @@ def main() -> None:
     names = {"bank": ["--names", "bank"]}
     if a.classifier:
         names["classifier"] = ["--classifier", a.classifier]
-    if a.bundled:  # as predict runs by default (classifier names and box corrections, stereo refinement), then without each
-        names = {"default": [], "no_box_refinement": ["--box-refine", "none"], "no_refinement": ["--refine", "none"],
-                 "bank": ["--names", "bank"]}
+    if a.bundled:  # as predict runs by default (classifier names and box corrections, stereo refinement, box fit),
+        # then without each
+        names = {"default": [], "no_box_fit": ["--box-fit", "none"], "no_box_refinement": ["--box-refine", "none"],
+                 "no_refinement": ["--refine", "none"], "bank": ["--names", "bank"]}
     for tag, flags in names.items():
         row[f"predict_{tag}"] = score_aware(lv, ckpt, test_data, work, tag, threads, flags)
     info = {"machine": platform.processor() or platform.machine(), "cores": os.cpu_count(),

@@ -56,6 +56,9 @@ def main() -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="a top-level detector config field to change in the packed file, e.g. score_threshold=0.2 "
                         "(the prediction settings chosen on a validation split)")
+    p.add_argument("--extent-prior-from", default="", metavar="DATASET",
+                   help="write the category proportions of DATASET's training instances into the packed "
+                        "classifier (for the box fit; train-classifier records them itself since they exist)")
     a = p.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -73,6 +76,12 @@ def main() -> None:
     if sets:
         update_checkpoint(out / FILES["detector"], config=sets)
         print(f"detector settings: {sets}")
+    if a.extent_prior_from and a.classifier:
+        from lvs6d.model.boxfit import extent_prior_of
+
+        prior = extent_prior_of(a.extent_prior_from, "train")
+        update_checkpoint(out / FILES["classifier"], extra={"extent_prior": {c: list(e) for c, e in prior.items()}})
+        print(f"classifier extent prior: {len(prior)} categories from {a.extent_prior_from}")
     total = sum(dst.stat().st_size for _, dst, _ in pairs)
     if total > MAX_BYTES:
         raise SystemExit(f"{out}: {total / 1e6:.1f} MB of weights, more than the 30 MB the package may carry")

@@ -46,6 +46,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="head (default): a classifier that regresses box corrections (the bundled one "
                         "does) moves each object across the image and rescales it before the stereo "
                         "refinement; none: the detector's spheres")
+    p.add_argument("--box-fit", default="plane", choices=("none", "plane"),
+                   help="plane (default): fit each named object's box on the pair's support plane, its "
+                        "block-matched points and its category's proportions (a classifier with an "
+                        "extent prior, as the bundled one), the mesh mapped onto it; none: the mesh's box")
     p.add_argument("--device", default="cpu")
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
     p.set_defaults(func=run)
@@ -109,10 +113,11 @@ def run(args: argparse.Namespace) -> int:
         from lvs6d.model.classifier import ClassifierNamer
 
         cls, cls_cfg, cls_state = load_classifier(args.classifier)
-        namer = ClassifierNamer(cls, cls_state["extra"]["category_names"], cls_cfg["input_hw"], device=args.device)
+        namer = ClassifierNamer(cls, cls_state["extra"]["category_names"], cls_cfg["input_hw"], device=args.device,
+                                extent_prior=cls_state["extra"].get("extent_prior"))
     options = PredictOptions(score_threshold=args.score_threshold, max_objects=args.max_objects,
                              mesh_resolution=args.mesh_resolution, namer=namer, device=args.device,
-                             refine=args.refine, box_refine=args.box_refine == "head")
+                             refine=args.refine, box_refine=args.box_refine == "head", box_fit=args.box_fit)
     if args.dataset:
         from lvs6d.model.dataset_predict import predict_dataset
 

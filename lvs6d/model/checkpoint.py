@@ -234,6 +234,11 @@ def load_classifier(path: str | Path, map_location="cpu"):
     state = load_checkpoint(path, kind="classifier", map_location=map_location)
     cfg = state["config"]
     state["extra"]["category_names"] = category_names_of(state["extra"], cfg["n_classes"], str(path))
+    if state["extra"].get("extent_prior") is not None:
+        from lvs6d.model.boxfit import check_extent_prior
+
+        state["extra"]["extent_prior"] = check_extent_prior(state["extra"]["extent_prior"],
+                                                            f"{path}: extra")
     with _weights_source(state):
         model = build_box_classifier(cfg["n_classes"], arch_of(cfg))
     _load_weights(model, state, path)

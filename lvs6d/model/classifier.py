@@ -203,6 +203,8 @@ def save_box_classifier(path, result) -> Path:
              "accuracy": result.accuracy, "majority": result.majority, "n_train": int(result.n_train),
              "n_test": int(result.n_test), "accuracy_jittered": result.accuracy_jittered,
              "centre_error_before": result.centre_error_before, "centre_error_after": result.centre_error_after}
+    if result.extent_prior:
+        extra["extent_prior"] = {str(c): [float(x) for x in e] for c, e in result.extent_prior.items()}
     return save_checkpoint(path, kind="classifier", cfg=cfg, model=result.model, step=result.epochs, extra=extra)
 
 
@@ -271,11 +273,14 @@ class ClassifierNamer:
     ``category_names`` (ids without a name are never chosen). ``mirror_average`` (crop mode):
     names and box corrections from each crop and its mirror image averaged
     (:meth:`BoxClassifier.outputs`; measured on two development splits: APE 0.08-0.10 cm lower,
-    AP25 the same or higher)."""
+    AP25 the same or higher). ``extent_prior``: category -> its sorted extents in bounding-sphere
+    radii (:func:`lvs6d.model.boxfit.extent_prior_of`, the checkpoint's ``extra.extent_prior``)
+    for the box fit; None: no box fit."""
 
     def __init__(self, model: BoxClassifier, category_names: dict[int, str], input_hw: tuple[int, int],
-                 device: str = "cpu", mirror_average: bool = True) -> None:
+                 device: str = "cpu", mirror_average: bool = True, extent_prior: dict | None = None) -> None:
         self.model = model.eval().to(device)
+        self.extent_prior = {str(c): np.asarray(e, float) for c, e in (extent_prior or {}).items()}
         self.names = dict(category_names)
         self.mirror_average = bool(mirror_average)
         self.input_hw = (int(input_hw[0]), int(input_hw[1]))

@@ -57,6 +57,9 @@ class ClassifierResult:
     accuracy_jittered: float | None = None
     centre_error_before: float | None = None
     centre_error_after: float | None = None
+    extent_prior: dict | None = None
+    """Category -> sorted extents in bounding-sphere radii of the training instances
+    (:func:`lvs6d.model.boxfit.extent_prior_of`), for the box fit."""
 
 
 def jitter_boxes(boxes: torch.Tensor, rng: np.random.Generator) -> torch.Tensor:
@@ -148,6 +151,7 @@ def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split:
     classifier's shape (default :data:`DEFAULT_ARCH`: crops, block 10, 4 x 4, box deltas).
     ``progress``: ``f(str)`` or None."""
     from lvs6d.data import ItemContents, StereoSceneDataset
+    from lvs6d.model.boxfit import extent_prior_of
 
     epochs, lr, seed, copies, input_hw = (training.epochs, training.lr, training.seed, training.copies,
                                           training.input_hw)
@@ -191,7 +195,8 @@ def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split:
                             category_names=names, input_hw=hw, epochs=epochs,
                             accuracy_jittered=m.get("accuracy_jittered"),
                             centre_error_before=m.get("centre_error_before"),
-                            centre_error_after=m.get("centre_error_after"))
+                            centre_error_after=m.get("centre_error_after"),
+                            extent_prior=extent_prior_of(dataset_dir, "train"))
 
 
 # What train-classifier builds unless told otherwise (docs/model.md, "Naming the objects").

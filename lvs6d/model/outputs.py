@@ -37,13 +37,18 @@ def frame_objects(out_dir: Path, objects: list[PredictedObject], scene_id: int, 
             mesh_path = rel
         # Without a rotation, the box of the reconstruction is its smallest box, not its camera
         # AABB (a rotated object's AABB is up to twice its box; docs/evaluation.md).
-        R_box = None
-        if o.R_cam_from_obj is None and len(o.faces):
+        # A fitted box (lvs6d.model.boxfit) is written as it is, extents and axes.
+        R_box, size = None, None
+        if o.R_cam_from_box is not None:
+            R_box = tuple(float(x) for x in np.asarray(o.R_cam_from_box, float).ravel())
+            size = tuple(float(x) for x in np.asarray(o.size_m, float))
+        elif o.R_cam_from_obj is None and len(o.faces):
             R_box = tuple(float(x) for x in min_volume_box_axes(o.vertices_m).ravel())
         recs.append(PredObject(score=min(max(o.score, 0.0), 1.0), category=o.category,
                                center_m=tuple(float(x) for x in o.center_m), scale_m=float(o.scale_m),
                                R_cam_from_obj=None if o.R_cam_from_obj is None else tuple(float(x) for x in o.R_cam_from_obj.ravel()),
-                               mesh_path=mesh_path, latent=tuple(float(x) for x in o.latent), R_cam_from_box=R_box))
+                               mesh_path=mesh_path, latent=tuple(float(x) for x in o.latent), R_cam_from_box=R_box,
+                               size_m=size))
     return recs
 
 

@@ -22,7 +22,8 @@ import torch
 from lvs6d.data.resize import resize_image, resize_K
 from lvs6d.model.classifier import ClassifierNamer
 from lvs6d.model.mesh import extract_mesh
-from lvs6d.model.refine import build_refiner
+from lvs6d.model.boxfit import build_box_fitter
+from lvs6d.model.refine import build_refiner, measured_depth_m
 from lvs6d.optional import optional_import
 
 # A detection whose centre lies within this fraction of the larger of the two radii of a
@@ -52,7 +53,9 @@ class PredictedObject:
 
     score float in [0, 1]; category str; center_m (3,) float64; scale_m float (bounding-sphere
     radius); R_cam_from_obj (3, 3) float64 or None; latent (C,) float32; vertices_m (V, 3)
-    float64 and faces (F, 3) int64: the mesh, empty when the occupancy has no surface.
+    float64 and faces (F, 3) int64: the mesh, empty when the occupancy has no surface;
+    R_cam_from_box (3, 3) float64 and size_m (3,) float64 metres: the object's box when fitted
+    (:mod:`lvs6d.model.boxfit`; None: the box is the mesh's smallest box).
     """
 
     score: float
@@ -63,13 +66,17 @@ class PredictedObject:
     latent: np.ndarray
     vertices_m: np.ndarray
     faces: np.ndarray
+    R_cam_from_box: np.ndarray | None = None
+    size_m: np.ndarray | None = None
 
     def moved_to(self, center_m: np.ndarray, scale_m: float) -> PredictedObject:
         """This object with its centre at ``center_m`` (3,) m and its radius ``scale_m`` m, its mesh
-        moved and scaled with it."""
+        moved and scaled with it (a fitted box too)."""
         c, k = np.asarray(self.center_m, float), float(scale_m) / float(self.scale_m)
         new_c = np.asarray(center_m, float)
-        return replace(self, center_m=new_c, scale_m=float(scale_m), vertices_m=new_c + k * (self.vertices_m - c))
+        size = None if self.size_m is None else k * np.asarray(self.size_m, float)
+        return replace(self, center_m=new_c, scale_m=float(scale_m), vertices_m=new_c + k * (self.vertices_m - c),
+                       size_m=size)
 
 
 def load_rgb(path: str | Path) -> np.ndarray:
@@ -167,6 +174,11 @@ class PredictOptions:
     """With a :class:`~lvs6d.model.classifier.ClassifierNamer` whose head regresses box
     corrections: move each object's centre across the image and scale its radius by them (at its
     depth), before the stereo refinement and the naming (False: the detector's spheres)."""
+    box_fit: str = "plane"
+    """"plane": fit each named object's box on the pair's support plane, its block-matched points
+    and its category's proportions, and map its mesh onto that box (:mod:`lvs6d.model.boxfit`;
+    needs a :class:`~lvs6d.model.classifier.ClassifierNamer` with an ``extent_prior``, else
+    nothing is fitted); "none": the box is the mesh's."""
 
 
 @torch.no_grad()
@@ -228,7 +240,12 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
         # moved, two detections of one object can meet: duplicates again, dropped as before
         keep = suppress_duplicates(c2, s2, list(range(len(out))), max_objects)
         out = [out[i].moved_to(c2[i], s2[i]) for i in keep]
-    out = build_refiner(options.refine)(out, left_rgb, right_rgb, np.asarray(K, float), float(baseline_m))
+    prior = namer.extent_prior if isinstance(namer, ClassifierNamer) else {}
+    fit = build_box_fitter(options.box_fit if prior else "none")
+    measured = None
+    if out and (options.refine != "none" or (prior and options.box_fit != "none")):
+        measured = measured_depth_m(left_rgb, right_rgb, np.asarray(K, float), float(baseline_m))
+    out = build_refiner(options.refine)(out, measured, np.asarray(K, float))
     if isinstance(namer, ClassifierNamer) and out:
         named = namer.named(left_rgb, K, np.stack([o.center_m for o in out]), np.array([o.scale_m for o in out]))
         # The score of a named object: objectness x the probability of its category (DETR's
@@ -236,7 +253,7 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
         out = [replace(o, category=n, score=o.score * (p if options.class_scores else 1.0))
                for o, (n, p) in zip(out, named)]
         out = sorted((o for o in out if o.score >= thr), key=lambda o: -o.score)   # the threshold holds for what is reported
-    return out
+    return fit(out, measured, np.asarray(K, float), prior)
 
 
 def _crop(rgb: np.ndarray, verts: np.ndarray, c: np.ndarray, s: float, K: np.ndarray) -> np.ndarray:

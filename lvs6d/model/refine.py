@@ -66,18 +66,24 @@ def depth_shift_m(measured_m: np.ndarray, vertices_m: np.ndarray, K: np.ndarray,
     return float(np.median(d)) if len(d) >= p.min_pixels else None
 
 
-def refine_objects(objects: list, left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.ndarray, baseline_m: float,
-                   p: RefineParams = RefineParams()) -> list:
-    """``objects`` (:class:`~lvs6d.model.predict.PredictedObject`, left camera frame) moved along
-    their viewing rays onto the block-matched depth of the pair (images of ``K``); objects
-    without a mesh or without enough agreeing pixels are returned unchanged."""
+def measured_depth_m(left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.ndarray, baseline_m: float,
+                     p: RefineParams = RefineParams()) -> np.ndarray:
+    """(H, W) float64 block-matched depth of the left view of a rectified pair (images of ``K``,
+    ``baseline_m`` metres), metres, NaN where unknown (searched over ``p.z_min_m`` .. ``p.z_max_m``)."""
     from lvs6d.stereo_depth import SgbmParams, depth_from_disparity, sgbm_disparity
 
-    if not objects:
-        return []
     fx = float(K[0, 0])
     disp = sgbm_disparity(left_rgb, right_rgb, fx, baseline_m, SgbmParams(z_min_m=p.z_min_m, z_max_m=p.z_max_m))
-    measured = depth_from_disparity(disp, fx, baseline_m)
+    return depth_from_disparity(disp, fx, baseline_m)
+
+
+def refine_objects(objects: list, measured: np.ndarray, K: np.ndarray, p: RefineParams = RefineParams()) -> list:
+    """``objects`` (:class:`~lvs6d.model.predict.PredictedObject`, left camera frame) moved along
+    their viewing rays onto ``measured`` (H, W) depth of the left view (:func:`measured_depth_m`,
+    images of ``K``); objects without a mesh or without enough agreeing pixels are returned
+    unchanged."""
+    if not objects:
+        return []
     out = []
     for o in objects:
         shift = depth_shift_m(measured, o.vertices_m, K, o.scale_m, p) if len(o.vertices_m) else None
@@ -91,7 +97,7 @@ def refine_objects(objects: list, left_rgb: np.ndarray, right_rgb: np.ndarray, K
 
 
 def build_refiner(kind: str):
-    """Factory: ``f(objects, left, right, K, baseline_m) -> objects`` for ``kind`` "none" or "stereo"."""
+    """Factory: ``f(objects, measured_depth_m, K) -> objects`` for ``kind`` "none" or "stereo"."""
     if kind == "none":
         return lambda objects, *_: list(objects)
     if kind == "stereo":

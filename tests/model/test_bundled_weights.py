@@ -55,3 +55,35 @@ def test_predict_with_no_checkpoint_finds_the_objects(unseen_pair, tmp_path):
             total += 1
             found += int(min(np.linalg.norm(np.asarray(o.center_m) - g.center_m) for o in objs) < 0.10)
     assert total >= 4 and found / total >= 0.5, f"{found} of {total} objects have a detection within 10 cm"
+
+
+def test_bundled_boxes_are_fitted_on_the_table(unseen_pair, tmp_path):
+    """The shipped classifier carries its categories' proportions: `predict` fits each named
+    object's box on the support plane, and those boxes overlap the true ones better than the
+    meshes' own boxes (`--box-fit none`) on this unseen pair (mean over the objects of the best
+    3D IoU of any prediction)."""
+    from lvs6d.cli import main
+    from lvs6d.eval.boxes import build_box, iou_3d
+    from lvs6d.eval.ground_truth import load_ground_truth
+    from lvs6d.eval.predictions import load_predictions
+    from lvs6d.eval.reconstruction import prediction_box, prediction_points_m
+
+    gt = load_ground_truth(unseen_pair, "test")
+    runs, best = {}, {}
+    for fit in ("plane", "none"):
+        out = tmp_path / fit
+        assert main(["predict", "--dataset", str(unseen_pair), "--split", "test", "--out", str(out),
+                     "--threads", "1", "--box-fit", fit]) == 0
+        runs[fit] = load_predictions(out / "predictions.json")
+        ious = []
+        for f in runs[fit].frames:
+            boxes = [prediction_box(o, prediction_points_m(o, out, 2000, 0)) for o in f.objects]
+            for g in gt.frames[(f.scene_id, f.im_id)]:
+                if not g.ignore:
+                    truth = build_box(g.center_m, g.size_m, g.R_cam_from_obj)
+                    ious.append(max(iou_3d(b, truth) for b in boxes))
+        best[fit] = float(np.mean(ious))
+    fitted = [o for f in runs["plane"].frames for o in f.objects]
+    assert sum(o.size_m is not None for o in fitted) >= len(fitted) // 2
+    assert all(o.size_m is None for f in runs["none"].frames for o in f.objects)
+    assert best["plane"] > best["none"] + 0.02, best

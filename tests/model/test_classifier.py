@@ -116,6 +116,25 @@ def test_checkpoint_round_trip_gives_the_same_logits(trained_classifier):
     after = ClassifierNamer(model, state["extra"]["category_names"], cfg["input_hw"]).logits(rgb, K, c, s)
     assert before.shape == (len(c), max(res.category_names) + 1)
     assert torch.equal(before, after)
+    # the category proportions of the training instances travel with it, for the box fit
+    from lvs6d.model.boxfit import extent_prior_of
+
+    assert res.extent_prior == extent_prior_of(root, "train") and res.extent_prior
+    assert {c: list(e) for c, e in state["extra"]["extent_prior"].items()} == \
+        {c: list(e) for c, e in res.extent_prior.items()}
+
+
+def test_bad_extent_prior_names_the_file(trained_classifier, tmp_path):
+    import shutil
+
+    from lvs6d.model.checkpoint import load_classifier, update_checkpoint
+
+    _, _, path = trained_classifier
+    bad = tmp_path / "bad.pt"
+    shutil.copy(path, bad)
+    update_checkpoint(bad, extra={"extent_prior": {"plate": [0.2, 2.0, 2.0]}})
+    with pytest.raises(ValueError, match="bad.pt.*extent_prior.*largest first"):
+        load_classifier(bad)
 
 
 def test_crafted_checkpoint_is_refused_and_not_run(trained_classifier, tmp_path):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from lvs6d.model.predict import PredictedObject
-from lvs6d.model.refine import RefineParams, build_refiner, depth_shift_m, mesh_depth, refine_objects
+from lvs6d.model.refine import RefineParams, build_refiner, depth_shift_m, measured_depth_m, mesh_depth, refine_objects
 
 K = np.array([[200.0, 0, 80], [0, 200.0, 60], [0, 0, 1]])
 
@@ -59,13 +59,13 @@ def test_block_matching_moves_misplaced_meshes_back(tiny_dataset):
                                     faces=np.zeros((1, 3), np.int64)))
         truth.append(g.center_m)
     assert len(objs) >= 2
-    out = refine_objects(objs, left, right, Kf, meta.baseline_m)
+    out = refine_objects(objs, measured_depth_m(left, right, Kf, meta.baseline_m), Kf)
     before = [np.linalg.norm(o.center_m - t) for o, t in zip(objs, truth)]
     after = [np.linalg.norm(o.center_m - t) for o, t in zip(out, truth)]
     assert np.median(after) < 0.3 * np.median(before)
     # the projection of each centre is unchanged: it moved along its ray
     for o, r in zip(objs, out):
         assert np.allclose(o.center_m[:2] / o.center_m[2], r.center_m[:2] / r.center_m[2])
-    assert build_refiner("none")(objs, left, right, Kf, meta.baseline_m) == objs
+    assert build_refiner("none")(objs, None, Kf) == objs
     with pytest.raises(ValueError, match="refinement must be"):
         build_refiner("icp")
