@@ -128,14 +128,17 @@ class LVS6DEvaluator:
             acc["CD_m"].append(s.chamfer_m)
             acc["F@1cm"].append(s.fscore)
         # SPE: the predicted size when given (a reconstruction's extents fall short of it),
-        # along the predicted object axes (camera axes without R).
+        # along the prediction's box axes: its object axes, else its R_cam_from_box, else the
+        # camera axes (the axes prediction_box gives its size_m).
+        R_box = None if obj.R_cam_from_box is None else np.asarray(obj.R_cam_from_box, float).reshape(3, 3)
+        axes = R if R is not None else R_box
         if obj.size_m is not None:
             pred_ext = np.asarray(obj.size_m, float)
         else:
-            pred_ext = None if pts is None else extents_m(pts, R, np.asarray(obj.center_m))
+            pred_ext = None if pts is None else extents_m(pts, axes, np.asarray(obj.center_m))
         if pred_ext is not None:
-            # GT along the same axes: its exact model extents, or its posed mesh's camera AABB.
-            gt_ext = g.size_m if R is not None else extents_m(models.posed_vertices_m(g), None, g.center_m)
+            # GT along the same axes: its exact model extents, or its posed mesh's extents.
+            gt_ext = g.size_m if R is not None else extents_m(models.posed_vertices_m(g), axes, g.center_m)
             acc["SPE"].append(shape_proportion_error(pred_ext, gt_ext))
         if R is not None:
             hits = pose_hits(rotation_error_deg(R, g.R_cam_from_obj, kind), err_m)

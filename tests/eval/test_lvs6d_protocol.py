@@ -107,6 +107,12 @@ def test_c_spe_from_the_predicted_size(syn):
         0.8 * np.ptp(models.posed_vertices_m(g), axis=0))))
     for c, m in s.per_category.items():
         assert m["SPE"] == pytest.approx(0.2, abs=1e-12), c
+    # without R but with a box orientation (a fitted box): the size along the box's axes against
+    # the posed model's extents along those axes; the object's own axes make it exact
+    s = _eval(root, _exact(gt, R_cam_from_obj=lambda g: None, R_cam_from_box=lambda g: tuple(g.R_cam_from_obj.ravel()),
+                           size_m=lambda g: tuple(0.9 * g.size_m)))
+    for c, m in s.per_category.items():
+        assert m["SPE"] == pytest.approx(0.1, abs=1e-6), c
 
 
 @pytest.mark.slow
