@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.eval.boxes import box_from_points, min_volume_box_axes
+from lvs6d.eval.boxes import Box3D, box_from_points, min_volume_box_axes
 
 
 @dataclass(frozen=True)
@@ -180,24 +180,14 @@ def check_extent_prior(data, where: str) -> dict[str, np.ndarray]:
     return out
 
 
-@dataclass(frozen=True)
-class FittedBox:
-    """A box in the camera frame: ``center_m`` (3,), ``R_cam_from_box`` (3, 3) columns the box axes
-    (the third along the plane normal), ``size_m`` (3,) extents along them."""
-
-    center_m: np.ndarray
-    R_cam_from_box: np.ndarray
-    size_m: np.ndarray
-
-
 def fit_box(points_m: np.ndarray, plane: SupportPlane, center_m: np.ndarray, radius_m: float,
-            prior: np.ndarray, params: BoxFitParams = BoxFitParams()) -> FittedBox | None:
+            prior: np.ndarray, params: BoxFitParams = BoxFitParams()) -> Box3D | None:
     """The box of one object from its points above the plane (:mod:`module docstring <lvs6d.model.boxfit>`).
 
     ``points_m`` (N, 3): the block-matched points near the object (those outside its sphere or
     within ``min_height_m`` of the plane are dropped here); ``center_m`` (3,), ``radius_m``: its
     predicted sphere; ``prior`` (3,): its category's sorted extents in radii. None with fewer than
-    ``params.min_points`` points."""
+    ``params.min_points`` points. The box's third axis is the plane normal."""
     c = np.asarray(center_m, float)
     pts = np.asarray(points_m, float).reshape(-1, 3)
     h = plane.height_m(pts)
@@ -224,10 +214,10 @@ def fit_box(points_m: np.ndarray, plane: SupportPlane, center_m: np.ndarray, rad
     size = np.exp(w * np.log(exp_ax) + (1 - w) * np.log(np.maximum(measured, 0.3 * exp_ax)))
     lift = size[2] / 2 - float(plane.height_m(c[None])[0])
     centre = c + lift * n if abs(lift) <= params.max_lift_radii * radius_m else c
-    return FittedBox(center_m=centre, R_cam_from_box=R, size_m=size)
+    return Box3D(center_m=centre, size_m=size, R_cam_from_box=R)
 
 
-def mesh_onto_box(vertices_m: np.ndarray, box: FittedBox) -> np.ndarray:
+def mesh_onto_box(vertices_m: np.ndarray, box: Box3D) -> np.ndarray:
     """(V, 3) vertices mapped from their own smallest box onto ``box``: that box's axes onto the
     fitted ones, largest extent to largest, each scaled to the fitted extent (camera frame, m)."""
     v = np.asarray(vertices_m, float).reshape(-1, 3)

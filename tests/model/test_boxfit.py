@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lvs6d.eval.boxes import box_from_points, build_box, iou_3d
-from lvs6d.model.boxfit import (BoxFitParams, FittedBox, SupportPlane, build_box_fitter, check_extent_prior,
+from lvs6d.eval.boxes import Box3D, box_from_points, build_box, iou_3d
+from lvs6d.model.boxfit import (BoxFitParams, SupportPlane, build_box_fitter, check_extent_prior,
                                 extent_prior_of, fit_box, fit_boxes, fit_support_plane, mesh_onto_box,
                                 plane_supports)
 from lvs6d.model.predict import PredictedObject
@@ -121,7 +121,7 @@ def test_mesh_onto_box_gives_the_mesh_that_box():
 
     sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.05).vertices + [0.1, 0.0, 1.0]
     R = _rotation([0.3, 1.0, 0.2], 0.7)
-    box = FittedBox(center_m=np.array([0.12, 0.01, 1.02]), R_cam_from_box=R, size_m=np.array([0.3, 0.1, 0.02]))
+    box = Box3D(center_m=np.array([0.12, 0.01, 1.02]), R_cam_from_box=R, size_m=np.array([0.3, 0.1, 0.02]))
     v = mesh_onto_box(sphere, box)
     own = box_from_points(v, R)
     assert np.allclose(own.size_m, box.size_m, atol=1e-9) and np.allclose(own.center_m, box.center_m, atol=1e-9)
