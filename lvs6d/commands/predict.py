@@ -131,6 +131,7 @@ def run(args: argparse.Namespace) -> int:
     path = write_pair_outputs(args.out, objects, left, K, dataset=str(Path(args.left).parent))
     for o in objects:
         c = np.round(o.center_m, 3).tolist()
-        print(f"  {o.category:<16} score {o.score:.2f} center_m {c} scale_m {o.scale_m:.3f} faces {len(o.faces)}")
+        box = "" if o.size_m is None else f" box_m {np.round(o.size_m, 3).tolist()}"
+        print(f"  {o.category:<16} score {o.score:.2f} center_m {c} scale_m {o.scale_m:.3f}{box} faces {len(o.faces)}")
     print(f"predict: {len(objects)} objects -> {path}, {Path(args.out) / 'overlay.png'}")
     return 0
