@@ -65,8 +65,7 @@ def main() -> None:
         t3 = time.perf_counter()
         t_match.append(t1 - t0)
         t_fit.append(t3 - t2)
-        cam = json.loads((Path(a.dataset) / a.split / f"{ref.scene_id:06d}" / "scene_camera.json").read_text())
-        up = np.asarray(cam[str(ref.im_id)]["cam_R_w2c"], float).reshape(3, 3) @ [0.0, 0.0, 1.0]
+        up = rec.camera(ref.im_id, "left").R_w2c @ [0.0, 0.0, 1.0]      # the world's z, camera frame
         plane = fit_support_plane(backproject(depth, K)[0], np.random.default_rng(BoxFitParams().seed))
         if plane is not None:
             angles.append(float(np.degrees(np.arccos(min(1.0, abs(plane.normal @ up))))))

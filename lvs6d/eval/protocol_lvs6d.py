@@ -27,7 +27,7 @@ from lvs6d.eval.detection import match_frame, voc_average_precision
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, ModelPoints
 from lvs6d.eval.pose import POSE_THRESHOLDS, pose_hits
 from lvs6d.eval.predictions import Predictions
-from lvs6d.eval.reconstruction import prediction_box, prediction_points_m
+from lvs6d.eval.reconstruction import prediction_axes, prediction_box, prediction_points_m
 from lvs6d.eval.shape import extents_m, shape_proportion_error, shape_scores
 from lvs6d.eval.symmetry import SymmetryTable, build_symmetry_table, rotation_error_deg, symmetric_iou
 from lvs6d.eval.boxes import build_box
@@ -128,10 +128,9 @@ class LVS6DEvaluator:
             acc["CD_m"].append(s.chamfer_m)
             acc["F@1cm"].append(s.fscore)
         # SPE: the predicted size when given (a reconstruction's extents fall short of it),
-        # along the prediction's box axes: its object axes, else its R_cam_from_box, else the
-        # camera axes (the axes prediction_box gives its size_m).
-        R_box = None if obj.R_cam_from_box is None else np.asarray(obj.R_cam_from_box, float).reshape(3, 3)
-        axes = R if R is not None else R_box
+        # along the prediction's box axes (prediction_axes: its object axes, else its
+        # R_cam_from_box, else the camera axes; the axes prediction_box gives its size_m).
+        axes = prediction_axes(obj)
         if obj.size_m is not None:
             pred_ext = np.asarray(obj.size_m, float)
         else:

@@ -35,16 +35,21 @@ def prediction_points_m(obj: PredObject, base_dir: str | Path, n_points: int, se
     return None
 
 
+def prediction_axes(obj: PredObject) -> np.ndarray | None:
+    """(3, 3) float64 the axes of a prediction's box, left camera frame: its ``R_cam_from_obj``,
+    else its ``R_cam_from_box`` (a box orientation without a pose); None: the camera axes."""
+    R = obj.R_cam_from_obj if obj.R_cam_from_obj is not None else obj.R_cam_from_box
+    return None if R is None else np.asarray(R, float).reshape(3, 3)
+
+
 def prediction_box(obj: PredObject, points_m: np.ndarray | None) -> Box3D:
     """The box of a prediction, left camera frame.
 
-    ``size_m`` given: centred at ``center_m`` with the predicted rotation (``R_cam_from_obj``,
-    else ``R_cam_from_box``, else the camera axes). Otherwise the tightest box of that orientation around the reconstruction. With
+    ``size_m`` given: centred at ``center_m`` with the predicted rotation (:func:`prediction_axes`:
+    ``R_cam_from_obj``, else ``R_cam_from_box``, else the camera axes). Otherwise the tightest box of that orientation around the reconstruction. With
     neither, the cube whose circumscribed sphere is the predicted sphere (side 2 r / sqrt 3).
     """
-    R = None if obj.R_cam_from_obj is None else np.asarray(obj.R_cam_from_obj, float).reshape(3, 3)
-    if R is None and obj.R_cam_from_box is not None:   # a box orientation without a pose
-        R = np.asarray(obj.R_cam_from_box, float).reshape(3, 3)
+    R = prediction_axes(obj)
     if obj.size_m is not None:
         return build_box(obj.center_m, obj.size_m, R)
     if points_m is not None and len(points_m):

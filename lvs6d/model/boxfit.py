@@ -252,8 +252,9 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
     for o in objects:
         p = prior.get(o.category)
         c = np.asarray(o.center_m, float)
-        near = pts_all[np.abs(pts_all[:, 2] - c[2]) < o.scale_m] if p is not None else pts_all[:0]
-        box = fit_box(near, plane, c, float(o.scale_m), p, params) if p is not None else None
+        # the points within the sphere's depth range: a cheap cut before fit_box's sphere test
+        box = None if p is None else fit_box(pts_all[np.abs(pts_all[:, 2] - c[2]) < o.scale_m], plane, c,
+                                             float(o.scale_m), p, params)
         if box is None:
             out.append(o)
             continue

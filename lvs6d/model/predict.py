@@ -241,9 +241,10 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
         keep = suppress_duplicates(c2, s2, list(range(len(out))), max_objects)
         out = [out[i].moved_to(c2[i], s2[i]) for i in keep]
     prior = namer.extent_prior if isinstance(namer, ClassifierNamer) else {}
-    fit = build_box_fitter(options.box_fit if prior else "none")
+    fit_kind = options.box_fit if prior else "none"   # no proportions: nothing to fit
+    fit = build_box_fitter(fit_kind)
     measured = None
-    if out and (options.refine != "none" or (prior and options.box_fit != "none")):
+    if out and (options.refine != "none" or fit_kind != "none"):
         measured = measured_depth_m(left_rgb, right_rgb, np.asarray(K, float), float(baseline_m))
     out = build_refiner(options.refine)(out, measured, np.asarray(K, float))
     if isinstance(namer, ClassifierNamer) and out:
