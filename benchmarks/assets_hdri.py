@@ -48,11 +48,11 @@ def main() -> None:
     n = len(list(gso.glob("*/meshes/model.obj")))
 
     def cold():
-        cfg = ObjectsConfig(catalogue="gso", gso_dir=str(gso), cache_dir=tempfile.mkdtemp(prefix="lvs6d-bench-"))
+        cfg = ObjectsConfig.of(catalogue="gso", gso={"dir": str(gso)}, cache_dir=tempfile.mkdtemp(prefix="lvs6d-bench-"))
         build_catalogue(cfg).keys()
     rows["prepare_cold_s_per_asset"] = _best(cold, a.repeats) / n
     cache = tempfile.mkdtemp(prefix="lvs6d-bench-")
-    cfg = ObjectsConfig(catalogue="gso", gso_dir=str(gso), cache_dir=cache)
+    cfg = ObjectsConfig.of(catalogue="gso", gso={"dir": str(gso)}, cache_dir=cache)
     build_catalogue(cfg).keys()
 
     def warm():

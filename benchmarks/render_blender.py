@@ -48,12 +48,12 @@ from lvs6d.render.groundtruth import build_groundtruth_pass
 def _config(resolution: str, render: dict, frames: int):
     base = build_config(None)
     over = {"camera": resolution_overrides(resolution, base.camera), "scene": {"frames_per_scene": frames},
-            "render": {"renderer": "blender", **render}}
+            "render": {"renderer": "blender", "blender": render}}
     return build_config(None, over)
 
 
 def bench_speed(resolution: str, samples: int, denoise: bool, args) -> dict:
-    cfg = _config(resolution, {"samples": samples, "denoise": denoise, "blender_threads": args.threads,
+    cfg = _config(resolution, {"samples": samples, "denoise": denoise, "threads": args.threads,
                                "device": args.device}, args.frames)
     catalogue = build_catalogue(cfg.objects)
     gt_pass = build_groundtruth_pass(cfg.render, cfg.camera)
@@ -84,7 +84,7 @@ def bench_speed(resolution: str, samples: int, denoise: bool, args) -> dict:
 
 def bench_memory(n_scenes: int, restart_every: int, args) -> dict:
     """Worker RSS after each of ``n_scenes`` tiny scenes (96 x 60, 1 sample, one pair each)."""
-    cfg = _config("96x60", {"samples": 1, "denoise": False, "blender_threads": args.threads,
+    cfg = _config("96x60", {"samples": 1, "denoise": False, "threads": args.threads,
                             "blender_restart_every": restart_every, "device": args.device}, 1)
     catalogue = build_catalogue(cfg.objects)
     gt_pass = build_groundtruth_pass(cfg.render, cfg.camera)

@@ -30,7 +30,8 @@ render:
   renderer: auto
   gl: auto
   environment: procedural
-  samples: 64
+  blender:            # the Blender / Cycles backend's own settings (docs/configuration.md)
+    samples: 64
 output:
   split: train
   depth_scale: 0.1

@@ -26,5 +26,5 @@ install_lvs6d .venv "$LOCK_FILE"
 .venv/bin/lvs6d validate "$out"
 # One photoreal Cycles pair on the same defaults, smaller and with fewer samples (~30 s).
 .venv/bin/lvs6d render --out "${out}_cycles" --scenes 1 --frames-per-scene 1 --renderer blender \
-  --resolution 960x600 --set render.samples=16
+  --resolution 960x600 --set render.blender.samples=16
 .venv/bin/lvs6d validate "${out}_cycles"

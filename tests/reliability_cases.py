@@ -465,36 +465,36 @@ CASES: list[Case] = [
          ("render", "--set", "objects.categories=[unicorn]", "--out", "out"), 2,
          "lvs6d render: error: unknown procedural categories ['unicorn']; known: […]", absent=("out",)),
     # -- objects --------------------------------------------------------------------------------
-    Case("gso-folder-missing", "`objects.gso_dir` that does not exist",
-         ("render", "--set", "objects.catalogue=gso", "--set", "objects.gso_dir=nowhere", "--out", "out"), 2,
-         "lvs6d render: error: objects.gso_dir: nowhere is not a folder", absent=("out",)),
+    Case("gso-folder-missing", "`objects.gso.dir` that does not exist",
+         ("render", "--set", "objects.catalogue=gso", "--set", "objects.gso.dir=nowhere", "--out", "out"), 2,
+         "lvs6d render: error: objects.gso.dir: nowhere is not a folder", absent=("out",)),
     Case("gso-folder-empty", "an empty GSO folder",
-         ("render", "--set", "objects.catalogue=gso", "--set", "objects.gso_dir=gso", "--out", "out"), 2,
-         "lvs6d render: error: objects.gso_dir: gso holds no usable asset: no mesh found (expected "
+         ("render", "--set", "objects.catalogue=gso", "--set", "objects.gso.dir=gso", "--out", "out"), 2,
+         "lvs6d render: error: objects.gso.dir: gso holds no usable asset: no mesh found (expected "
          "<model>/meshes/model.obj); see `lvs6d assets check gso --layout gso`",
          build=folders("gso"), absent=("out",)),
     Case("gso-every-asset-bad", "a GSO folder whose one model's OBJ is cut in half",
-         ("render", "--set", "objects.catalogue=gso", "--set", "objects.gso_dir=gso",
+         ("render", "--set", "objects.catalogue=gso", "--set", "objects.gso.dir=gso",
           "--set", "objects.cache_dir=cache", "--out", "out"), 2,
-         "lvs6d render: error: objects.gso_dir: gso holds no usable asset: all 1 skipped as bad "
+         "lvs6d render: error: objects.gso.dir: gso holds no usable asset: all 1 skipped as bad "
          "(gso/Cut_Scissors/meshes/model.obj: …); see `lvs6d assets check gso --layout gso`",
          build=gso_cut_in_half, absent=("out",)),
     Case("gso-no-asset-of-the-categories", "a GSO folder holding none of `objects.categories`",
-         ("render", "--set", "objects.catalogue=gso", "--set", "objects.gso_dir=gso",
+         ("render", "--set", "objects.catalogue=gso", "--set", "objects.gso.dir=gso",
           "--set", "objects.categories=[mug,bowl]", "--out", "out"), 2,
-         "lvs6d render: error: objects.gso_dir: gso holds no usable asset: no mesh of objects.categories mug, bowl "
+         "lvs6d render: error: objects.gso.dir: gso holds no usable asset: no mesh of objects.categories mug, bowl "
          "found (expected <model>/meshes/model.obj); see `lvs6d assets check gso --layout gso`",
          build=gso_untextured, absent=("out",)),
     Case("folder-empty", "a plain mesh folder whose one folder holds no mesh",
-         ("render", "--set", "objects.catalogue=folder", "--set", "objects.folder_dir=meshes", "--out", "out"), 2,
-         "lvs6d render: error: objects.folder_dir: meshes holds no usable asset: no mesh found (expected "
+         ("render", "--set", "objects.catalogue=folder", "--set", "objects.folder.dir=meshes", "--out", "out"), 2,
+         "lvs6d render: error: objects.folder.dir: meshes holds no usable asset: no mesh found (expected "
          "*.{obj,ply,glb,gltf,stl}, <model>/*.{…} or <category>/<instance>/*.{…}); not used: meshes/mug: no mesh "
          "file in it (…); see `lvs6d assets check meshes --layout folder`",
          build=folders("meshes/mug"), absent=("out",)),
     Case("folder-not-a-mesh", "a plain mesh folder whose only mesh is a text file",
-         ("render", "--set", "objects.catalogue=folder", "--set", "objects.folder_dir=meshes",
+         ("render", "--set", "objects.catalogue=folder", "--set", "objects.folder.dir=meshes",
           "--set", "objects.cache_dir=cache", "--out", "out"), 2,
-         "lvs6d render: error: objects.folder_dir: meshes holds no usable asset: all 1 skipped as bad "
+         "lvs6d render: error: objects.folder.dir: meshes holds no usable asset: all 1 skipped as bad "
          "(meshes/mug/a/model.obj: no faces); see `lvs6d assets check meshes --layout folder`",
          build=NOT_A_MESH, absent=("out",)),
     Case("assets-check-not-a-mesh", "`assets check` of a mesh that is not a mesh",
@@ -608,7 +608,7 @@ CASES: list[Case] = [
          ("validate", "ds"), 1, f"error: categories.json: category name '{ESCAPE}' is not a safe name (…)",
          build=dataset_with_path_category),
     Case("category-table-is-a-path", f"a category table mapping a model to `{ESCAPE}`",
-         ("render", "$SMALL", "--set", "objects.catalogue=gso", "--set", "objects.gso_dir=gso",
+         ("render", "$SMALL", "--set", "objects.catalogue=gso", "--set", "objects.gso.dir=gso",
           "--set", "objects.category_table=table.yaml", "--set", "objects.categories=[]", "--out", "out"), 2,
          f"lvs6d render: error: table.yaml: models.Magnifying_Glassassrt: '{ESCAPE}' is not a safe name (…)",
          absent=("out", "esc"), build=gso_with_path_category_table),

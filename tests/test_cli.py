@@ -49,3 +49,9 @@ def test_configuration_doc_lists_every_key():
     doc = (ROOT / "docs" / "configuration.md").read_text()
     missing = [k for k, *_ in field_docs() if f"`{k}`" not in doc]
     assert not missing, f"docs/configuration.md lacks {missing}"
+    from lvs6d.config.evaluators import EVALUATORS
+    from lvs6d.config.exporters import EXPORTERS
+    from lvs6d.config.renderers import RENDERERS
+    from lvs6d.config.sources import SOURCES
+    unlisted = [n for reg in (RENDERERS, SOURCES, EXPORTERS, EVALUATORS) for n in reg.names() if f"| `{n}` |" not in doc]
+    assert not unlisted, f"docs/configuration.md lacks the registered {unlisted} (scripts/config_doc.py)"

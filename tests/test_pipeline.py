@@ -107,14 +107,14 @@ def test_folder_of_an_older_version_resumes_when_its_missing_keys_are_at_their_d
     shutil.copytree(dataset, old)
     info_path = old / "dataset_info.json"
     info = json.loads(info_path.read_text())
-    del info["config"]["render"]["sampling_pattern"]
+    del info["config"]["render"]["blender"]["sampling_pattern"]
     info_path.write_text(json.dumps(info))
     scenes = digest(old)
     assert _render(old, "--scenes", "2") == 0
     assert {k: v for k, v in digest(old).items() if k != "dataset_info.json"} == \
         {k: v for k, v in scenes.items() if k != "dataset_info.json"}
     capsys.readouterr()
-    assert _render(old, "--scenes", "2", "--set", "render.sampling_pattern=BLUE_NOISE") == 2
+    assert _render(old, "--scenes", "2", "--set", "render.blender.sampling_pattern=BLUE_NOISE") == 2
     assert "another run" in capsys.readouterr().err
 
 @pytest.mark.slow

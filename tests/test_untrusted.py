@@ -137,7 +137,7 @@ def test_a_scanned_asset_whose_folder_name_is_not_a_safe_name_is_skipped(tmp_pat
         d = tmp_path / "meshes" / cat / "glass_1"
         d.mkdir(parents=True)
         shutil.copyfile(src, d / "model.obj")
-    cat = build_catalogue(ObjectsConfig(catalogue="folder", folder_dir=str(tmp_path / "meshes"),
+    cat = build_catalogue(ObjectsConfig.of(catalogue="folder", folder={"dir": str(tmp_path / "meshes")},
                                         cache_dir=str(tmp_path / "cache")))
     assert [k.category for k in cat.keys()] == ["magnifier"]
     problems = [str(p) for p in catalogue_problems(cat)]

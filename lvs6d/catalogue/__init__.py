@@ -3,30 +3,40 @@
 from __future__ import annotations
 
 from lvs6d.catalogue.base import Catalogue, Material, ObjectAsset, ObjectKey
+from lvs6d.config.sources import SOURCES, is_scanned
 
-__all__ = ["Catalogue", "Material", "ObjectAsset", "ObjectKey", "build_catalogue", "catalogue_problems",
+__all__ = ["Catalogue", "Material", "ObjectAsset", "ObjectKey", "build_catalogue", "build_source", "catalogue_problems",
            "require_usable"]
 
 
 def build_catalogue(objects_cfg) -> Catalogue:
     """Factory: the catalogue named by ``objects_cfg.catalogue`` (an ``ObjectsConfig``).
 
-    "procedural" (embedded), "gso", "omni", "folder" (scanned meshes under
-    ``objects.<source>_dir``) or "combined" (the sources of ``objects.sources``, in order).
+    A source registered in :data:`lvs6d.config.sources.SOURCES`: "procedural" (embedded), or a
+    scanned one ("gso", "omni", "folder": meshes under ``objects.<source>.dir``); or "combined"
+    (the sources of ``objects.sources``, in order).
     """
     name = objects_cfg.catalogue
-    if name == "procedural":
-        if getattr(objects_cfg, "sources", ()):
-            raise ValueError("objects.sources: only used with objects.catalogue=combined")
-        from lvs6d.catalogue.procedural import build_procedural_catalogue
-        return build_procedural_catalogue(objects_cfg)
-    if name in ("gso", "omni", "folder"):
-        from lvs6d.catalogue.scanned import build_scanned_catalogue
-        return build_scanned_catalogue(objects_cfg, name)
     if name == "combined":
         from lvs6d.catalogue.combined import build_combined_catalogue
         return build_combined_catalogue(objects_cfg)
-    raise ValueError(f"objects.catalogue: unknown catalogue {name!r}")
+    if getattr(objects_cfg, "sources", ()):
+        raise ValueError("objects.sources: only used with objects.catalogue=combined")
+    return build_source(objects_cfg, name)
+
+
+def build_source(objects_cfg, name: str, categories=None) -> Catalogue:
+    """The catalogue of one registered source ``name``; ``categories`` (None: ``objects.categories``)."""
+    import dataclasses
+
+    from lvs6d.catalogue.scanned import build_scanned_catalogue
+
+    entry = SOURCES.get(name)
+    if is_scanned(entry):
+        return build_scanned_catalogue(objects_cfg, name, categories)
+    if categories is not None:
+        objects_cfg = dataclasses.replace(objects_cfg, categories=tuple(categories))
+    return entry.load()(objects_cfg)
 
 
 def catalogue_problems(catalogue: Catalogue) -> list:

@@ -12,6 +12,8 @@ from __future__ import annotations
 from typing import Sequence
 
 from lvs6d.catalogue.base import Catalogue, ObjectAsset, ObjectKey
+from lvs6d.config.registry import load_ref
+from lvs6d.config.sources import SOURCES, is_scanned
 
 
 class CombinedCatalogue(Catalogue):
@@ -57,11 +59,7 @@ def build_combined_catalogue(objects_cfg) -> CombinedCatalogue:
     ``objects.categories`` filters every source; the procedural part gets the listed names it
     has a generator for (none of them: it is left out).
     """
-    import dataclasses
-
-    from lvs6d.catalogue.generators import ALL_GENERATORS
-    from lvs6d.catalogue.procedural import build_procedural_catalogue
-    from lvs6d.catalogue.scanned import build_scanned_catalogue
+    from lvs6d.catalogue import build_source
 
     sources = tuple(objects_cfg.sources)
     if not sources:
@@ -70,13 +68,16 @@ def build_combined_catalogue(objects_cfg) -> CombinedCatalogue:
         raise ValueError(f"objects.sources: a source is listed twice in {list(sources)}")
     parts = []
     for s in sources:
-        if s == "procedural":
-            cats = tuple(c for c in objects_cfg.categories if c in ALL_GENERATORS)
+        entry = SOURCES.get(s)
+        known = entry.meta.get("known_categories")
+        if known is not None and not is_scanned(entry):
+            names = load_ref(known)
+            cats = tuple(c for c in objects_cfg.categories if c in names)
             if objects_cfg.categories and not cats:
                 continue
-            parts.append(build_procedural_catalogue(dataclasses.replace(objects_cfg, categories=cats)))
+            parts.append(build_source(objects_cfg, s, cats))
         else:
-            parts.append(build_scanned_catalogue(objects_cfg, s))
+            parts.append(build_source(objects_cfg, s))
     if not parts:
         raise ValueError(f"objects.categories: none of {list(objects_cfg.categories)} is in sources {list(sources)}")
     return CombinedCatalogue(parts)

@@ -105,7 +105,7 @@ def discover_folder(root: str | Path, table: CategoryTable, categories: Sequence
     """
     root = Path(root).expanduser()
     if not root.is_dir():
-        raise FileNotFoundError(f"{root}: objects.folder_dir is not a folder")
+        raise FileNotFoundError(f"{root}: objects.folder.dir is not a folder")
     found: list[tuple[int, ScanEntry]] = []        # (priority: 0 category, 1 model, 2 flat file, entry)
     unused: list[UnusedFile] = []
     accounted: set[Path] = set()                   # mesh files used, reported or filtered out
@@ -191,6 +191,6 @@ def discover_folder(root: str | Path, table: CategoryTable, categories: Sequence
 
 
 def build_folder_catalogue(objects_cfg):
-    """Factory: the folder catalogue of an ``ObjectsConfig`` (``objects.folder_dir``)."""
+    """Factory: the folder catalogue of an ``ObjectsConfig`` (``objects.folder.dir``)."""
     from lvs6d.catalogue.scanned import build_scanned_catalogue
     return build_scanned_catalogue(objects_cfg, SOURCE)

@@ -42,7 +42,7 @@ def discover_gso(root: str | Path, table: CategoryTable, categories: Sequence[st
     """
     root = Path(root).expanduser()
     if not root.is_dir():
-        raise FileNotFoundError(f"{root}: objects.gso_dir is not a folder")
+        raise FileNotFoundError(f"{root}: objects.gso.dir is not a folder")
     entries, unused = [], []
     for model_dir in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")):
         mesh = model_dir / MESH_RELPATH
@@ -59,6 +59,6 @@ def discover_gso(root: str | Path, table: CategoryTable, categories: Sequence[st
 
 
 def build_gso_catalogue(objects_cfg):
-    """Factory: the gso catalogue of an ``ObjectsConfig`` (``objects.gso_dir``)."""
+    """Factory: the gso catalogue of an ``ObjectsConfig`` (``objects.gso.dir``)."""
     from lvs6d.catalogue.scanned import build_scanned_catalogue
     return build_scanned_catalogue(objects_cfg, SOURCE)

@@ -1,7 +1,7 @@
 """OmniObject3D: ``raw_scans/<category>/<category>_<id>/Scan/Scan.obj`` with ``Scan.mtl`` and
 its texture beside it; the category is the folder name, the instance ``<category>_<id>``.
 
-``objects.omni_dir`` may name the folder holding ``raw_scans/`` or ``raw_scans/`` itself.
+``objects.omni.dir`` may name the folder holding ``raw_scans/`` or ``raw_scans/`` itself.
 """
 
 from __future__ import annotations
@@ -10,18 +10,19 @@ from pathlib import Path
 from typing import Sequence
 
 from lvs6d.catalogue.base import ObjectKey
+from lvs6d.catalogue.categories import CategoryTable
 from lvs6d.catalogue.scanned import Discovery, ScanEntry, UnusedFile
 
 SOURCE = "omni"
 
 
-def discover_omni(root: str | Path, categories: Sequence[str] = ()) -> Discovery:
+def discover_omni(root: str | Path, table: CategoryTable | None = None, categories: Sequence[str] = ()) -> Discovery:
     """One entry per ``Scan/Scan.obj`` (any case of ``.obj``), sorted by category and instance;
     an instance folder without an OBJ in ``Scan/`` and every other OBJ there are reported unused."""
     root = Path(root).expanduser()
     scans = root / "raw_scans" if (root / "raw_scans").is_dir() else root
     if not scans.is_dir():
-        raise FileNotFoundError(f"{root}: objects.omni_dir is not a folder")
+        raise FileNotFoundError(f"{root}: objects.omni.dir is not a folder")
     entries, unused = [], []
     for cat_dir in sorted(p for p in scans.iterdir() if p.is_dir() and not p.name.startswith(".")):
         if categories and cat_dir.name not in categories:
@@ -40,6 +41,6 @@ def discover_omni(root: str | Path, categories: Sequence[str] = ()) -> Discovery
 
 
 def build_omni_catalogue(objects_cfg):
-    """Factory: the omni catalogue of an ``ObjectsConfig`` (``objects.omni_dir``)."""
+    """Factory: the omni catalogue of an ``ObjectsConfig`` (``objects.omni.dir``)."""
     from lvs6d.catalogue.scanned import build_scanned_catalogue
     return build_scanned_catalogue(objects_cfg, SOURCE)

@@ -377,6 +377,7 @@ def _with_filled_texture(mesh):
 
 
 def build_prepare_options(objects_cfg, source: str, size_range_m: tuple[float, float]) -> PrepareOptions:
-    """Factory: the options of ``source`` ("gso" | "omni" | "folder") from an ``ObjectsConfig``."""
-    return PrepareOptions(unit=getattr(objects_cfg, f"{source}_unit"), size_range_m=size_range_m,
+    """Factory: the options of the scanned source ``source`` from an ``ObjectsConfig`` (its unit
+    from ``objects.<source>.unit``)."""
+    return PrepareOptions(unit=objects_cfg.source(source).unit, size_range_m=size_range_m,
                           max_faces=objects_cfg.max_faces, missing_texture=objects_cfg.missing_texture)

@@ -22,24 +22,23 @@ from pathlib import Path
 from typing import Sequence
 
 from lvs6d.catalogue.base import Catalogue, Material, ObjectAsset, ObjectKey
-from lvs6d.catalogue.cache import AssetCache, content_key
-from lvs6d.catalogue.categories import CategoryChoice, CategoryTable, sizes_m_line, widened_range
+from lvs6d.catalogue.cache import AssetCache, build_asset_cache, content_key
+from lvs6d.catalogue.categories import CategoryChoice, CategoryTable, build_category_table, sizes_m_line, widened_range
 from lvs6d.catalogue.prepare import (
     UNIT_SCALE_M,
     BadAssetError,
     PrepareOptions,
+    build_prepare_options,
     choose_unit,
     find_texture,
     obj_texture_names,
     prepare_mesh,
     read_source_mesh,
 )
+from lvs6d.config.sources import SOURCES, is_scanned
 from lvs6d.untrusted import is_safe_name
 
 log = logging.getLogger("lvs6d.catalogue")
-# Where each source looks for its meshes, for the message when a folder holds none.
-LAYOUT_HINTS = {"gso": "<model>/meshes/model.obj", "omni": "raw_scans/<category>/<category>_<id>/Scan/Scan.obj",
-                "folder": "*.{obj,ply,glb,gltf,stl}, <model>/*.{...} or <category>/<instance>/*.{...}"}
 REASONS_SHOWN = 3        # skipped assets (or unused files) named in the no-usable-asset message
 SIZE_MARGIN = 0.1        # the suggested sizes_m range holds a too small / large asset with 10% to spare
 SCAN_MATERIAL = Material(base_color=(0.6, 0.6, 0.6), roughness=0.6, metallic=0.0, name="scan")
@@ -224,7 +223,7 @@ class ScannedCatalogue(Catalogue):
         if opts.unit != "auto":
             other = [u for u, s in UNIT_SCALE_M.items() if u != opts.unit and lo <= extent * s <= hi]
             if other:
-                hint += (f", or set objects.{self.source}_unit={other[0]} "
+                hint += (f", or set objects.{self.source}.unit={other[0]} "
                          f"({1000 * extent * UNIT_SCALE_M[other[0]]:.1f} mm)")
         return accept, hint
 
@@ -299,7 +298,7 @@ class ScannedCatalogue(Catalogue):
         none (nothing found, or the count and first reasons of the skipped) and the check command."""
         if self._prepare_all():
             return None
-        where = f"objects.{self.source}_dir: {self.root}"
+        where = f"objects.{self.source}.dir: {self.root}"
         check = f"see `lvs6d assets check {self.root} --layout {self.source}`"
         if not self._entries:
             of = f" of objects.categories {', '.join(self.category_filter)}" if self.category_filter else ""
@@ -309,7 +308,7 @@ class ScannedCatalogue(Catalogue):
                 more = f"; {len(self.unused) - REASONS_SHOWN} more" if len(self.unused) > REASONS_SHOWN else ""
                 unused = f"; not used: {shown}{more}"
             return (f"{where} holds no usable asset: no mesh{of} found (expected "
-                    f"{LAYOUT_HINTS.get(self.source, 'mesh files')}){unused}; {check}")
+                    f"{SOURCES.get(self.source).meta.get('layout', 'mesh files')}){unused}; {check}")
         skipped = [p for p in self.report.problems if p.action == "skipped"]
         shown = "; ".join(f"{p.path}: {p.reason}" for p in skipped[:REASONS_SHOWN])
         more = f"; {len(skipped) - REASONS_SHOWN} more" if len(skipped) > REASONS_SHOWN else ""
@@ -321,31 +320,23 @@ class ScannedCatalogue(Catalogue):
         return dict(self._prepare_all()[key][2])
 
 
-SCANNED_SOURCES = ("gso", "omni", "folder")
+def scanned_sources() -> tuple[str, ...]:
+    """The names of the registered scanned sources (:data:`lvs6d.config.sources.SOURCES`)."""
+    return tuple(e.name for e in SOURCES.entries() if is_scanned(e))
 
 
 def build_scanned_catalogue(objects_cfg, source: str, categories: Sequence[str] | None = None):
-    """Factory: the ``source`` ("gso" | "omni" | "folder") catalogue of an ``ObjectsConfig``."""
-    from lvs6d.catalogue.cache import build_asset_cache
-    from lvs6d.catalogue.categories import build_category_table
-    from lvs6d.catalogue.prepare import build_prepare_options
-
-    root = getattr(objects_cfg, f"{source}_dir")
+    """Factory: the catalogue of the scanned source ``source`` (a :data:`~lvs6d.config.sources.SOURCES`
+    entry, e.g. "gso") of an ``ObjectsConfig``: its ``discover`` function over ``objects.<source>.dir``."""
+    entry = SOURCES.get(source)
+    if not is_scanned(entry):
+        raise ValueError(f"objects.catalogue: {source!r} is not a scanned source (scanned: {', '.join(scanned_sources())})")
+    root = objects_cfg.source(source).dir
     if not root:
-        raise ValueError(f"objects.{source}_dir: empty; name the folder of the {source} source")
+        raise ValueError(f"objects.{source}.dir: empty; name the folder of the {source} source")
     cats = tuple(objects_cfg.categories if categories is None else categories)
     table = build_category_table(objects_cfg.category_table)
-    if source == "gso":
-        from lvs6d.catalogue.gso import discover_gso
-        found = discover_gso(root, table, cats)
-    elif source == "omni":
-        from lvs6d.catalogue.omni import discover_omni
-        found = discover_omni(root, cats)
-    elif source == "folder":
-        from lvs6d.catalogue.folder import discover_folder
-        found = discover_folder(root, table, cats)
-    else:
-        raise ValueError(f"unknown scanned source {source!r}; known: {SCANNED_SOURCES}")
+    found = entry.load()(root, table, cats)
     return ScannedCatalogue(source=source, found=found,
                             options=build_prepare_options(objects_cfg, source, table.fallback_size_m),
                             table=table, cache=build_asset_cache(objects_cfg), root=root, categories=cats)

@@ -8,8 +8,10 @@ import argparse
 from pathlib import Path
 
 from lvs6d.commands.config_args import add_config_args, config_from_args
+from lvs6d.config.sources import SOURCES, is_scanned
 
-LAYOUTS = ("auto", "gso", "omni", "folder")
+# "auto" and every registered scanned source (lvs6d.config.sources).
+LAYOUTS = SOURCES.choices("auto", where=is_scanned)
 
 
 def detect_layout(root: Path) -> str:
@@ -47,7 +49,7 @@ def run_check(args: argparse.Namespace) -> int:
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: not a folder")
     layout = detect_layout(root) if args.layout == "auto" else args.layout
-    cfg = config_from_args(args, {"objects": {"catalogue": layout, f"{layout}_dir": str(root)}})
+    cfg = config_from_args(args, {"objects": {"catalogue": layout, layout: {"dir": str(root)}}})
     cat = build_scanned_catalogue(cfg.objects, layout)
     keys = cat.keys()
     print(f"{root}: {cat.layout or layout + ' layout'}, "

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
+
+from lvs6d.config.evaluators import EVALUATORS
+from lvs6d.config.fields import ConfigError, build, parse_overrides
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,7 +22,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("dir", help="dataset folder")
     p.add_argument("--predictions", required=True, help="lvs6d-predictions JSON file")
     p.add_argument("--split", default="test", help="split to evaluate (default: test)")
-    p.add_argument("--protocol", choices=("lvs6d", "unipr"), default="lvs6d")
+    p.add_argument("--protocol", choices=EVALUATORS.choices(), default="lvs6d",
+                   help="; ".join(f"{n}: {d}" for n, d in EVALUATORS.docs()))
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="an option of the protocol, e.g. --set fscore_threshold_m=0.02 (lvs6d); "
+                        + "; ".join(f"{n}: {', '.join(f.name for f in dataclasses.fields(c))}"
+                                    for n, c in EVALUATORS.option_sections()))
     p.add_argument("--out", default=None, help="output stem; writes OUT.json and OUT.md "
                                                "(default: beside the predictions, PRED_eval_PROTOCOL)")
     p.add_argument("--compare", nargs="*", default=[], metavar="P", help="more predictions files, side by side")
@@ -57,15 +66,32 @@ def print_tables(summaries: list, per_category: bool = False) -> None:
         console.print(t)
 
 
+def protocol_options(protocol: str, overrides: list[str]):
+    """The options section of ``protocol`` with ``--set`` applied (None: it has none), or a
+    :class:`~lvs6d.config.ConfigError` naming the key."""
+    entry = EVALUATORS.get(protocol)
+    values = parse_overrides(overrides)
+    if entry.options is None:
+        if values:
+            raise ConfigError(f"--protocol {protocol}: has no options (got {', '.join(values)})")
+        return None
+    try:
+        return build(entry.options, values)
+    except ConfigError as e:
+        raise ConfigError(f"--protocol {protocol}: {e}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     from lvs6d.eval.ground_truth import load_ground_truth
     from lvs6d.eval.summary import evaluate_predictions
     from lvs6d.eval.tables import to_markdown
 
+    options = protocol_options(args.protocol, args.overrides)
     gt = load_ground_truth(args.dir, args.split, args.min_visible_px)
     paths = [Path(args.predictions), *[Path(p) for p in args.compare]]
     summaries = [evaluate_predictions(args.dir, p, split=args.split, protocol=args.protocol,
-                                      min_visible_px=args.min_visible_px, n_points=args.n_points, gt=gt)
+                                      min_visible_px=args.min_visible_px, n_points=args.n_points, gt=gt,
+                                      options=options)
                  for p in paths]
     print_tables(summaries, per_category=args.per_category)
     first = paths[0]

@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 
 from lvs6d.commands.config_args import add_config_args, config_from_args, parse_size
+from lvs6d.config.renderers import RENDERERS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,10 +20,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenes", type=int, default=10, help="number of scenes in the run (default 10)")
     p.add_argument("--frames-per-scene", type=int, default=None, help="stereo pairs per scene")
     p.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
-    p.add_argument("--renderer", choices=("auto", "pyrender", "blender"), default=None,
-                   help="RGB backend (default: config render.renderer, 'auto')")
+    p.add_argument("--renderer", choices=RENDERERS.choices("auto"), default=None,
+                   help="RGB backend (default: config render.renderer, 'auto'): "
+                        + "; ".join(f"{n}: {d}" for n, d in RENDERERS.docs()))
     p.add_argument("--gl", choices=("auto", "osmesa", "egl"), default=None,
-                   help="OpenGL platform of the pyrender backend")
+                   help="OpenGL platform of the pyrender backend and the ground-truth pass")
     p.add_argument("--split", choices=("train", "val", "test"), default=None,
                    help="split folder; test renders only unseen instances (default: output.split, train)")
     p.add_argument("--shard", default="0/1", metavar="I/N",

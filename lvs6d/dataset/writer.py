@@ -66,6 +66,18 @@ def dataset_info_record(cfg, seed: int, renderer: str) -> dict:
             **({"disparity_scale": cfg.output.disparity_scale} if cfg.output.stereo_gt else {})}
 
 
+def _dotted_values(d: dict, prefix: str = "") -> dict:
+    """A nested config dict as dotted key -> value (``render.blender.samples``)."""
+    out: dict = {}
+    for k, v in d.items():
+        key = f"{prefix}.{k}" if prefix else str(k)
+        if isinstance(v, dict):
+            out.update(_dotted_values(v, key))
+        else:
+            out[key] = v
+    return out
+
+
 def check_compatible(root: Path, cfg, seed: int, renderer: str) -> dict | None:
     """The existing ``dataset_info.json`` of ``root`` (None if new); raise if from another run."""
     if not F.dataset_file(root, "dataset_info").exists():
@@ -78,9 +90,13 @@ def check_compatible(root: Path, cfg, seed: int, renderer: str) -> dict | None:
     old = info.get("config", {})
     # A key the folder's (older) lvs6d did not have yet reads as its default: that version
     # behaved as the default does.
-    default = build_config(None).to_dict()
-    diff = [f"{s}.{k}" for s, sec in cfg.to_dict().items() for k, v in sec.items()
-            if (s, k) != ("output", "split") and old.get(s, {}).get(k, default[s][k]) != v]
+    default = _dotted_values(build_config(None).to_dict())
+    old_values = _dotted_values(old)
+    new_values = _dotted_values(cfg.to_dict())
+    diff = [k for k, v in new_values.items() if k != "output.split" and old_values.get(k, default.get(k)) != v]
+    # A key this version does not have (one that moved, e.g. render.samples -> render.blender.samples):
+    # its value cannot be told to match, so the folder is another run's.
+    diff += [k for k in old_values if k not in new_values]
     if diff or set(old) != set(cfg.to_dict()):
         problems.append("a different config" + (f" ({', '.join(diff)} differ)" if diff else ""))
     if info.get("seed") != int(seed):

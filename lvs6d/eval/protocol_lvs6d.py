@@ -25,6 +25,7 @@ import numpy as np
 
 from lvs6d.eval.boxes import build_box
 from lvs6d.eval.detection import match_frame, voc_average_precision
+from lvs6d.eval.evaluator import Evaluator
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, ModelPoints
 from lvs6d.eval.pose import POSE_THRESHOLDS, pose_hits
 from lvs6d.eval.predictions import Predictions
@@ -48,7 +49,7 @@ class CategoryResult:
     n_matched: int
 
 
-class LVS6DEvaluator:
+class LVS6DEvaluator(Evaluator):
     """Scores a predictions file against one split's ground truth.
 
     Parameters
@@ -169,7 +170,11 @@ class LVS6DEvaluator:
 
 def build_lvs6d_evaluator(*, symmetry_overrides: dict | None = None, n_points: int = DEFAULT_N_POINTS,
                           seed: int = DEFAULT_SEED, fscore_threshold_m: float = 0.01,
-                          min_visible_px: int = DEFAULT_MIN_VISIBLE_PX) -> LVS6DEvaluator:
-    """An :class:`LVS6DEvaluator` with the default symmetry table plus ``symmetry_overrides``."""
+                          min_visible_px: int = DEFAULT_MIN_VISIBLE_PX, options=None) -> LVS6DEvaluator:
+    """An :class:`LVS6DEvaluator` with the default symmetry table plus ``symmetry_overrides``;
+    ``options`` (an ``Lvs6dProtocolOptions``, :mod:`lvs6d.config.evaluators`) sets the F-Score
+    threshold instead of ``fscore_threshold_m``."""
+    if options is not None:
+        fscore_threshold_m = options.fscore_threshold_m
     return LVS6DEvaluator(symmetry=build_symmetry_table(symmetry_overrides), n_points=n_points, seed=seed,
                           fscore_threshold_m=fscore_threshold_m, min_visible_px=min_visible_px)

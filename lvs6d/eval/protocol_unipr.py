@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lvs6d.eval.evaluator import Evaluator
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, GTObject, ModelPoints
 from lvs6d.eval.occupancy import (
     GRID_RESOLUTION,
@@ -156,7 +157,7 @@ def score_frame(gt_center_cm: np.ndarray, gt_scale_cm: np.ndarray, gt_grid_cm: C
     return tuple(out)
 
 
-class UniPREvaluator:
+class UniPREvaluator(Evaluator):
     """The authors' loop over a predictions file (see the module docstring).
 
     Parameters
@@ -268,7 +269,7 @@ class UniPREvaluator:
 
 def build_unipr_evaluator(*, n_points: int = DEFAULT_N_POINTS, seed: int = DEFAULT_SEED,
                           resolution: int = GRID_RESOLUTION, min_visible_px: int = DEFAULT_MIN_VISIBLE_PX,
-                          dropped_categories: tuple[str, ...] = DROPPED_CATEGORIES) -> UniPREvaluator:
-    """A :class:`UniPREvaluator`."""
+                          dropped_categories: tuple[str, ...] = DROPPED_CATEGORIES, options=None) -> UniPREvaluator:
+    """A :class:`UniPREvaluator` (the protocol has no options: ``options`` is None)."""
     return UniPREvaluator(n_points=n_points, seed=seed, resolution=resolution, min_visible_px=min_visible_px,
                           dropped_categories=dropped_categories)

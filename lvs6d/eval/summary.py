@@ -13,10 +13,11 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from lvs6d.config.evaluators import EVALUATORS
+from lvs6d.eval.evaluator import Evaluator
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, load_ground_truth
 from lvs6d.eval.predictions import Predictions, load_predictions
 
-PROTOCOLS = ("lvs6d", "unipr")
 SUBSETS = ("easy", "medium", "hard")
 NO_SUBSET = "none"  # gt_counts key of the categories that are in no subset
 
@@ -106,20 +107,24 @@ def summarise(results: dict, gt: GroundTruth, evaluator, method: str, protocol: 
 
 
 def build_evaluator(protocol: str, *, min_visible_px: int = DEFAULT_MIN_VISIBLE_PX,
-                    n_points: int = DEFAULT_N_POINTS, seed: int = DEFAULT_SEED):
-    """The evaluator of ``protocol`` ("lvs6d" or "unipr")."""
-    from lvs6d.eval import protocol_lvs6d, protocol_unipr
-
-    builders = {"lvs6d": protocol_lvs6d.build_lvs6d_evaluator, "unipr": protocol_unipr.build_unipr_evaluator}
-    if protocol not in builders:
-        raise ValueError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
-    return builders[protocol](n_points=n_points, seed=seed, min_visible_px=min_visible_px)
+                    n_points: int = DEFAULT_N_POINTS, seed: int = DEFAULT_SEED, options=None) -> Evaluator:
+    """The evaluator of ``protocol``, a name registered in
+    :data:`lvs6d.config.evaluators.EVALUATORS` ("lvs6d", "unipr", ...); ``options`` its options
+    section (None: the defaults)."""
+    entry = EVALUATORS.get(protocol)
+    if options is None and entry.options is not None:
+        options = entry.options()
+    ev = entry.load()(n_points=n_points, seed=seed, min_visible_px=min_visible_px, options=options)
+    if not isinstance(ev, Evaluator):
+        raise TypeError(f"--protocol {protocol}: its factory gave a {type(ev).__name__}, not an "
+                        "lvs6d.eval.evaluator.Evaluator")
+    return ev
 
 
 def evaluate_predictions(root: str | Path, preds: Predictions | str | Path, *, split: str = "test",
                          protocol: str = "lvs6d", min_visible_px: int = DEFAULT_MIN_VISIBLE_PX,
                          n_points: int = DEFAULT_N_POINTS, seed: int = DEFAULT_SEED,
-                         gt: GroundTruth | None = None) -> EvalSummary:
+                         gt: GroundTruth | None = None, options=None) -> EvalSummary:
     """Score one predictions file (or loaded :class:`Predictions`) on a dataset split.
 
     Parameters
@@ -131,7 +136,8 @@ def evaluate_predictions(root: str | Path, preds: Predictions | str | Path, *, s
     split : str
         Split evaluated.
     protocol : str
-        "lvs6d" (NOCS-style AP and friends) or "unipr" (the authors' metric loop).
+        A registered protocol: "lvs6d" (NOCS-style AP and friends), "unipr" (the authors'
+        metric loop), ...
     min_visible_px : int
         Visibility threshold: lvs6d ignores ground truth with fewer visible pixels in the left
         view; unipr leaves out ground truth with fewer in the left or the right view.
@@ -140,8 +146,10 @@ def evaluate_predictions(root: str | Path, preds: Predictions | str | Path, *, s
     gt : GroundTruth or None
         Already loaded ground truth (to share it between methods); it must have been loaded
         with the same ``min_visible_px``.
+    options : dataclass or None
+        The protocol's options section (:mod:`lvs6d.config.evaluators`; None: defaults).
     """
-    ev = build_evaluator(protocol, min_visible_px=min_visible_px, n_points=n_points, seed=seed)
+    ev = build_evaluator(protocol, min_visible_px=min_visible_px, n_points=n_points, seed=seed, options=options)
     source = "predictions"
     if not isinstance(preds, Predictions):
         source, preds = str(preds), load_predictions(preds)

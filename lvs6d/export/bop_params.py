@@ -31,8 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from lvs6d.dataset import layout
+from lvs6d.dataset.bop_io import atomic_write_bytes
 from lvs6d.dataset.files import complete_scenes, load_models_info, load_scene_gt
 from lvs6d.dataset.reader import load_dataset_meta
+from lvs6d.export.report import ExportReport
 from lvs6d.untrusted import check_name
 
 # Ranges are widened outwards to these steps so that every value lies inside them:
@@ -260,3 +262,17 @@ def format_bop_params(params: BopParams) -> str:
 def bop_params_text(root: str | Path, name: str = "lvs6d") -> str:
     """:func:`format_bop_params` of :func:`bop_params` of ``root``."""
     return format_bop_params(bop_params(root, name))
+
+
+def run_bop_params_export(root: str | Path, out: str | Path | None, *, split: str, options) -> ExportReport:
+    """The registered "bop-params" exporter (:mod:`lvs6d.config.exporters`): the entry of every
+    split (``split`` is not used), returned as text when ``out`` is None, else written to ``out``
+    atomically."""
+    text = bop_params_text(root, options.name)
+    if out is None:
+        return ExportReport(format="bop-params", out_dir=Path(root), files=(), n_images=0, n_annotations={},
+                            text=text)
+    out = Path(out)
+    atomic_write_bytes(out, text.encode())
+    return ExportReport(format="bop-params", out_dir=out.parent, files=(out,), n_images=0, n_annotations={},
+                        summary=f"OK: bop_toolkit dataset-params entry {options.name!r} -> {out}")

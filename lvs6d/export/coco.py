@@ -104,3 +104,9 @@ def export_coco(root: str | Path, out: str | Path | None = None, *, split: str =
     return ExportReport(format="coco", out_dir=out_dir, files=tuple(files),
                         n_images=len(cocos["left"]["images"]),
                         n_annotations={v: len(c["annotations"]) for v, c in cocos.items()})
+
+
+def run_coco_export(root: str | Path, out: str | Path | None, *, split: str, options) -> ExportReport:
+    """The registered "coco" exporter (:mod:`lvs6d.config.exporters`): :func:`export_coco` with
+    a ``CocoOptions``."""
+    return export_coco(root, out, split=split, min_visible_px=options.min_visible_px)

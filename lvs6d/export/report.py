@@ -28,6 +28,10 @@ class ExportReport:
         Warnings worth printing.
     n_frames_left_out : int
         Stereo pairs of the split not exported (UniPR: no object visible in both views).
+    text : str or None
+        An export to standard output (``bop-params`` without ``--out``): the text to print.
+    summary : str
+        The one line to print when done ("" : the command's standard "OK: ..." line).
     """
 
     format: str
@@ -38,3 +42,5 @@ class ExportReport:
     placed: dict = field(default_factory=dict)
     notes: tuple = ()
     n_frames_left_out: int = 0
+    text: str | None = None
+    summary: str = ""

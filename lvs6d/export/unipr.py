@@ -237,3 +237,54 @@ def export_unipr(root: str | Path, out: str | Path | None = None, *, split: str 
     return ExportReport(format="unipr", out_dir=out_dir, files=tuple(files + meta_files),
                         n_images=image_id + 1, n_annotations={v: len(d["annotations"]) for v, d in docs.items()},
                         placed=placed, notes=tuple(notes), n_frames_left_out=left_out)
+
+
+# What a unipr export of one split writes under OUT/lvs6d_SPLIT/s3d_data_VIEW.
+UNIPR_VIEW_FILES = ("coco_annotations.json",)
+UNIPR_IMAGE = re.compile(r"\d{6,}_\d{6,}\.png")
+
+
+def _unipr_view_dirs(out_dir: Path, split: str) -> list[Path]:
+    return [out_dir / f"lvs6d_{split}" / f"s3d_data_{v}" for v in VIEWS]
+
+
+def earlier_unipr_export(out_dir: Path, split: str) -> list[Path]:
+    """The files of an earlier unipr export of ``split`` in ``out_dir``: each view's annotations
+    and its images (rgb/SCENE_IMID.png)."""
+    found = []
+    for d in _unipr_view_dirs(out_dir, split):
+        found += [d / n for n in UNIPR_VIEW_FILES if (d / n).is_file()]
+        if (d / "rgb").is_dir():
+            found += [p for p in sorted((d / "rgb").iterdir())
+                      if UNIPR_IMAGE.fullmatch(p.name) and (p.is_file() or p.is_symlink())]
+    return found
+
+
+def clear_unipr_export(out_dir: Path, split: str) -> None:
+    """Remove :func:`earlier_unipr_export`'s files, and the folders that leaves empty."""
+    for p in earlier_unipr_export(out_dir, split):
+        p.unlink()
+    for d in _unipr_view_dirs(out_dir, split):
+        for folder in (d / "rgb", d, d.parent):
+            if folder.is_dir() and not any(folder.iterdir()):
+                folder.rmdir()
+
+
+def run_unipr_export(root: str | Path, out: str | Path | None, *, split: str, options) -> ExportReport:
+    """The registered "unipr" exporter (:mod:`lvs6d.config.exporters`): :func:`export_unipr` with
+    a ``UniprOptions``. An earlier export of the split in ``out`` is refused (its images would
+    stay beside the new ones) unless ``options.overwrite``, which removes it first."""
+    if options.copy and options.symlink:
+        raise ValueError("--copy and --symlink: give one of them (how the images are placed)")
+    out_dir = Path(out) if out is not None else default_unipr_out(root)
+    found = earlier_unipr_export(out_dir, split)
+    if found and not options.overwrite:
+        n_img = sum(p.suffix == ".png" for p in found)
+        raise ValueError(f"{out_dir / f'lvs6d_{split}'}: holds an earlier export of split {split!r} "
+                         f"({n_img} images), which would stay beside the new one; pass --overwrite to "
+                         "replace it, or give another --out")
+    if found:
+        clear_unipr_export(out_dir, split)
+    link = "copy" if options.copy else "symlink" if options.symlink else "auto"
+    return export_unipr(root, out, split=split, link=link, min_visible_px=options.min_visible_px,
+                        voxels=options.voxels)

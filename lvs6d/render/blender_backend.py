@@ -218,17 +218,15 @@ class BlenderRenderer(Renderer):
 
 
 def build_blender_renderer(render_cfg, camera_cfg) -> BlenderRenderer:
-    """A :class:`BlenderRenderer` from ``RenderConfig`` (samples, denoise, max_bounces, device,
-    blender_* fields) and ``CameraConfig`` (near, far clipping)."""
+    """Factory (registered as "blender"): a :class:`BlenderRenderer` from a ``RenderConfig``'s
+    ``render.blender`` section (samples, denoise, bounces, device, worker settings) and a
+    ``CameraConfig`` (near, far clipping)."""
+    opts = render_cfg.blender          # the render.blender section (lvs6d.config.renderers.BlenderOptions)
     settings = CyclesSettings(
-        samples=render_cfg.samples, adaptive_threshold=render_cfg.adaptive_threshold,
-        denoise=render_cfg.denoise, max_bounces=render_cfg.max_bounces,
-        diffuse_bounces=render_cfg.diffuse_bounces, glossy_bounces=render_cfg.glossy_bounces,
-        denoise_prefilter=render_cfg.denoise_prefilter, denoise_quality=render_cfg.denoise_quality,
-        sampling_pattern=render_cfg.sampling_pattern, min_samples=render_cfg.min_samples, caustics=render_cfg.caustics,
-        persistent_data=render_cfg.blender_persistent_data, tile_px=render_cfg.blender_tile_px,
-        device=render_cfg.device,
-        threads=render_cfg.blender_threads, filter_px=render_cfg.blender_filter_px,
-        near_m=camera_cfg.near_m, far_m=camera_cfg.far_m)
-    return BlenderRenderer(settings=settings, restart_every=render_cfg.blender_restart_every,
-                           timeout_s=render_cfg.blender_timeout_s)
+        samples=opts.samples, adaptive_threshold=opts.adaptive_threshold, denoise=opts.denoise,
+        max_bounces=opts.max_bounces, diffuse_bounces=opts.diffuse_bounces, glossy_bounces=opts.glossy_bounces,
+        denoise_prefilter=opts.denoise_prefilter, denoise_quality=opts.denoise_quality,
+        sampling_pattern=opts.sampling_pattern, min_samples=opts.min_samples, caustics=opts.caustics,
+        persistent_data=opts.persistent_data, tile_px=opts.tile_px, device=opts.device,
+        threads=opts.threads, filter_px=opts.filter_px, near_m=camera_cfg.near_m, far_m=camera_cfg.far_m)
+    return BlenderRenderer(settings=settings, restart_every=opts.restart_every, timeout_s=opts.timeout_s)

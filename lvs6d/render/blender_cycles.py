@@ -81,8 +81,8 @@ def select_device(device: str) -> str:
             scene.cycles.device = "GPU"
             return kind
     if device != "auto":
-        raise RuntimeError(f"render.device={device}: Cycles finds no {device.upper()} device "
-                           f"(devices: {', '.join(seen) or 'none'}); use render.device=auto or cpu")
+        raise RuntimeError(f"render.blender.device={device}: Cycles finds no {device.upper()} device "
+                           f"(devices: {', '.join(seen) or 'none'}); use render.blender.device=auto or cpu")
     scene.cycles.device = "CPU"
     return "CPU"
 

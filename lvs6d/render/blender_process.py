@@ -154,7 +154,7 @@ class WorkerProcess:
                 self.close()
                 raise BlenderWorkerError(
                     f"the Blender worker (pid {self.pid}) gave no answer in {timeout_s:.0f} s while "
-                    f"{doing}; it was killed (raise render.blender_timeout_s for slower renders). "
+                    f"{doing}; it was killed (raise render.blender.timeout_s for slower renders). "
                     f"Last lines of its log (kept as {kept}):\n{tail}")
         self.rss_mb = float(reply[-1])
         if reply[0] == "error":

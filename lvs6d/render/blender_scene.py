@@ -148,7 +148,7 @@ class BlenderScene:
                 self.owned.append(mat)
         # A glass vessel is four refractions deep (in and out of both walls): paths through
         # transparent objects get at least GLASS_BOUNCES transmission bounces (a path ended
-        # sooner renders black); other scenes keep render.max_bounces.
+        # sooner renders black); other scenes keep render.blender.max_bounces.
         glass = any(o.material is not None and float(o.material["transmission"]) > 0 for o in payload.objects)
         bounces = max(int(self.settings.max_bounces), GLASS_BOUNCES) if glass else int(self.settings.max_bounces)
         c = self.scene.cycles

@@ -390,3 +390,9 @@ class PyrenderRenderer(Renderer):
             vp.delete()
         self._viewports.clear()
 
+
+
+def build_pyrender_renderer(render_cfg, camera_cfg) -> PyrenderRenderer:
+    """Factory (registered as "pyrender"): the rasteriser on ``render.gl`` with the camera's
+    near / far clipping."""
+    return PyrenderRenderer(gl=render_cfg.gl, near_m=camera_cfg.near_m, far_m=camera_cfg.far_m)

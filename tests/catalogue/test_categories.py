@@ -75,7 +75,7 @@ def test_a_gso_model_takes_its_metadata_category_in_the_gso_and_folder_layouts(t
     _copy_tree(GSO / SHOE, root / "Unnamed_Model_42")         # metadata.pbtxt: categories { first: "Shoe" }
     (choice,) = [e.category_choice for e in discover_gso(root, build_category_table()).entries]
     assert (choice.category, choice.rule, choice.metadata) == ("shoe", "metadata", "Shoe")
-    cat = build_catalogue(ObjectsConfig(catalogue="folder", folder_dir=str(root), cache_dir=str(tmp_path / "c")))
+    cat = build_catalogue(ObjectsConfig.of(catalogue="folder", folder={"dir": str(root)}, cache_dir=str(tmp_path / "c")))
     assert [(k.category, k.instance) for k in cat.keys()] == [("shoe", "Unnamed_Model_42")]
 
 
@@ -218,7 +218,7 @@ def test_ranges_hold_the_real_objects_they_cite():
 def test_an_88_7_mm_ramekin_is_a_bowl(tmp_path):
     root = tmp_path / "flat"
     _scaled_obj(HOLDER, root / "Threshold_Ramekin_White_Porcelain.obj", 0.0887)
-    cat = build_catalogue(ObjectsConfig(catalogue="folder", folder_dir=str(root), cache_dir=str(tmp_path / "c")))
+    cat = build_catalogue(ObjectsConfig.of(catalogue="folder", folder={"dir": str(root)}, cache_dir=str(tmp_path / "c")))
     (k,) = cat.keys()
     assert (k.category, cat.asset_meta(k)["unit"]) == ("bowl", "m") and not cat.problems()
     assert cat.load(k).size_m.max() == pytest.approx(0.0887, rel=1e-5)
@@ -227,7 +227,7 @@ def test_an_88_7_mm_ramekin_is_a_bowl(tmp_path):
 def test_a_size_skip_gives_the_table_line_that_accepts_it(tmp_path):
     root = tmp_path / "meshes"
     _scaled_obj(HOLDER, root / "bowl" / "tiny_dish" / "model.obj", 0.045)     # below bowl's 0.06 m
-    cfg = ObjectsConfig(catalogue="folder", folder_dir=str(root), cache_dir=str(tmp_path / "c"))
+    cfg = ObjectsConfig.of(catalogue="folder", folder={"dir": str(root)}, cache_dir=str(tmp_path / "c"))
     cat = build_catalogue(cfg)
     assert cat.keys() == []
     (p,) = cat.problems()
@@ -236,7 +236,7 @@ def test_a_size_skip_gives_the_table_line_that_accepts_it(tmp_path):
     line = re.search(r"`(sizes_m: [^`]+)`", p.reason).group(1)
     table = tmp_path / "table.yaml"
     table.write_text(line + "\n")
-    accepted = build_catalogue(ObjectsConfig(catalogue="folder", folder_dir=str(root), cache_dir=str(tmp_path / "c"),
+    accepted = build_catalogue(ObjectsConfig.of(catalogue="folder", folder={"dir": str(root)}, cache_dir=str(tmp_path / "c"),
                                              category_table=str(table)))
     (k,) = accepted.keys()
     assert k.category == "bowl" and not accepted.problems()
@@ -247,18 +247,18 @@ def test_a_size_skip_in_a_fixed_unit_names_the_unit_that_fits(tmp_path):
     root = tmp_path / "gso"
     model = _copy_tree(GSO / "Diamond_Visions_Scissors_Red", root / "Diamond_Visions_Scissors_Red")
     _scaled_obj("Diamond_Visions_Scissors_Red", model / "meshes" / "model.obj", 209.569)     # in mm
-    cfg = ObjectsConfig(catalogue="gso", gso_dir=str(root), cache_dir=str(tmp_path / "c"))   # gso_unit: m
+    cfg = ObjectsConfig.of(catalogue="gso", gso={"dir": str(root)}, cache_dir=str(tmp_path / "c"))   # gso.unit: m
     (p,) = build_catalogue(cfg).problems()
-    assert "or set objects.gso_unit=mm (209.6 mm)" in p.reason and "`sizes_m: {scissors: [0.08, 240]}`" in p.reason
-    mm = build_catalogue(ObjectsConfig(catalogue="gso", gso_dir=str(root), cache_dir=str(tmp_path / "c"),
-                                       gso_unit="mm"))
+    assert "or set objects.gso.unit=mm (209.6 mm)" in p.reason and "`sizes_m: {scissors: [0.08, 240]}`" in p.reason
+    mm = build_catalogue(ObjectsConfig.of(catalogue="gso", gso={"dir": str(root), "unit": "mm"},
+                                          cache_dir=str(tmp_path / "c")))
     assert [k.category for k in mm.keys()] == ["scissors"] and not mm.problems()
 
 
 def test_a_size_skip_cached_without_the_line_is_made_again(tmp_path):
     root = tmp_path / "meshes"
     _scaled_obj(HOLDER, root / "bowl" / "tiny_dish" / "model.obj", 0.045)
-    cfg = ObjectsConfig(catalogue="folder", folder_dir=str(root), cache_dir=str(tmp_path / "c"))
+    cfg = ObjectsConfig.of(catalogue="folder", folder={"dir": str(root)}, cache_dir=str(tmp_path / "c"))
     first = build_catalogue(cfg)
     first.keys()
     (meta_path,) = (tmp_path / "c").rglob("meta.json")

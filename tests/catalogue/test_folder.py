@@ -21,7 +21,7 @@ SCISSORS, SCREWDRIVER, MAGNIFIER = ("Diamond_Visions_Scissors_Red", "Craftsman_G
 
 
 def _folder_cfg(root: Path, tmp_path: Path, **kw) -> ObjectsConfig:
-    return ObjectsConfig(catalogue="folder", folder_dir=str(root), cache_dir=str(tmp_path / "cache"), **kw)
+    return ObjectsConfig.of(catalogue="folder", folder={"dir": str(root)}, cache_dir=str(tmp_path / "cache"), **kw)
 
 
 def _copy(src: Path, dst: Path) -> Path:
@@ -66,7 +66,7 @@ def test_assets_check_on_a_flat_folder_of_the_test_meshes_lists_every_model(tmp_
     assert "README" not in out and "UNUSED" not in out and "OBJECT" not in out
     # The same files give the same categories and sizes as the GSO source.
     flat = build_catalogue(_folder_cfg(root, tmp_path))
-    gso = build_catalogue(ObjectsConfig(catalogue="gso", gso_dir=str(GSO), cache_dir=str(tmp_path / "cache")))
+    gso = build_catalogue(ObjectsConfig.of(catalogue="gso", gso={"dir": str(GSO)}, cache_dir=str(tmp_path / "cache")))
     assert {k.instance: k.category for k in flat.keys()} == {k.instance: k.category for k in gso.keys()}
     for k in flat.keys():
         g = next(x for x in gso.keys() if x.instance == k.instance)
@@ -167,7 +167,7 @@ def test_a_folder_without_a_usable_mesh_says_why_for_each_file(tmp_path):
     with pytest.raises(ValueError) as err:
         require_usable(build_catalogue(_folder_cfg(root, tmp_path)))
     msg = str(err.value)
-    assert "\n" not in msg and f"objects.folder_dir: {root} holds no usable asset: no mesh found" in msg
+    assert "\n" not in msg and f"objects.folder.dir: {root} holds no usable asset: no mesh found" in msg
     assert f"not used: {root / 'deep' / 'a' / 'b' / 'scan.obj'}: deeper than the layouts look" in msg
     assert f"{root / 'mug'}: no mesh file in it" in msg and f"lvs6d assets check {root} --layout folder" in msg
 
@@ -176,6 +176,6 @@ def test_gso_layout_reports_folders_without_their_model_obj(tmp_path):
     root = tmp_path / "gso"
     _copy_tree(GSO / SCISSORS, root / SCISSORS)
     _copy(GSO / MAGNIFIER / "meshes" / "model.obj", root / "Loose_Model" / "model.obj")
-    cat = build_catalogue(ObjectsConfig(catalogue="gso", gso_dir=str(root), cache_dir=str(tmp_path / "cache")))
+    cat = build_catalogue(ObjectsConfig.of(catalogue="gso", gso={"dir": str(root)}, cache_dir=str(tmp_path / "cache")))
     assert [k.instance for k in cat.keys()] == [SCISSORS]
     assert [(u.path.name, u.reason.split(" (")[0]) for u in cat.unused] == [("Loose_Model", "no meshes/model.obj")]

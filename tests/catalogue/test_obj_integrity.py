@@ -130,7 +130,7 @@ def test_a_cut_obj_is_never_rendered(tmp_path):
     from lvs6d.catalogue import build_catalogue, require_usable
     from lvs6d.config import ObjectsConfig
 
-    cat = build_catalogue(ObjectsConfig(catalogue="gso", gso_dir=str(root), cache_dir=str(tmp_path / "cache")))
+    cat = build_catalogue(ObjectsConfig.of(catalogue="gso", gso={"dir": str(root)}, cache_dir=str(tmp_path / "cache")))
     assert cat.keys() == []
     with pytest.raises(ValueError, match=rf"all 1 skipped as bad \({obj}: line {CUT_AT + 1}: face has 1 vertex"):
         require_usable(cat)

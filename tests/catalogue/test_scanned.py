@@ -23,9 +23,9 @@ assert len(MODELS) == 6, f"the six GSO test models are not all in {GSO}"
 
 
 def _cfg(tmp_path, **kw) -> ObjectsConfig:
-    base = dict(catalogue="gso", gso_dir=str(GSO), cache_dir=str(tmp_path / "cache"))
+    base = dict(catalogue="gso", gso={"dir": str(GSO)}, cache_dir=str(tmp_path / "cache"))
     base.update(kw)
-    return ObjectsConfig(**base)
+    return ObjectsConfig.of(**base)
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +137,7 @@ def test_bad_assets_are_reported_and_skipped_and_the_rest_go_on(tmp_path, caplog
     huge.mkdir(parents=True)
     trimesh.creation.box((80.0, 50.0, 40.0)).export(huge / "model.obj")   # 80 m in metres
     with caplog.at_level(logging.WARNING, logger="lvs6d.catalogue"):
-        cat = build_catalogue(_cfg(tmp_path, gso_dir=str(root)))
+        cat = build_catalogue(_cfg(tmp_path, gso={"dir": str(root)}))
         keys = cat.keys()
     assert sorted(k.instance for k in keys) == ["Diamond_Visions_Scissors_Red", "Magnifying_Glassassrt"]
     reasons = {p.key.instance: p.reason for p in cat.problems() if p.action == "skipped"}
@@ -225,7 +225,7 @@ def _omni_tree(root: Path) -> Path:
 
 def test_omniobject3d_layout_takes_categories_from_folders_and_detects_cm(tmp_path):
     root = _omni_tree(tmp_path / "omni")
-    cat = build_catalogue(ObjectsConfig(catalogue="omni", omni_dir=str(root), cache_dir=str(tmp_path / "c")))
+    cat = build_catalogue(ObjectsConfig.of(catalogue="omni", omni={"dir": str(root)}, cache_dir=str(tmp_path / "c")))
     keys = cat.keys()
     assert [(k.source, k.category, k.instance) for k in keys] == [
         ("omni", "scissors", "scissors_001"), ("omni", "scissors", "scissors_002"),
@@ -250,7 +250,7 @@ def test_plain_folder_layout_with_several_formats(tmp_path):
     scissors = read_source_mesh(d / "meshes" / "model.obj", [d / "materials" / "textures"]).mesh
     (root / "scissors" / "red").mkdir(parents=True)
     scissors.export(root / "scissors" / "red" / "scissors.glb")               # texture embedded
-    cfg = ObjectsConfig(catalogue="folder", folder_dir=str(root), cache_dir=str(tmp_path / "c"))
+    cfg = ObjectsConfig.of(catalogue="folder", folder={"dir": str(root)}, cache_dir=str(tmp_path / "c"))
     cat = build_catalogue(cfg)
     keys = cat.keys()
     assert [(k.category, k.instance) for k in keys] == [("ball", "a"), ("box", "big"), ("box", "small"),
@@ -267,7 +267,7 @@ def test_plain_folder_layout_with_several_formats(tmp_path):
 
 
 def test_combined_sources_have_stable_deterministic_ids(tmp_path):
-    cfg = ObjectsConfig(catalogue="combined", sources=("gso", "procedural"), gso_dir=str(GSO),
+    cfg = ObjectsConfig.of(catalogue="combined", sources=("gso", "procedural"), gso={"dir": str(GSO)},
                         cache_dir=str(tmp_path / "c"), instances_per_category=1,
                         categories=("scissors", "shoe", "mug"))
     cat = build_catalogue(cfg)
@@ -305,14 +305,14 @@ def test_a_folder_of_only_bad_assets_is_refused_naming_it_and_the_first_reasons(
 
     root = tmp_path / "gso"
     root.mkdir()
-    with pytest.raises(ValueError, match=rf"objects.gso_dir: {root} holds no usable asset: no mesh found "
+    with pytest.raises(ValueError, match=rf"objects.gso.dir: {root} holds no usable asset: no mesh found "
                                          r"\(expected <model>/meshes/model.obj\); see `lvs6d assets check"):
-        require_usable(build_catalogue(_cfg(tmp_path, gso_dir=str(root))))
+        require_usable(build_catalogue(_cfg(tmp_path, gso={"dir": str(root)})))
     for i in range(REASONS_SHOWN + 1):
         (root / f"Not_A_Mesh_{i}" / "meshes").mkdir(parents=True)
         (root / f"Not_A_Mesh_{i}" / "meshes" / "model.obj").write_text("this is not a mesh\n")
     with pytest.raises(ValueError) as err:
-        require_usable(build_catalogue(_cfg(tmp_path, gso_dir=str(root))))
+        require_usable(build_catalogue(_cfg(tmp_path, gso={"dir": str(root)})))
     msg = str(err.value)
     assert "\n" not in msg and f"all {REASONS_SHOWN + 1} skipped as bad" in msg and "; 1 more)" in msg
     assert msg.count("no faces") == REASONS_SHOWN and f"lvs6d assets check {root} --layout gso" in msg

@@ -23,7 +23,7 @@ pytestmark = [
 def _render(out: Path, cache: Path, env_args: list[str]) -> int:
     return main(["render", "--out", str(out), "--scenes", "1", "--frames-per-scene", "2",
                  "--renderer", "pyrender", "--resolution", "160x100", "--quiet",
-                 "--set", "objects.catalogue=gso", "--set", f"objects.gso_dir={GSO}",
+                 "--set", "objects.catalogue=gso", "--set", f"objects.gso.dir={GSO}",
                  "--set", f"objects.cache_dir={cache}", "--set", "scene.objects_min=5",
                  "--set", "scene.objects_max=6", "--set", "splits.unseen_fraction=0",
                  "--set", "camera.distance_m=[0.45,0.6]", *env_args])

@@ -74,7 +74,7 @@ def test_the_catalogue_serves_the_filled_atlas_from_its_cache(tmp_path):
     from lvs6d.catalogue import build_catalogue
     from lvs6d.config import ObjectsConfig
 
-    cfg = ObjectsConfig(catalogue="gso", gso_dir=str(GSO), cache_dir=str(tmp_path / "cache"))
+    cfg = ObjectsConfig.of(catalogue="gso", gso={"dir": str(GSO)}, cache_dir=str(tmp_path / "cache"))
     for run in range(2):                                 # prepared, then read from the cache
         cat = build_catalogue(cfg)
         key = next(k for k in cat.keys() if k.instance == HOLDER)

@@ -3,7 +3,7 @@ or with --overwrite its images and annotations replaced (other splits and files 
 
 from __future__ import annotations
 
-from lvs6d.commands.export import clear_unipr_export, earlier_unipr_export
+from lvs6d.export.unipr import clear_unipr_export, earlier_unipr_export
 
 
 def test_overwrite_clears_only_the_splits_own_files(tmp_path):

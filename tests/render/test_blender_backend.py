@@ -341,8 +341,8 @@ def test_render_and_validate_through_the_cli(tmp_path):
     from lvs6d.dataset.bop_io import load_png
     small = str(Path(__file__).resolve().parents[2] / "scenes" / "small.yaml")
     args = ["--config", small, "--scenes", "1", "--frames-per-scene", "2", "--resolution", "128x80",
-            "--quiet", "--set", "render.renderer=blender", "--set", "render.samples=4",
-            "--set", "render.blender_threads=2", "--set", "objects.instances_per_category=1"]
+            "--quiet", "--set", "render.renderer=blender", "--set", "render.blender.samples=4",
+            "--set", "render.blender.threads=2", "--set", "objects.instances_per_category=1"]
     out0, out1 = tmp_path / "seed0", tmp_path / "seed1"
     assert main(["render", "--out", str(out0), "--seed", "0", *args]) == 0      # OIDN on (default)
     assert main(["validate", str(out0)]) == 0
@@ -355,7 +355,7 @@ def test_render_and_validate_through_the_cli(tmp_path):
         assert left.std() > 10 and right.std() > 10            # not blank
         assert (left != right).any(axis=2).mean() > 0.3       # two viewpoints
     assert main(["render", "--out", str(out1), "--seed", "1", *args, "--frames-per-scene", "1",
-                 "--set", "render.denoise=false"]) == 0
+                 "--set", "render.blender.denoise=false"]) == 0
     a, b = (load_png(o / "train" / "000000" / "rgb" / "000000.png") for o in (out0, out1))
     assert (a != b).any(axis=2).mean() > 0.5                  # another scene, other noise
 

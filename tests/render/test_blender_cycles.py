@@ -71,13 +71,13 @@ def test_render_config_fields_reach_the_worker_settings():
     from lvs6d.config import ConfigError, build_config
     from lvs6d.render.blender_backend import build_blender_renderer
 
-    cfg = build_config(overrides={"render": {"min_samples": 8, "caustics": True, "denoise_prefilter": "ACCURATE",
-                                             "denoise_quality": "BALANCED", "diffuse_bounces": 2,
-                                             "glossy_bounces": 3, "blender_persistent_data": False,
-                                             "blender_tile_px": 256, "sampling_pattern": "BLUE_NOISE"}})
+    cfg = build_config(overrides={"render": {"blender": {
+        "min_samples": 8, "caustics": True, "denoise_prefilter": "ACCURATE", "denoise_quality": "BALANCED",
+        "diffuse_bounces": 2, "glossy_bounces": 3, "persistent_data": False, "tile_px": 256,
+        "sampling_pattern": "BLUE_NOISE"}}})
     s = build_blender_renderer(cfg.render, cfg.camera).settings
     assert (s.min_samples, s.caustics, s.denoise_prefilter, s.denoise_quality) == (8, True, "ACCURATE", "BALANCED")
     assert (s.diffuse_bounces, s.glossy_bounces, s.persistent_data, s.tile_px) == (2, 3, False, 256)
     assert s.sampling_pattern == "BLUE_NOISE"
-    with pytest.raises(ConfigError, match="render.denoise_prefilter"):
-        build_config(overrides={"render": {"denoise_prefilter": "SHARP"}})
+    with pytest.raises(ConfigError, match="render.blender.denoise_prefilter"):
+        build_config(overrides={"render": {"blender": {"denoise_prefilter": "SHARP"}}})

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from lvs6d.config import CameraConfig, RenderConfig
+from lvs6d.config.renderers import RENDERERS
 from lvs6d.render import (
     BackendUnavailableError,
     build_renderer,
@@ -22,21 +23,21 @@ HAVE_BPY = importlib.util.find_spec("bpy") is not None
 def test_resolve_names(monkeypatch):
     assert resolve_renderer_name("pyrender") == "pyrender"
     assert resolve_renderer_name("blender") == "blender"
-    monkeypatch.setattr(factory, "_bpy_available", lambda: False)
+    monkeypatch.setattr(factory, "is_available", lambda module: False)
     assert resolve_renderer_name("auto") == "pyrender"
-    monkeypatch.setattr(factory, "_bpy_available", lambda: True)
+    monkeypatch.setattr(factory, "is_available", lambda module: True)
     assert resolve_renderer_name("auto") == "blender"
     with pytest.raises(ValueError):
         resolve_renderer_name("cycles")
 
 
 def test_auto_follows_whether_bpy_is_installed():
-    assert factory._bpy_available() is HAVE_BPY
+    assert factory._usable(RENDERERS.get("blender")) is HAVE_BPY
     assert resolve_renderer_name("auto") == ("blender" if HAVE_BPY else "pyrender")
 
 
 def test_blender_without_bpy_names_the_extra(monkeypatch):
-    monkeypatch.setattr(factory, "_bpy_available", lambda: False)
+    monkeypatch.setattr(factory, "is_available", lambda module: False)
     with pytest.raises(BackendUnavailableError, match=r"pip install 'lvs6d\[blender\]'"):
         build_renderer(RenderConfig(renderer="blender"), CameraConfig())
     assert issubclass(BackendUnavailableError, NotImplementedError)
@@ -44,7 +45,7 @@ def test_blender_without_bpy_names_the_extra(monkeypatch):
 
 def test_render_command_with_blender_but_no_bpy_fails_at_once(monkeypatch, tmp_path, capsys):
     from lvs6d.cli import main
-    monkeypatch.setattr(factory, "_bpy_available", lambda: False)
+    monkeypatch.setattr(factory, "is_available", lambda module: False)
     rc = main(["render", "--out", str(tmp_path / "ds"), "--scenes", "1", "--renderer", "blender", "--quiet"])
     assert rc == 2
     assert "lvs6d[blender]" in capsys.readouterr().err

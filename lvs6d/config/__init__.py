@@ -7,52 +7,45 @@ naming the dotted key (``camera.baseline_m``). The CLI only overrides fields
 (``--set camera.baseline_m=0.12``); it never adds new ones.
 
 Each field carries its documentation and range in ``metadata`` so that validation, the
-CLI help and the docs read one source.
+CLI help and the docs read one source (:mod:`lvs6d.config.fields`, the mechanism every other
+configuration of lvs6d uses too). A renderer's or an object source's own settings are a nested
+section named after it (``render.blender.samples``, ``objects.gso.dir``), declared beside its
+entry in :mod:`lvs6d.config.renderers` / :mod:`lvs6d.config.sources`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
-import operator
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, ClassVar, Mapping
 
-import yaml
+from lvs6d.config.fields import (
+    SEED_MAX,
+    ConfigError,
+    PluginSections,
+    build,
+    check_seed,
+    coerce_field,
+    merge,
+    option,
+    parse_overrides,
+    plugin_getattr,
+    plugin_sections,
+    read_yaml_mapping,
+    to_dict,
+    yaml_error_line,
+)
+from lvs6d.config.fields import field_docs as _field_docs
+from lvs6d.config.renderers import RENDERERS
+from lvs6d.config.sources import SOURCES, is_scanned
+
+__all__ = ["SEED_MAX", "Config", "ConfigError", "build_config", "check_seed", "coerce_field", "config_from_dict",
+           "field_docs", "load_config", "merge", "parse_overrides", "yaml_error_line"]
 
 
-class ConfigError(ValueError):
-    """A configuration key is unknown, has the wrong type, or is out of range."""
-
-
-# Every seed of a run (``--seed``, ``splits.seed``, ``objects.catalogue_seed``, ``train.seed``)
-# feeds numpy's SeedSequence, which takes non-negative integers only; 32 bits is the range every
-# consumer (numpy, torch, coacd) accepts.
-SEED_MAX = 2**32 - 1
-
-
-def check_seed(value: Any, name: str = "--seed") -> int:
-    """``value`` as a seed, or a :class:`ConfigError` naming ``name`` and the allowed range."""
-    try:
-        v = None if isinstance(value, bool) else operator.index(value)   # ints, numpy ints
-    except TypeError:
-        v = None
-    if v is None or not 0 <= v <= SEED_MAX:
-        raise ConfigError(f"{name}: expected an integer from 0 to {SEED_MAX} "
-                          f"(numpy seeds are non-negative), got {value!r}")
-    return v
-
-
-def _f(default: Any, doc: str, lo: float | None = None, hi: float | None = None,
-       choices: tuple | None = None) -> Any:
-    """A dataclass field with its doc string and allowed range (inclusive)."""
-    meta = {"doc": doc, "min": lo, "max": hi, "choices": choices}
-    if isinstance(default, (list, tuple)):
-        return field(default_factory=lambda d=tuple(default): d, metadata=meta)
-    return field(default=default, metadata=meta)
+_f = option   # the field helper, short for the many fields below
 
 
 @dataclass(frozen=True)
@@ -96,20 +89,12 @@ class ObjectsConfig:
     """Which object catalogue to draw from."""
 
     catalogue: str = _f("procedural", "object source; combined: the sources listed in objects.sources",
-                        choices=("procedural", "gso", "omni", "folder", "combined"))
+                        choices=SOURCES.choices(last=("combined",)))
     catalogue_seed: int = _f(0, "seed of the procedural catalogue (an instance is a pure function of it)", 0, SEED_MAX)
     instances_per_category: int = _f(8, "procedural instances per category", 1, 1000)
     categories: tuple[str, ...] = _f((), "categories to use; empty means all")
-    sources: tuple[str, ...] = _f((), "catalogue=combined: the sources, in obj_id order (procedural|gso|omni|folder)",
-                                  choices=("procedural", "gso", "omni", "folder"))
-    gso_dir: str = _f("", "root of a Google Scanned Objects copy: one <model>/meshes/model.obj per model")
-    omni_dir: str = _f("", "root of an OmniObject3D copy: raw_scans/<category>/<category>_<id>/Scan/Scan.obj")
-    folder_dir: str = _f("", "root of a plain mesh folder: flat files, <model>/ folders or "
-                            "<category>/<instance>/ (docs/assets.md)")
-    gso_unit: str = _f("m", "length unit of the GSO files (auto: the one whose size fits the category)",
-                       choices=("auto", "m", "cm", "mm"))
-    omni_unit: str = _f("auto", "length unit of the OmniObject3D files", choices=("auto", "m", "cm", "mm"))
-    folder_unit: str = _f("auto", "length unit of the plain folder's files", choices=("auto", "m", "cm", "mm"))
+    sources: tuple[str, ...] = _f((), "catalogue=combined: the sources, in obj_id order",
+                                  choices=SOURCES.choices())
     category_table: str = _f("", "YAML file: GSO model names / keywords -> categories, size ranges; "
                                  "merged over the bundled table")
     max_faces: int = _f(200000, "face budget of a scanned asset for rendering: larger ones are decimated, "
@@ -125,47 +110,59 @@ class ObjectsConfig:
     material_categories: bool = _f(False, "procedural: add the glass, plastic and metal categories (drinking_glass, "
                                           "wine_glass, glass_jar, plastic_bottle, frying_pan, saucepan), each "
                                           "rendered in its own material")
+    source_options: PluginSections = plugin_sections(SOURCES)   # objects.<source>: dir, unit, ...
+
+    MOVED: ClassVar[dict[str, str]] = {f"{s}_{k}": f"{s}.{k}" for s in ("gso", "omni", "folder")
+                                       for k in ("dir", "unit")}
+
+    def __getattr__(self, name: str) -> Any:      # objects.gso -> its options section
+        return plugin_getattr(self, name)
+
+    def source(self, name: str) -> Any:
+        """The options section of source ``name`` (``objects.<name>``)."""
+        return self.source_options[name]
+
+    @classmethod
+    def of(cls, **values: Any) -> ObjectsConfig:
+        """Built and validated from keys as in a config file: ``ObjectsConfig.of(catalogue="gso",
+        gso={"dir": "/data/gso"})``."""
+        return build(cls, values, "objects")
 
 
 @dataclass(frozen=True)
 class RenderConfig:
     """How RGB is produced."""
 
-    renderer: str = _f("auto", "RGB backend", choices=("auto", "pyrender", "blender"))
-    gl: str = _f("auto", "OpenGL platform for pyrender", choices=("auto", "osmesa", "egl"))
+    renderer: str = _f("auto", "RGB backend (auto: Blender when bpy is importable, else pyrender)",
+                       choices=RENDERERS.choices("auto"))
+    gl: str = _f("auto", "OpenGL platform of the pyrender backend and of the ground-truth pass",
+                 choices=("auto", "osmesa", "egl"))
     environment: str = _f("procedural", "background and world light: the procedural sky, or HDRIs from render.hdri_dir",
                           choices=("procedural", "hdri"))
     hdri_dir: str = _f("", "environment=hdri: folder of equirectangular .hdr / .exr files (searched recursively)")
     hdri_strength: tuple[float, float] = _f((0.7, 1.3), "environment=hdri: range of the strength, relative to "
                                             "the map's exposure normalisation", 0.0, 100.0)
-    samples: int = _f(64, "path-tracing samples per pixel (Blender)", 1, 100000)
-    adaptive_threshold: float = _f(0.01, "Blender: Cycles' adaptive-sampling noise threshold, pixels stop "
-                                         "below it (0: every pixel takes all samples)", 0.0, 1.0)
-    denoise: bool = _f(True, "Blender: OpenImageDenoise (albedo and normal guided) on each image")
-    max_bounces: int = _f(4, "Blender: most light bounces along a path (diffuse, glossy, transmission)", 0, 1024)
-    diffuse_bounces: int = _f(-1, "Blender: most diffuse bounces (-1: max_bounces)", -1, 1024)
-    glossy_bounces: int = _f(-1, "Blender: most glossy bounces (-1: max_bounces)", -1, 1024)
-    min_samples: int = _f(0, "Blender: adaptive sampling, samples before a pixel may stop (0: Cycles' own)",
-                          0, 100000)
-    caustics: bool = _f(False, "Blender: reflective and refractive caustics (noisy; off as in most datasets)")
-    denoise_prefilter: str = _f("FAST", "Blender: OIDN prefilter of its albedo / normal guides",
-                                choices=("NONE", "FAST", "ACCURATE"))
-    denoise_quality: str = _f("HIGH", "Blender: OIDN quality", choices=("HIGH", "BALANCED", "FAST"))
-    sampling_pattern: str = _f("TABULATED_SOBOL", "Blender: Cycles' sampling pattern; BLUE_NOISE spreads the "
-                                                  "noise so the denoiser removes more (docs/blender.md)",
-                               choices=("TABULATED_SOBOL", "BLUE_NOISE", "AUTOMATIC"))
-    device: str = _f("auto", "Blender: Cycles device; auto = OptiX, else CUDA when a GPU is found, else CPU",
-                     choices=("auto", "cpu", "cuda", "optix"))
-    blender_threads: int = _f(0, "Blender: CPU render threads (0: one per core)", 0, 1024)
-    blender_restart_every: int = _f(10, "Blender: restart the worker process after this many scenes "
-                                        "(its memory grows; 0: never)", 0, 1000000)
-    blender_persistent_data: bool = _f(True, "Blender: keep Cycles' synced scene (BVH, shaders, images) between "
-                                             "the views and frames of a scene")
-    blender_tile_px: int = _f(2048, "Blender: render tile size, pixels a side", 8, 65536)
-    blender_filter_px: float = _f(1.5, "Blender: pixel filter width (Blackman-Harris), pixels; 0.01 samples "
-                                       "pixel centres only (no anti-aliasing)", 0.01, 10.0)
-    blender_timeout_s: float = _f(3600.0, "Blender: longest wait for one scene build or stereo pair before the "
-                                          "worker is killed and the run fails", 1.0, 1e6)
+    backends: PluginSections = plugin_sections(RENDERERS)   # render.<renderer>: its own settings
+
+    MOVED: ClassVar[dict[str, str]] = {
+        **{k: f"blender.{k}" for k in ("samples", "adaptive_threshold", "denoise", "max_bounces", "diffuse_bounces",
+                                       "glossy_bounces", "min_samples", "caustics", "denoise_prefilter",
+                                       "denoise_quality", "sampling_pattern", "device")},
+        **{f"blender_{k}": f"blender.{k}" for k in ("threads", "restart_every", "persistent_data", "tile_px",
+                                                    "filter_px", "timeout_s")}}
+
+    def __getattr__(self, name: str) -> Any:      # render.blender -> its options section
+        return plugin_getattr(self, name)
+
+    def backend(self, name: str) -> Any:
+        """The options section of renderer ``name`` (``render.<name>``), or None when it has none."""
+        return self.backends.get(name)
+
+    @classmethod
+    def of(cls, **values: Any) -> RenderConfig:
+        """Built and validated from keys as in a config file: ``RenderConfig.of(renderer="blender",
+        blender={"samples": 16})``."""
+        return build(cls, values, "render")
 
 
 @dataclass(frozen=True)
@@ -235,7 +232,7 @@ class Config:
 
     def to_dict(self) -> dict:
         """Plain nested dict (tuples as lists), as written to ``dataset_info.json``."""
-        return json.loads(json.dumps(dataclasses.asdict(self)))
+        return json.loads(json.dumps(to_dict(self)))
 
     def sha256(self) -> str:
         """Hash of the canonical JSON of the resolved configuration."""
@@ -254,89 +251,6 @@ SECTIONS: dict[str, type] = {
 }
 
 
-def coerce_field(key: str, f: dataclasses.Field, hint: Any, value: Any) -> Any:
-    """Convert ``value`` to the field's type and check its range; raise :class:`ConfigError`
-    naming ``key``. Shared by the run config and :mod:`lvs6d.model.config`."""
-    meta = f.metadata
-    origin = typing.get_origin(hint)
-    if origin is tuple:
-        args = typing.get_args(hint)
-        if isinstance(value, str):
-            value = [v for v in value.split(",") if v.strip()]
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{key}: expected a list, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            item_t = args[0]
-            items = tuple(_scalar(key, item_t, v) for v in value)
-        else:
-            if len(value) != len(args):
-                raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}")
-            items = tuple(_scalar(key, t, v) for t, v in zip(args, value))
-            if len(items) == 2 and all(isinstance(v, (int, float)) for v in items) and items[0] > items[1]:
-                raise ConfigError(f"{key}: range [{items[0]}, {items[1]}] has min > max")
-        for v in items:
-            _check_range(key, meta, v)
-        return items
-    v = _scalar(key, hint, value)
-    _check_range(key, meta, v)
-    return v
-
-
-def _scalar(key: str, t: Any, value: Any) -> Any:
-    try:
-        if t is bool:
-            # Only a boolean (or its spelling): 2, 0.5 or [] would otherwise be stored as true.
-            if isinstance(value, str):
-                if value.lower() in ("true", "yes"):
-                    return True
-                if value.lower() in ("false", "no"):
-                    return False
-                raise ValueError
-            if isinstance(value, bool) or type(value).__name__ == "bool_":   # a numpy bool too
-                return bool(value)
-            raise ValueError
-        if t is int:
-            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
-                raise ValueError
-            return int(value)
-        if t is float:
-            if isinstance(value, bool):
-                raise ValueError
-            return float(value)
-        if t is str:
-            if not isinstance(value, (str, int, float)):
-                raise ValueError
-            return str(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{key}: expected {t.__name__}, got {value!r}") from None
-    raise ConfigError(f"{key}: unsupported type {t}")
-
-
-def _check_range(key: str, meta: Mapping, v: Any) -> None:
-    if meta.get("choices") is not None and v not in meta["choices"]:
-        raise ConfigError(f"{key}: {v!r} is not one of {', '.join(map(str, meta['choices']))}")
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
-        if v != v:
-            raise ConfigError(f"{key}: NaN is not allowed")
-        if meta.get("min") is not None and v < meta["min"]:
-            raise ConfigError(f"{key}: {v} is below the minimum {meta['min']}")
-        if meta.get("max") is not None and v > meta["max"]:
-            raise ConfigError(f"{key}: {v} is above the maximum {meta['max']}")
-
-
-def _build_section(name: str, cls: type, values: Mapping[str, Any]) -> Any:
-    if not isinstance(values, Mapping):
-        raise ConfigError(f"{name}: expected a mapping, got {values!r}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    kwargs = {}
-    for k, v in values.items():
-        if k not in fields:
-            raise ConfigError(f"{name}.{k}: unknown key (known: {', '.join(fields)})")
-        kwargs[k] = coerce_field(f"{name}.{k}", fields[k], hints[k], v)
-    return cls(**kwargs)
-
-
 def config_from_dict(data: Mapping[str, Any]) -> Config:
     """Build and validate a :class:`Config` from a nested mapping (missing keys: defaults)."""
     if data is None:
@@ -346,8 +260,7 @@ def config_from_dict(data: Mapping[str, Any]) -> Config:
     for k in data:
         if k not in SECTIONS:
             raise ConfigError(f"{k}: unknown section (known: {', '.join(SECTIONS)})")
-    sections = {name: _build_section(name, cls, data.get(name) or {}) for name, cls in SECTIONS.items()}
-    cfg = Config(**sections)
+    cfg = build(Config, {k: (v or {}) for k, v in data.items()})
     _check_cross_fields(cfg)
     return cfg
 
@@ -375,11 +288,13 @@ def _check_cross_fields(cfg: Config) -> None:
     if o.catalogue == "combined" and not used:
         raise ConfigError("objects.sources: catalogue=combined needs at least one source")
     for src in used:
-        key = {"gso": "gso_dir", "omni": "omni_dir", "folder": "folder_dir"}.get(src)
-        if key and not getattr(o, key):
-            raise ConfigError(f"objects.{key}: catalogue source {src!r} needs its folder (objects.{key})")
-        if key and not Path(getattr(o, key)).expanduser().is_dir():
-            raise ConfigError(f"objects.{key}: {getattr(o, key)} is not a folder")
+        if not is_scanned(SOURCES.get(src)):
+            continue
+        root = o.source(src).dir
+        if not root:
+            raise ConfigError(f"objects.{src}.dir: catalogue source {src!r} needs its folder (objects.{src}.dir)")
+        if not Path(root).expanduser().is_dir():
+            raise ConfigError(f"objects.{src}.dir: {root} is not a folder")
     if cfg.render.environment == "hdri":
         if not cfg.render.hdri_dir:
             raise ConfigError("render.hdri_dir: render.environment=hdri needs a folder of .hdr/.exr files")
@@ -387,56 +302,9 @@ def _check_cross_fields(cfg: Config) -> None:
             raise ConfigError(f"render.hdri_dir: {cfg.render.hdri_dir} is not a folder")
 
 
-def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
-    """Turn ``["camera.baseline_m=0.12", ...]`` into a nested dict (values parsed as YAML)."""
-    out: dict[str, dict[str, Any]] = {}
-    for item in items:
-        if "=" not in item:
-            raise ConfigError(f"{item}: an override must look like section.key=value")
-        dotted, raw = item.split("=", 1)
-        parts = dotted.strip().split(".")
-        if len(parts) != 2:
-            raise ConfigError(f"{dotted}: an override key must be section.key")
-        try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
-        except yaml.YAMLError as e:
-            raise ConfigError(f"--set {item}: the value is not valid YAML ({yaml_error_line(e)})") from None
-        out.setdefault(parts[0], {})[parts[1]] = value
-    return out
-
-
-def merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    """Two-level merge of config mappings (``over`` wins); returns a new dict."""
-    merged = {k: dict(v or {}) for k, v in base.items()}
-    for k, v in over.items():
-        if not isinstance(v, Mapping):
-            raise ConfigError(f"{k}: expected a mapping, got {v!r}")
-        merged.setdefault(k, {}).update(v)
-    return merged
-
-
-def yaml_error_line(e: Exception) -> str:
-    """A YAML parse error on one line: where, and what was wrong (yaml's own text spans lines)."""
-    mark = getattr(e, "problem_mark", None)
-    what = getattr(e, "problem", None) or str(e).splitlines()[0]
-    return f"line {mark.line + 1}, column {mark.column + 1}: {what}" if mark is not None else what
-
-
 def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> Config:
     """Load a YAML preset (``None``: embedded defaults) and apply ``overrides``."""
-    data: dict[str, Any] = {}
-    if path is not None:
-        path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as e:
-            raise ConfigError(f"{path}: cannot read config ({e.strerror})") from None
-        try:
-            data = yaml.safe_load(text) or {}
-        except yaml.YAMLError as e:
-            raise ConfigError(f"{path}: not valid YAML ({yaml_error_line(e)})") from None
-        if not isinstance(data, Mapping):
-            raise ConfigError(f"{path}: expected a mapping of sections at the top level")
+    data: dict[str, Any] = read_yaml_mapping(path) if path is not None else {}
     try:
         return config_from_dict(merge(data, overrides or {}))
     except ConfigError as e:
@@ -448,12 +316,7 @@ def field_docs() -> list[tuple[str, str, str, str]]:
     """(dotted key, default, range, doc) for every field, for the docs and ``--help``."""
     rows = []
     for name, cls in SECTIONS.items():
-        for f in dataclasses.fields(cls):
-            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-            m = f.metadata
-            rng = ("one of " + "|".join(m["choices"])) if m.get("choices") else (
-                f"[{m.get('min')}, {m.get('max')}]" if m.get("min") is not None else "")
-            rows.append((f"{name}.{f.name}", repr(default), rng, m.get("doc", "")))
+        rows += _field_docs(cls, name)
     return rows
 
 
