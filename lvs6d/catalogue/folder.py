@@ -188,9 +188,3 @@ def discover_folder(root: str | Path, table: CategoryTable, categories: Sequence
                                                                   (n_category, "category folder")) if n]
     return Discovery(tuple(entries.values()), tuple(sorted(unused, key=lambda u: str(u.path))),
                      f"folder layout ({', '.join(parts) or 'no mesh found'})")
-
-
-def build_folder_catalogue(objects_cfg):
-    """Factory: the folder catalogue of an ``ObjectsConfig`` (``objects.folder_dir``)."""
-    from lvs6d.catalogue.scanned import build_scanned_catalogue
-    return build_scanned_catalogue(objects_cfg, SOURCE)

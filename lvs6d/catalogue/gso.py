@@ -56,9 +56,3 @@ def discover_gso(root: str | Path, table: CategoryTable, categories: Sequence[st
         entries.append(ScanEntry(ObjectKey(SOURCE, choice.category, model_dir.name), mesh,
                                  (model_dir / TEXTURE_RELDIR, model_dir / "materials"), choice))
     return Discovery(tuple(entries), tuple(unused), "gso layout")
-
-
-def build_gso_catalogue(objects_cfg):
-    """Factory: the gso catalogue of an ``ObjectsConfig`` (``objects.gso_dir``)."""
-    from lvs6d.catalogue.scanned import build_scanned_catalogue
-    return build_scanned_catalogue(objects_cfg, SOURCE)

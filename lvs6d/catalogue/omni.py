@@ -37,9 +37,3 @@ def discover_omni(root: str | Path, categories: Sequence[str] = ()) -> Discovery
                        for p in objs if p != mesh]
             entries.append(ScanEntry(ObjectKey(SOURCE, cat_dir.name, inst_dir.name), mesh, (scan_dir,)))
     return Discovery(tuple(entries), tuple(unused), "omni layout")
-
-
-def build_omni_catalogue(objects_cfg):
-    """Factory: the omni catalogue of an ``ObjectsConfig`` (``objects.omni_dir``)."""
-    from lvs6d.catalogue.scanned import build_scanned_catalogue
-    return build_scanned_catalogue(objects_cfg, SOURCE)

@@ -273,8 +273,3 @@ class GLContext:
         if self._platform is not None:
             self._platform.delete_context()
             self._platform = None
-
-
-def build_gl_context(cfg) -> GLContext:
-    """A :class:`GLContext` for ``RenderConfig`` ``cfg`` (uses ``cfg.gl``)."""
-    return GLContext(cfg.gl)

@@ -283,8 +283,3 @@ class IdDepthRasterizer:
         finally:
             self._meshes.clear()
             self.context = None
-
-
-def build_id_depth_rasterizer(context, camera_cfg) -> IdDepthRasterizer:
-    """An :class:`IdDepthRasterizer` clipping at ``CameraConfig`` ``near_m`` / ``far_m``."""
-    return IdDepthRasterizer(context, near_m=camera_cfg.near_m, far_m=camera_cfg.far_m)

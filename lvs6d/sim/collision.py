@@ -332,8 +332,3 @@ def coverage(mesh, pieces, rng: np.random.Generator) -> Coverage:
                  for p in pieces)
     return Coverage(volume_ratio=float(sum(p.volume for p in pieces) / max(vol, 1e-15)),
                     covered_fraction=float(np.mean(out <= COVER_TOL_M)), all_convex=bool(convex))
-
-
-def build_decomposer(options: CollisionOptions, cache=None):
-    """A ``(mesh, name) -> Decomposition`` callable with fixed options and cache."""
-    return lambda mesh, name="": decompose(mesh, options, cache, name)

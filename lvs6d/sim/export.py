@@ -140,12 +140,3 @@ def model_hints(scene) -> dict[int, tuple[str, str]]:
     ids = {o.obj_id for o in scene.objects}
     return {oid: (info.instance or "", metadata_text(info.source_path))
             for oid, info in objects.items() if oid in ids}
-
-
-def build_exporter(fmt: str = "mjcf", collision=None, clearance_m: float = CLEARANCE_M, cache=None,
-                   progress: Callable[[str], None] | None = None):
-    """A ``(scene, out_dir) -> ExportResult`` callable with fixed options (see :func:`export_scene`)."""
-    if fmt not in FORMATS:
-        raise ValueError(f"format must be one of {FORMATS}, got {fmt!r}")
-    return lambda scene, out_dir: export_scene(scene, out_dir, fmt, collision, clearance_m,
-                                               cache=cache, progress=progress)

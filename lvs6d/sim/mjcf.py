@@ -76,8 +76,3 @@ def write_mjcf(out_dir: str | Path, scene, assets, friction: Friction) -> Path:
     path = Path(out_dir) / SCENE_FILE
     path.write_text(mjcf_text(scene, assets, friction))
     return path
-
-
-def build_mjcf_writer(friction: Friction):
-    """A ``(out_dir, scene, assets) -> Path`` writer with fixed friction."""
-    return lambda out_dir, scene, assets: write_mjcf(out_dir, scene, assets, friction)

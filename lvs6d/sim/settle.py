@@ -86,9 +86,3 @@ def settle(xml_path: str | Path, duration_s: float = DURATION_S, max_translation
                                   rotation_deg=_angle_deg(q0[n][3:], q1[3:])))
     return SettleReport(bodies=tuple(motions), duration_s=duration_s, max_translation_mm=max_translation_mm,
                         max_rotation_deg=max_rotation_deg)
-
-
-def build_settle_check(duration_s: float = DURATION_S, max_translation_mm: float = MAX_TRANSLATION_MM,
-                       max_rotation_deg: float = MAX_ROTATION_DEG):
-    """A ``xml_path -> SettleReport`` callable with fixed duration and tolerances."""
-    return lambda xml_path: settle(xml_path, duration_s, max_translation_mm, max_rotation_deg)

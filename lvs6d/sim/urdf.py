@@ -91,8 +91,3 @@ def load_in_pybullet(out_dir: str | Path, client=None) -> dict[str, int]:
     for name, p in json.loads((out / POSES_FILE).read_text()).items():
         ids[name] = pb.loadURDF(str(out / p["file"]), p["xyz"], p["quat_xyzw"], physicsClientId=cid)
     return ids
-
-
-def build_urdf_writer(friction: Friction):
-    """A ``(out_dir, scene, assets) -> Path`` writer with fixed friction."""
-    return lambda out_dir, scene, assets: write_urdf(out_dir, scene, assets, friction)

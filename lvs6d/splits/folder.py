@@ -229,13 +229,3 @@ def resolve_splits_config(root: str | Path, overrides: Mapping[str, object] | No
     if overrides:
         cfg = config_from_dict({"splits": {**dataclasses.asdict(cfg), **dict(overrides)}}).splits
     return cfg
-
-
-def build_dataset_splits(root: str | Path, *, overrides: Mapping[str, object] | None = None,
-                         seed: int = 0, n_samples: int = N_SAMPLES,
-                         on_model: Callable[[int, int], None] | None = None,
-                         reconstruct: Reconstructor | None = None) -> DatasetSplits:
-    """Factory: :func:`compute_splits` with the dataset's own splits config and ``overrides``
-    (:func:`resolve_splits_config`)."""
-    return compute_splits(root, splits_cfg=resolve_splits_config(root, overrides), seed=seed,
-                          n_samples=n_samples, on_model=on_model, reconstruct=reconstruct)
