@@ -38,8 +38,9 @@ def main() -> None:
 
     import trimesh
 
+    from lvs6d.boxes3d import box_from_points, build_box
     from lvs6d.dataset.reader import iter_frames, load_dataset_meta
-    from lvs6d.eval.boxes import box_from_points, build_box, iou_3d
+    from lvs6d.eval.boxes import iou_3d
     from lvs6d.eval.ground_truth import load_ground_truth
     from lvs6d.model.boxfit import BoxFitParams, extent_prior_of, fit_boxes, fit_support_plane
     from lvs6d.model.predict import PredictedObject

@@ -130,8 +130,8 @@ def name_accuracy(pred_json: Path, dataset: Path, split: str, radius_m: float = 
     """Category accuracy of the detections of a predictions file: each ground-truth object (>= 200
     visible pixels) takes the best-scored free detection within ``radius_m`` of its centre,
     best scores first; the share of those pairs whose category is right."""
+    from lvs6d.dataset.predictions import load_predictions
     from lvs6d.eval.ground_truth import load_ground_truth
-    from lvs6d.eval.predictions import load_predictions
 
     gt = load_ground_truth(dataset, split)
     preds = {(f.scene_id, f.im_id): f.objects for f in load_predictions(pred_json).frames}

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from lvs6d.baselines.frames import Frame
-from lvs6d.baselines.predictions_io import PredictedObject
 from lvs6d.dataset.files import load_model_m
+from lvs6d.dataset.predictions import PredObject, floats, point_rows
 
 
 def posed_model_m(model_vertices_mm: np.ndarray, R_cam_from_obj: np.ndarray,
@@ -87,7 +87,7 @@ class OracleBaseline:
             self._samples[key] = ModelPoints(key, DEFAULT_N_POINTS, DEFAULT_SEED)
         return self._samples[key].model_points_m(int(obj_id))
 
-    def predict(self, frame: Frame, pred_dir: Path, mesh_subdir: str) -> list[PredictedObject]:
+    def predict(self, frame: Frame, pred_dir: Path, mesh_subdir: str) -> list[PredObject]:
         """Predictions of one frame; meshes go to ``pred_dir / mesh_subdir``."""
         out = []
         for gt_id, g in frame.visible_gt(self.min_visib_px):
@@ -102,10 +102,9 @@ class OracleBaseline:
             else:
                 # (N, 3) metres, left camera: posed exactly as ModelPoints.posed_points_m does
                 points = self._surface_samples_m(frame.root, g.obj_id) @ R.T + c
-            out.append(PredictedObject(score=1.0, category=str(g.category), center_m=c,
-                                       scale_m=float(g.scale_m),
-                                       size_m=np.asarray(g.size_m, np.float64),
-                                       R_cam_from_obj=R, mesh_path=mesh_path, points_m=points))
+            out.append(PredObject(score=1.0, category=str(g.category), center_m=floats(c),
+                                  scale_m=float(g.scale_m), size_m=floats(g.size_m),
+                                  R_cam_from_obj=floats(R), mesh_path=mesh_path, points_m=point_rows(points)))
         return out
 
 

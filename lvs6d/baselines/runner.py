@@ -9,8 +9,8 @@ from typing import Callable
 
 from lvs6d.baselines.frames import iter_frames
 from lvs6d.baselines.oracle import build_oracle
-from lvs6d.baselines.predictions_io import predictions_document
 from lvs6d.baselines.sgbm import build_sgbm
+from lvs6d.dataset.predictions import PredFrame, Predictions, save_predictions
 
 # Method name -> factory(category_from_gt, min_visib_px, write_meshes).
 BASELINES: dict[str, Callable] = {
@@ -65,25 +65,6 @@ def method_name(method: str, category_from_gt: bool) -> str:
     return f"{method}+gtcat" if category_from_gt and method != "oracle" else method
 
 
-def save_document(path: Path, doc: dict) -> None:
-    """Write ``doc`` with :func:`lvs6d.eval.predictions.save_predictions` (the shared writer)."""
-    from lvs6d.eval.predictions import PredFrame, Predictions, PredObject, save_predictions
-
-    def obj(o: dict) -> PredObject:
-        def tup(v):
-            return None if v is None else tuple(v)
-        return PredObject(score=o["score"], category=o["category"], center_m=tuple(o["center_m"]),
-                          scale_m=o["scale_m"], size_m=tup(o["size_m"]),
-                          R_cam_from_obj=tup(o["R_cam_from_obj"]), mesh_path=o["mesh_path"],
-                          points_m=None if o["points_m"] is None else tuple(map(tuple, o["points_m"])),
-                          latent=None)
-
-    frames = tuple(PredFrame(scene_id=f["scene_id"], im_id=f["im_id"],
-                             objects=tuple(obj(o) for o in f["objects"])) for f in doc["frames"])
-    save_predictions(path, Predictions(method=doc["method"], dataset=doc["dataset"],
-                                       split=doc["split"], frames=frames))
-
-
 def run_baseline(root: str | Path, method: str, out: str | Path, *, split: str = "test",
                  options: BaselineOptions = BaselineOptions(), max_frames: int | None = None,
                  progress: Callable[[str], None] | None = None) -> BaselineRun:
@@ -102,12 +83,12 @@ def run_baseline(root: str | Path, method: str, out: str | Path, *, split: str =
     frames, n_obj = [], 0
     for fr in iter_frames(root, split, max_frames):
         objs = baseline.predict(fr, out.parent, mesh_subdir)
-        frames.append({"scene_id": fr.scene_id, "im_id": fr.im_id, "objects": [o.to_json() for o in objs]})
+        frames.append(PredFrame(scene_id=fr.scene_id, im_id=fr.im_id, objects=tuple(objs)))
         n_obj += len(objs)
         if progress:
             progress(f"scene {fr.scene_id} im {fr.im_id}: {len(objs)} objects")
     if not frames:
         raise ValueError(f"{root}/{split}: no frames found")
-    doc = predictions_document(method_name(method, category_from_gt), root.resolve().name, split, frames)
-    save_document(out, doc)
+    save_predictions(out, Predictions(method=method_name(method, category_from_gt), dataset=root.resolve().name,
+                                      split=split, frames=tuple(frames)))
     return BaselineRun(path=out, frames=len(frames), objects=n_obj, seconds=time.perf_counter() - t0)

@@ -33,7 +33,7 @@ import numpy as np
 
 from lvs6d.baselines.frames import Frame
 from lvs6d.baselines.oracle import save_mesh_m
-from lvs6d.baselines.predictions_io import PredictedObject
+from lvs6d.dataset.predictions import PredObject, floats
 from lvs6d.stereo_depth import SgbmParams, backproject, depth_from_disparity, sgbm_disparity
 
 
@@ -186,7 +186,7 @@ class SgbmBaseline:
         c = np.array([g.center_m for g in frame.gt], np.float64)  # (G, 3) metres, left camera
         return str(frame.gt[int(np.argmin(np.linalg.norm(c - center_cam_m, axis=1)))].category)
 
-    def predict(self, frame: Frame, pred_dir: Path, mesh_subdir: str) -> list[PredictedObject]:
+    def predict(self, frame: Frame, pred_dir: Path, mesh_subdir: str) -> list[PredObject]:
         """Predictions of one frame; hull meshes go to ``pred_dir / mesh_subdir``."""
         R_cw, t_cw = frame.R_cam_from_world, frame.t_cam_from_world_m
         depth = self.depth_m(frame)
@@ -202,10 +202,10 @@ class SgbmBaseline:
                 mesh_path = f"{mesh_subdir}/{frame.scene_id:06d}_{frame.im_id:06d}_{k:06d}.ply"
                 save_mesh_m(Path(pred_dir) / mesh_path, v_cam, np.asarray(hull.faces))
             n = len(cl.points_world_m)
-            out.append(PredictedObject(
-                score=n / (n + n_ref), category=self._category(frame, center_cam),
-                center_m=center_cam, scale_m=0.5 * float(np.linalg.norm(box.size_m)),
-                size_m=box.size_m, R_cam_from_obj=R_cw @ box.R_world_from_box,
+            out.append(PredObject(
+                score=float(n / (n + n_ref)), category=self._category(frame, center_cam),
+                center_m=floats(center_cam), scale_m=0.5 * float(np.linalg.norm(box.size_m)),
+                size_m=floats(box.size_m), R_cam_from_obj=floats(R_cw @ box.R_world_from_box),
                 mesh_path=mesh_path))
         return out
 

@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _bop_params(args: argparse.Namespace) -> int:
-    from lvs6d.dataset.bop_io import atomic_write_bytes
+    from lvs6d.atomic import atomic_write_bytes
     from lvs6d.export.bop_params import bop_params_text
 
     if args.copy or args.symlink or args.voxels or args.min_visible_px != 1:

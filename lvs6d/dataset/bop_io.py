@@ -2,37 +2,19 @@
 
 Every save is atomic: the bytes go to a temporary file beside the target, which is renamed
 over it when complete, so an interrupted run never leaves a half-written file under its
-final name. A write that fails (a full disk) raises :class:`WriteError` naming the file.
+final name (:func:`lvs6d.atomic.atomic_write_bytes`). A write that fails (a full disk) raises
+:class:`lvs6d.atomic.WriteError` naming the file.
 """
 
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
+from lvs6d.atomic import atomic_write_bytes
 from lvs6d.dataset.png import encode_png
-
-
-class WriteError(OSError):
-    """A dataset file could not be written (the message names the file and the reason)."""
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary sibling and a rename: readers see the old
-    file or the whole new one, never part of it. Raises :class:`WriteError` naming the file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.part{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except OSError as e:
-        tmp.unlink(missing_ok=True)
-        raise WriteError(e.errno, f"{path}: cannot write ({e.strerror})") from None
 
 
 def _json_default(o):

@@ -21,6 +21,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from lvs6d import __version__
+from lvs6d.atomic import WriteError, atomic_write_bytes
 from lvs6d.catalogue.base import Catalogue, ObjectAsset
 from lvs6d.config import build_config
 from lvs6d.dataset import files as F
@@ -33,7 +34,7 @@ from lvs6d.dataset.annotations import (
     model_info_record,
     scene_info_record,
 )
-from lvs6d.dataset.bop_io import WriteError, atomic_write_bytes, save_depth, save_png
+from lvs6d.dataset.bop_io import save_depth, save_png
 from lvs6d.dataset.disparity_io import save_disparity, save_occlusion
 from lvs6d.dataset.png import encode_mask_png, encode_png
 from lvs6d.dataset.records import (

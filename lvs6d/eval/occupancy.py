@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lvs6d.eval.boxes import Box3D
+from lvs6d.boxes3d import Box3D
 
 # Grid cells per axis (the vertices are res + 1 per axis): metric.sh's --resolution 32, the
 # default of tools/test.py:55 and the resolution of every number in the paper (README).

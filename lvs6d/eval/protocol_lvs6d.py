@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lvs6d.eval.boxes import build_box
+from lvs6d.boxes3d import build_box
+from lvs6d.dataset.predictions import Predictions
 from lvs6d.eval.detection import match_frame, voc_average_precision
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, ModelPoints
 from lvs6d.eval.pose import POSE_THRESHOLDS, pose_hits
-from lvs6d.eval.predictions import Predictions
 from lvs6d.eval.reconstruction import prediction_axes, prediction_box, prediction_points_m
 from lvs6d.eval.shape import extents_m, shape_proportion_error, shape_scores
 from lvs6d.eval.symmetry import SymmetryTable, build_symmetry_table, rotation_error_deg, symmetric_iou

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lvs6d.dataset.predictions import Predictions, PredObject
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, GTObject, ModelPoints
 from lvs6d.eval.occupancy import (
     GRID_RESOLUTION,
@@ -39,7 +40,6 @@ from lvs6d.eval.occupancy import (
     occupied_vertices_cm,
     squared_chamfer_x100,
 )
-from lvs6d.eval.predictions import Predictions, PredObject
 from lvs6d.eval.reconstruction import prediction_box, prediction_points_m
 
 HIT_CENTER_CM = 4.0  # a hit: centre error <= 4 cm (unipr.py:236, inclusive)

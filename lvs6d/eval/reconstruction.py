@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.eval.boxes import Box3D, box_from_points, build_box
+from lvs6d.boxes3d import Box3D, box_from_points, build_box
+from lvs6d.dataset.predictions import PredObject
 from lvs6d.eval.ground_truth import sample_surface_m
-from lvs6d.eval.predictions import PredObject
 from lvs6d.untrusted import path_under
 
 

@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from lvs6d.dataset.predictions import Predictions, load_predictions
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, load_ground_truth
-from lvs6d.eval.predictions import Predictions, load_predictions
 
 PROTOCOLS = ("lvs6d", "unipr")
 SUBSETS = ("easy", "medium", "hard")

@@ -22,7 +22,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from lvs6d.eval.boxes import Box3D, iou_3d
+from lvs6d.boxes3d import Box3D
+from lvs6d.eval.boxes import iou_3d
 
 KINDS = ("none", "z", "x", "sphere")
 _AXIS = {"x": 0, "z": 2}   # the model axis of each revolution kind

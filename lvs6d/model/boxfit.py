@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.eval.boxes import Box3D, box_from_points, min_volume_box_axes
+from lvs6d.boxes3d import Box3D, box_from_points, min_volume_box_axes
 
 
 @dataclass(frozen=True)

@@ -64,7 +64,7 @@ def bundled_checkpoint(role: str, weights_dir: Path | None = None) -> Path | Non
 
 def write_manifest(weights_dir: Path, info: dict | None = None) -> Path:
     """Record the sha256 of every FILES entry present in ``weights_dir`` (and ``info``)."""
-    from lvs6d.dataset.bop_io import atomic_write_bytes
+    from lvs6d.atomic import atomic_write_bytes
 
     files = {n: _sha256(weights_dir / n) for n in sorted(FILES.values()) if (weights_dir / n).is_file()}
     out = weights_dir / MANIFEST

@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from lvs6d.dataset.bop_io import save_png
+from lvs6d.dataset.predictions import PredFrame, Predictions, save_predictions
 from lvs6d.dataset.reader import iter_frames, load_dataset_meta
-from lvs6d.eval.predictions import PredFrame, Predictions, save_predictions
 from lvs6d.model.outputs import frame_objects
 from lvs6d.model.predict import PredictOptions, StereoPair, overlay, predict_pair
 

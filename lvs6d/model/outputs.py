@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.dataset.bop_io import atomic_write_bytes, save_png
-from lvs6d.eval.boxes import min_volume_box_axes
-from lvs6d.eval.predictions import PredFrame, Predictions, PredObject, save_predictions
+from lvs6d.atomic import atomic_write_bytes
+from lvs6d.boxes3d import min_volume_box_axes
+from lvs6d.dataset.bop_io import save_png
+from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject, save_predictions
 from lvs6d.model.predict import PredictedObject, overlay
 
 

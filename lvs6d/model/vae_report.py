@@ -160,7 +160,7 @@ def report_and_choose_iso(dataset_dir: str | Path, checkpoint: str | Path,
     and ``extra["iso_logit_from_data"]``, which ``lvs6d train`` carries into the detector)."""
     import json
 
-    from lvs6d.dataset.bop_io import atomic_write_bytes
+    from lvs6d.atomic import atomic_write_bytes
     from lvs6d.model.checkpoint import load_vae, update_checkpoint
 
     vae, cfg, _ = load_vae(checkpoint)

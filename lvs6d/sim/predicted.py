@@ -1,5 +1,5 @@
 """A SimScene from one frame of a predictions file (``lvs6d-predictions``, see
-:mod:`lvs6d.eval.predictions`) and the dataset camera pose of that frame.
+:mod:`lvs6d.dataset.predictions`) and the dataset camera pose of that frame.
 
 Predicted meshes are in the left camera frame, metres; each becomes an object whose frame is
 centred at ``center_m`` with the axes of ``R_cam_from_obj`` (camera axes when not predicted),
@@ -48,7 +48,7 @@ def load_predicted_scene(pred_path: str | Path, dataset_root: str | Path, scene_
 
     from lvs6d.dataset import files as F
     from lvs6d.dataset import layout as L
-    from lvs6d.eval.predictions import load_predictions
+    from lvs6d.dataset.predictions import load_predictions
 
     preds = load_predictions(pred_path)
     frames = [f for f in preds.frames if (scene_id is None or f.scene_id == scene_id)

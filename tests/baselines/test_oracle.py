@@ -13,6 +13,7 @@ from scipy.spatial import cKDTree
 
 from lvs6d.commands import baseline as baseline_cmd
 from lvs6d.dataset.bop_io import load_json, load_ply
+from lvs6d.dataset.predictions import load_predictions
 
 
 def _split(root: Path) -> str:
@@ -94,9 +95,8 @@ def test_points_instead_of_meshes_and_no_filter(tiny_dataset, tmp_path):
 
 
 def test_files_read_back_with_the_eval_reader(oracle_doc):
-    preds_mod = pytest.importorskip("lvs6d.eval.predictions")
     out, doc = oracle_doc
-    preds = preds_mod.load_predictions(out)
+    preds = load_predictions(out)
     assert preds.method == "oracle" and len(preds.frames) == len(doc["frames"])
     o = preds.frames[0].objects[0]
     np.testing.assert_allclose(o.center_m, doc["frames"][0]["objects"][0]["center_m"], atol=0)

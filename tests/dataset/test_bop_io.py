@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from lvs6d.dataset import bop_io
+from lvs6d import atomic
+from lvs6d.atomic import WriteError
 from lvs6d.dataset.bop_io import (
-    WriteError,
     depth_to_png_values,
     dumps_json,
     load_depth,
@@ -83,7 +83,7 @@ def test_failed_write_names_file_and_keeps_old_content(tmp_path, monkeypatch):
     def full(*a, **k):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(bop_io.os, "replace", full)
+    monkeypatch.setattr(atomic.os, "replace", full)
     with pytest.raises(WriteError) as e:
         save_json(p, {"new": 2})
     assert str(p) in str(e.value) and "No space left" in str(e.value)

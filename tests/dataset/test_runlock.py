@@ -159,8 +159,9 @@ def test_clear_stale_temp_dirs_needs_the_lock_and_spares_live_attempts(tmp_path)
 def test_scene_writer_never_finishes_a_folder_removed_under_it(tmp_path, monkeypatch):
     import shutil
 
+    from lvs6d.atomic import WriteError
     from lvs6d.dataset import writer
-    from lvs6d.dataset.bop_io import WriteError, save_png
+    from lvs6d.dataset.bop_io import save_png
     monkeypatch.setattr(writer, "scene_info_record", lambda scene, timings, split: {})
     with writer.SceneWriter(tmp_path, "train", 0, depth_scale=1.0) as w:
         for k in range(3):

@@ -32,7 +32,6 @@ DATASET_NAME_RE = re.compile(
 
 # module (relative to lvs6d/) -> (rule names it may break, why those are not dataset reads)
 ALLOWED = {
-    "eval/predictions.py": ({"load_json"}, "reads prediction files (docs/predictions.md), not dataset files"),
     "hdri/fetch.py": ({"load_json"}, "reads the HDRI download lock file of an HDRI folder"),
     "export/bop_params.py": ({"RGB_TPL", "DEPTH_TPL", "MASK_TPL", "MASK_VISIB_TPL", "SCENE_JSON"},
                              "prints the path templates as text into bop_toolkit's dataset_params entry; "

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from lvs6d.eval.boxes import axis_rotation, box_from_points, build_box, iou_3d
+from lvs6d.boxes3d import axis_rotation, build_box
+from lvs6d.eval.boxes import iou_3d
 from lvs6d.eval.symmetry import rotation_error_deg, symmetric_iou
 
 UNIT = build_box([0, 0, 0], [1, 1, 1])
@@ -37,12 +38,6 @@ def test_nested_box_not_reduced_over_wrong_axis():
     assert iou_3d(UNIT, small) == pytest.approx(0.1, abs=1e-9)
 
 
-def test_box_from_points_aabb():
-    pts = np.array([[0, 0, 0], [1, 2, 3], [0.5, 0.5, 0.5]], float)
-    b = box_from_points(pts)
-    assert np.allclose(b.center_m, [0.5, 1, 1.5]) and np.allclose(b.size_m, [1, 2, 3])
-
-
 def test_symmetric_iou_z_spin():
     # a square-section box spun 30 deg (a sampled spin) about its z axis scores 1 under z symmetry
     gt = build_box([0, 0, 1], [0.1, 0.1, 0.3])
@@ -76,18 +71,3 @@ def test_x_symmetry_is_the_egg_axis():
     assert iou_3d(pred, gt) < 0.8
     assert symmetric_iou(pred, gt, "x") == pytest.approx(1.0, abs=1e-9)
     assert symmetric_iou(pred, gt, "z") < 0.8
-
-
-def test_min_volume_box_axes_recover_a_turned_box():
-    from lvs6d.eval.boxes import min_volume_box_axes
-
-    rng = np.random.default_rng(0)
-    R = axis_rotation(0.4, 0) @ axis_rotation(1.1, 2)
-    pts = (rng.uniform(-1, 1, (500, 3)) * [0.2, 0.05, 0.02]) @ R.T + [0.1, 0, 1]
-    Rb = min_volume_box_axes(pts)
-    assert np.allclose(Rb @ Rb.T, np.eye(3)) and np.linalg.det(Rb) == pytest.approx(1.0)
-    tight, aabb = box_from_points(pts, Rb), box_from_points(pts)
-    truth = build_box([0.1, 0, 1], [0.4, 0.1, 0.04], R)
-    assert np.prod(tight.size_m) < 0.5 * np.prod(aabb.size_m)
-    assert iou_3d(tight, truth) > 0.9 > iou_3d(aabb, truth)
-    assert np.array_equal(min_volume_box_axes(pts[:3]), np.eye(3))       # too few points: camera axes

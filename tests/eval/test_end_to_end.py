@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject, save_predictions
 from lvs6d.eval.ground_truth import ModelPoints, load_ground_truth
-from lvs6d.eval.predictions import PredFrame, Predictions, PredObject, save_predictions
 from lvs6d.eval.summary import evaluate_predictions
 
 SPLIT = "train"  # the tiny fixture renders one train scene

@@ -9,9 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from lvs6d.eval.boxes import axis_rotation, build_box, iou_3d
+from lvs6d.boxes3d import axis_rotation, build_box
+from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject
+from lvs6d.eval.boxes import iou_3d
 from lvs6d.eval.ground_truth import ModelPoints, load_ground_truth
-from lvs6d.eval.predictions import PredFrame, Predictions, PredObject
 from lvs6d.eval.summary import evaluate_predictions
 from lvs6d.eval.symmetry import symmetric_iou
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from lvs6d.eval.boxes import build_box
+from lvs6d.boxes3d import build_box
 from lvs6d.eval.occupancy import grid_axis, occupancy_from_box, occupancy_from_points, occupied_vertices_cm
 from lvs6d.eval.pose import pose_hits
 from lvs6d.eval.shape import extents_m, shape_proportion_error, shape_scores

@@ -17,9 +17,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject
 from lvs6d.eval.ground_truth import GroundTruth, ModelPoints, load_ground_truth
 from lvs6d.eval.occupancy import GRID_RESOLUTION, aabb_iou, squared_chamfer_x100
-from lvs6d.eval.predictions import PredFrame, Predictions, PredObject
 from lvs6d.eval.protocol_unipr import Tally, UniprCategoryResult, UniPREvaluator, build_unipr_evaluator, score_frame
 from lvs6d.eval.summary import evaluate_predictions, summarise
 

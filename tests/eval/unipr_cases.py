@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.eval.boxes import build_box
+from lvs6d.boxes3d import build_box
+from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject
 from lvs6d.eval.ground_truth import GroundTruth, ModelPoints
 from lvs6d.eval.occupancy import occupancy_from_box, occupancy_from_points, occupied_vertices_cm
-from lvs6d.eval.predictions import PredFrame, Predictions, PredObject
 
 from .unipr_reference import ReferenceFrame
 

@@ -7,7 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lvs6d.eval.boxes import Box3D, box_from_points, build_box, iou_3d
+from lvs6d.boxes3d import Box3D, box_from_points, build_box
+from lvs6d.eval.boxes import iou_3d
 from lvs6d.model.boxfit import (
     BoxFitParams,
     SupportPlane,
@@ -215,7 +216,7 @@ def test_a_fitted_box_is_what_the_predictions_file_says(tmp_path):
     """The box the eval scores is the fitted one (size_m, R_cam_from_box), not the mesh's."""
     import trimesh
 
-    from lvs6d.eval.predictions import PredFrame, Predictions, load_predictions, save_predictions
+    from lvs6d.dataset.predictions import PredFrame, Predictions, load_predictions, save_predictions
     from lvs6d.eval.reconstruction import prediction_box, prediction_points_m
     from lvs6d.model.outputs import frame_objects
 

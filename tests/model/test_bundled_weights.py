@@ -35,8 +35,8 @@ def unseen_pair(tmp_path_factory):
 
 def test_predict_with_no_checkpoint_finds_the_objects(unseen_pair, tmp_path):
     from lvs6d.cli import main
+    from lvs6d.dataset.predictions import load_predictions
     from lvs6d.eval.ground_truth import load_ground_truth
-    from lvs6d.eval.predictions import load_predictions
 
     assert main(["predict", "--dataset", str(unseen_pair), "--split", "test", "--out", str(tmp_path / "p"),
                  "--threads", "1"]) == 0
@@ -62,10 +62,11 @@ def test_bundled_boxes_are_fitted_on_the_table(unseen_pair, tmp_path):
     object's box on the support plane, and those boxes overlap the true ones better than the
     meshes' own boxes (`--box-fit none`) on this unseen pair (mean over the objects of the best
     3D IoU of any prediction)."""
+    from lvs6d.boxes3d import build_box
     from lvs6d.cli import main
-    from lvs6d.eval.boxes import build_box, iou_3d
+    from lvs6d.dataset.predictions import load_predictions
+    from lvs6d.eval.boxes import iou_3d
     from lvs6d.eval.ground_truth import load_ground_truth
-    from lvs6d.eval.predictions import load_predictions
     from lvs6d.eval.reconstruction import prediction_box, prediction_points_m
 
     gt = load_ground_truth(unseen_pair, "test")

@@ -55,7 +55,7 @@ def test_missing_torch_names_the_extra(monkeypatch):
 def test_predict_pair_and_full_size_jpeg(trained, tmp_path):
     import cv2
 
-    from lvs6d.eval.predictions import load_predictions
+    from lvs6d.dataset.predictions import load_predictions
 
     root, out = trained
     ck = str(out / "det" / "checkpoint.pt")
@@ -132,7 +132,7 @@ def classifier(trained, tmp_path_factory):
 
 
 def test_predict_names_objects_with_the_classifier(trained, classifier, tmp_path, capsys):
-    from lvs6d.eval.predictions import load_predictions
+    from lvs6d.dataset.predictions import load_predictions
     from lvs6d.model.checkpoint import load_classifier
 
     root, out = trained
@@ -215,7 +215,7 @@ def test_train_classifier_prints_held_out_accuracy(trained, tmp_path, capsys):
 def test_predict_without_checkpoint_uses_the_bundled_weights(trained, classifier, tmp_path, monkeypatch, capsys):
     """No --checkpoint: the packed detector and classifier of the weights folder, named by the
     classifier; --names bank keeps the latent bank's names; a folder with no weights says so."""
-    from lvs6d.eval.predictions import load_predictions
+    from lvs6d.dataset.predictions import load_predictions
     from lvs6d.model import bundled
     from lvs6d.model.checkpoint import load_classifier, pack_checkpoint
 

@@ -125,7 +125,7 @@ def test_predicted_meshes_placed_with_the_camera_pose(dataset, tmp_path):
     """Ground-truth meshes written as predictions (left camera frame) land where the GT does."""
     import trimesh
 
-    from lvs6d.eval.predictions import PredFrame, Predictions, PredObject, save_predictions
+    from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject, save_predictions
     from lvs6d.sim.predicted import load_predicted_scene
     from lvs6d.sim.scene import T_world_from_cam, load_gt_scene
 
@@ -164,7 +164,7 @@ def test_table_plane_estimated_without_camera_pose(dataset, tmp_path):
     """With no dataset camera pose, the table plane comes from the predicted meshes alone."""
     import trimesh
 
-    from lvs6d.eval.predictions import PredFrame, Predictions, PredObject, save_predictions
+    from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject, save_predictions
     from lvs6d.sim.scene import T_world_from_cam, load_gt_scene
     from lvs6d.sim.table_plane import estimate_T_world_from_cam
 
@@ -199,7 +199,7 @@ def test_table_plane_estimated_without_camera_pose(dataset, tmp_path):
 def test_a_prediction_cannot_name_files_or_read_meshes_outside_its_folder(dataset, tmp_path, capsys):
     import trimesh
 
-    from lvs6d.eval.predictions import PredFrame, Predictions, PredObject, save_predictions
+    from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject, save_predictions
     (tmp_path / "p").mkdir()
     trimesh.creation.box((0.05, 0.05, 0.05)).export(tmp_path / "p" / "m.ply")
     trimesh.creation.box((0.05, 0.05, 0.05)).export(tmp_path / "outside.ply")

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from lvs6d.eval.predictions import PredFrame, Predictions, PredObject, load_predictions, save_predictions
+from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject, load_predictions, save_predictions
 
 
 def _preds():
@@ -44,7 +44,7 @@ def test_box_axes_are_optional_checked_and_used_for_the_box(tmp_path):
     is the tightest box of that orientation around the reconstruction."""
     import numpy as np
 
-    from lvs6d.eval.boxes import axis_rotation
+    from lvs6d.boxes3d import axis_rotation
     from lvs6d.eval.reconstruction import prediction_box
 
     p = tmp_path / "p.json"

@@ -1,4 +1,9 @@
-"""The predictions file (``lvs6d-predictions``, version 1): dataclasses, reader and writer.
+"""The predictions file (``lvs6d-predictions``, version 1): its records, reader and writer.
+
+The one definition of the file (docs/evaluation.md): the baselines, the model and ``lvs6d
+predict`` write it with :func:`save_predictions`, ``lvs6d eval`` and ``lvs6d sim`` read it with
+:func:`load_predictions`, all through the records below (:class:`PredObject` one object,
+:class:`PredFrame` one image, :class:`Predictions` the file).
 
 One JSON file per method and split::
 
@@ -17,6 +22,7 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NoReturn, cast
 
 import numpy as np
 
@@ -66,6 +72,17 @@ class PredObject:
     points_m: tuple[tuple[float, float, float], ...] | None = None
     latent: tuple[float, ...] | None = None
     R_cam_from_box: tuple[float, ...] | None = None
+
+
+def floats(values) -> tuple[float, ...] | None:
+    """``values`` (a sequence or array of any shape, e.g. a (3, 3) rotation) as the flat,
+    row-major tuple of floats a :class:`PredObject` field holds; None stays None."""
+    return None if values is None else tuple(float(v) for v in np.asarray(values, np.float64).ravel())
+
+
+def point_rows(points) -> tuple[tuple[float, float, float], ...] | None:
+    """(N, 3) points as the tuple of 3-tuples of floats of ``PredObject.points_m``; None stays None."""
+    return None if points is None else tuple(map(tuple, np.asarray(points, np.float64).reshape(-1, 3).tolist()))
 
 
 @dataclass(frozen=True)
@@ -143,7 +160,7 @@ class _Checker:
     def __init__(self, path: Path):
         self.path = path
 
-    def fail(self, where: str, msg: str):
+    def fail(self, where: str, msg: str) -> NoReturn:
         raise ValueError(f"{self.path}: {where}: {msg}")
 
     def number(self, d: dict, key: str, where: str, lo: float | None = None, hi: float | None = None) -> float:
@@ -211,7 +228,7 @@ def _load_object(c: _Checker, d, where: str) -> PredObject:
                 c.fail(f"{where}.{key}", "not a rotation (row-major 3 x 3 with R R^T = I and det +1; "
                        f"|R R^T - I| = {err:.3g}, det = {np.linalg.det(m):.3g})")
     return PredObject(score=c.number(d, "score", where, 0.0, 1.0), category=cat,
-                      center_m=c.vector(d, "center_m", where, 3, False),
+                      center_m=cast(tuple[float, float, float], c.vector(d, "center_m", where, 3, False)),
                       scale_m=scale, size_m=size,
                       R_cam_from_obj=R,
                       mesh_path=mesh, points_m=pts, latent=c.vector(d, "latent", where, None, True),
