@@ -161,3 +161,57 @@ def test_the_checker_finds_upward_and_hidden_imports(tmp_path):
         read_layers(table.replace("`mid`", "`low`"))
     with pytest.raises(ValueError, match="no layer table"):
         read_layers("# no table")
+
+
+# The predictions file (docs/evaluation.md) has one home: its records, reader and writer.
+PREDICTIONS_HOME = "dataset/predictions.py"
+PREDICTIONS_NAMES = {"PredObject", "PredFrame", "Predictions", "load_predictions", "save_predictions",
+                     "predictions_to_json"}
+
+
+def predictions_definitions(path: Path) -> list[str]:
+    """What in one module defines the predictions file a second time: a top-level class,
+    function or name of :data:`PREDICTIONS_NAMES`, or a dict display holding the file's header
+    keys ``"format"`` and ``"frames"`` (a hand-built predictions document)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    found = []
+    for node in tree.body:
+        if isinstance(node, (ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            names = [node.name]
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names = [t.id for t in targets if isinstance(t, ast.Name)]
+        else:
+            names = []
+        found += [f"{path.name}:{node.lineno}: defines {n}" for n in names if n in PREDICTIONS_NAMES]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            keys = {k.value for k in node.keys if isinstance(k, ast.Constant)}
+            if {"format", "frames"} <= keys:
+                found.append(f"{path.name}:{node.lineno}: builds a predictions document by hand")
+    return found
+
+
+def test_the_predictions_file_is_defined_by_one_module():
+    """Only lvs6d/dataset/predictions.py defines the predictions file's records and reads or
+    writes it: the baselines, the model, eval and sim import it (no second record type, no
+    hand-built document), so the writers cannot drift apart again."""
+    assert (PACKAGE / PREDICTIONS_HOME).is_file()
+    home = predictions_definitions(PACKAGE / PREDICTIONS_HOME)
+    assert len(home) == len(PREDICTIONS_NAMES) + 1, home      # the checker sees the home's own definitions
+    bad = [f"lvs6d/{p.relative_to(PACKAGE).parent.as_posix()}/{hit}" for p in sorted(PACKAGE.rglob("*.py"))
+           if p.relative_to(PACKAGE).as_posix() != PREDICTIONS_HOME for hit in predictions_definitions(p)]
+    assert not bad, (f"the predictions file is lvs6d/{PREDICTIONS_HOME}'s: import its records, "
+                     "load_predictions and save_predictions instead of defining them again:\n" + "\n".join(bad))
+
+
+def test_the_predictions_check_finds_a_second_definition(tmp_path):
+    p = tmp_path / "m.py"
+    p.write_text("class PredObject:\n    pass\n\ndef f(frames):\n"
+                 "    return {'format': 'lvs6d-predictions', 'version': 1, 'frames': frames}\n"
+                 "load_predictions = None\n")
+    assert [h.split(": ", 1)[1] for h in predictions_definitions(p)] == [
+        "defines PredObject", "defines load_predictions", "builds a predictions document by hand"]
+    p.write_text("from lvs6d.dataset.predictions import PredObject, save_predictions\n"
+                 "scene = {'frames': [], 'objects': []}\n")
+    assert predictions_definitions(p) == []
