@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lvs6d.config.evaluators import EVALUATORS
+from lvs6d.dataset.predictions import Predictions, load_predictions
 from lvs6d.eval.evaluator import Evaluator
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, load_ground_truth
-from lvs6d.eval.predictions import Predictions, load_predictions
 
 SUBSETS = ("easy", "medium", "hard")
 NO_SUBSET = "none"  # gt_counts key of the categories that are in no subset

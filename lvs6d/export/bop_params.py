@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lvs6d.atomic import atomic_write_bytes
 from lvs6d.dataset import layout
-from lvs6d.dataset.bop_io import atomic_write_bytes
 from lvs6d.dataset.files import complete_scenes, load_models_info, load_scene_gt
 from lvs6d.dataset.reader import load_dataset_meta
 from lvs6d.export.report import ExportReport
