@@ -13,8 +13,11 @@ from pathlib import Path
 from typing import Callable
 
 from lvs6d.catalogue.base import Catalogue
+from lvs6d.config import Config
 from lvs6d.dataset import layout as L
 from lvs6d.dataset.writer import SceneWriter, clear_stale_temp_dirs, write_dataset_files
+from lvs6d.executors import Executor
+from lvs6d.render.base import Renderer
 
 
 @dataclass
@@ -147,7 +150,7 @@ class SceneJob:
     """What a worker process needs to render any scene of a run (picklable)."""
 
     root: Path
-    cfg: object
+    cfg: Config
     seed: int
 
 
@@ -205,9 +208,9 @@ class RunParts:
         Where scenes run (:func:`lvs6d.executors.build_executor`); None: in this process.
     """
 
-    renderer: object = None
+    renderer: Renderer | None = None
     catalogue: Catalogue | None = None
-    executor: object = None
+    executor: Executor | None = None
 
 
 def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[int, int] = (0, 1),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from lvs6d.config.fields import ConfigError, parse_overrides
 from lvs6d.optional import optional_import
 
 
@@ -34,34 +35,27 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
 
 def model_config(args, section: str):
     """The ModelConfig the arguments describe (``section``: "train_vae" or "train")."""
-    import yaml
-
-    from lvs6d.config import yaml_error_line
     from lvs6d.model.presets import build_preset
 
-    over = {}
-    for item in args.set:
-        if "=" not in item:
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
-        k, v = item.split("=", 1)
-        try:
-            over[k.strip()] = yaml.safe_load(v)
-        except yaml.YAMLError as e:
-            raise ValueError(f"--set {item}: the value is not valid YAML ({yaml_error_line(e)})") from None
+    # --set is parsed as the run config's is (lvs6d.config.fields): dotted keys, YAML values.
+    over = parse_overrides(args.set)
+    sec = over.setdefault(section, {})
+    if not isinstance(sec, dict):
+        raise ConfigError(f"--set {section}=...: {section} is a section; set its keys, e.g. {section}.steps=10")
     steps_key, epochs_key = f"{section}.steps", f"{section}.epochs"
-    given = "--steps" if args.steps is not None else f"--set {steps_key}" if steps_key in over else None
+    given = "--steps" if args.steps is not None else f"--set {steps_key}" if "steps" in sec else None
     if args.steps is not None:
-        over[steps_key] = args.steps
+        sec["steps"] = args.steps
     if args.batch_size is not None:
-        over[f"{section}.batch_size"] = args.batch_size
+        sec["batch_size"] = args.batch_size
     # train.epochs > 0 (the paper preset: 24) replaces train.steps: an explicit step count wins
     # over the preset's epochs, and is refused beside explicit epochs.
-    epochs_given = epochs_key in over
+    epochs_given = "epochs" in sec
     if given and not epochs_given:
-        over[epochs_key] = 0
+        sec["epochs"] = 0
     cfg = build_preset(args.preset, ablations=tuple(args.ablation), overrides=over)
     if given and epochs_given and getattr(cfg, section).epochs > 0:
-        raise ValueError(f"{given} {over[steps_key]} and --set {epochs_key}={getattr(cfg, section).epochs}: give one "
+        raise ValueError(f"{given} {sec['steps']} and --set {epochs_key}={getattr(cfg, section).epochs}: give one "
                          f"of them ({epochs_key} > 0 replaces {steps_key})")
     return cfg
 

@@ -16,6 +16,7 @@ the entry's name, so a new backend's options appear in the config without touchi
 from __future__ import annotations
 
 import dataclasses
+import functools
 import operator
 import typing
 from collections.abc import Iterable, Iterator, Mapping
@@ -56,7 +57,7 @@ def option(default: Any, doc: str = "", lo: float | None = None, hi: float | Non
     meta = {"doc": doc, "min": lo if min is None else min, "max": hi if max is None else max,
             "choices": choices}
     if isinstance(default, (list, tuple)):
-        return field(default_factory=lambda d=tuple(default): d, metadata=meta)
+        return field(default_factory=functools.partial(tuple, tuple(default)), metadata=meta)
     return field(default=default, metadata=meta)
 
 
@@ -208,7 +209,7 @@ def build(cls: type, values: Any, prefix: str = "") -> Any:
         key = _dotted(prefix, str(k))
         if k in fields:
             hint = hints[k]
-            if dataclasses.is_dataclass(hint):
+            if isinstance(hint, type) and dataclasses.is_dataclass(hint):
                 kwargs[k] = build(hint, v, key)
             else:
                 kwargs[k] = coerce_field(key, fields[k], hint, v)
@@ -264,8 +265,9 @@ def field_docs(cls: type, prefix: str = "") -> list[tuple[str, str, str, str]]:
             for name, sub in registry.option_sections():
                 rows += field_docs(sub, _dotted(prefix, name))
             continue
-        if dataclasses.is_dataclass(hints[f.name]):
-            rows += field_docs(hints[f.name], _dotted(prefix, f.name))
+        hint = hints[f.name]
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+            rows += field_docs(hint, _dotted(prefix, f.name))
             continue
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
         m = f.metadata

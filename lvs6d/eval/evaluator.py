@@ -9,16 +9,24 @@ bookkeeping, reports), the same for every protocol.
 from __future__ import annotations
 
 import abc
+from collections.abc import Mapping
 from typing import Any, Protocol
 
 
 class CategoryScores(Protocol):
     """What a protocol gives per category: its metric values and counts."""
 
-    metrics: dict[str, float]
-    n_gt: int
-    n_pred: int
-    n_matched: int
+    @property
+    def metrics(self) -> dict: ...
+
+    @property
+    def n_gt(self) -> int: ...
+
+    @property
+    def n_pred(self) -> int: ...
+
+    @property
+    def n_matched(self) -> int: ...
 
 
 class Evaluator(abc.ABC):
@@ -41,7 +49,7 @@ class Evaluator(abc.ABC):
         scored (a key of :meth:`exclusion_texts`), or None when it is."""
 
     @abc.abstractmethod
-    def evaluate(self, gt: Any, preds: Any) -> dict[str, CategoryScores]:
+    def evaluate(self, gt: Any, preds: Any) -> Mapping[str, CategoryScores]:
         """Category -> its scores, for a :class:`~lvs6d.eval.ground_truth.GroundTruth` and the
         predictions of that split."""
 

@@ -86,9 +86,11 @@ class LVS6DEvaluator(Evaluator):
         """Per-category results for every category with at least one non-ignored ground truth."""
         models = ModelPoints(gt.root, self.n_points, self.seed)
         by_frame = {(f.scene_id, f.im_id): f.objects for f in preds.frames}
-        det = defaultdict(lambda: {t: ([], []) for t in AP_IOU_THRESHOLDS})  # cat -> t -> (scores, tp)
-        acc = defaultdict(lambda: defaultdict(list))  # cat -> metric -> per-pair values
-        n_gt, n_pred = defaultdict(int), defaultdict(int)
+        det: defaultdict[str, dict[float, tuple[list, list]]] = defaultdict(
+            lambda: {t: ([], []) for t in AP_IOU_THRESHOLDS})  # cat -> t -> (scores, tp)
+        acc: defaultdict[str, defaultdict[str, list]] = defaultdict(lambda: defaultdict(list))  # cat -> metric -> values
+        n_gt: defaultdict[str, int] = defaultdict(int)
+        n_pred: defaultdict[str, int] = defaultdict(int)
         # Pose accuracy is measured when the method predicts rotations at all; then a category
         # without predictions scores 0, not NaN (a NaN would drop out of the means).
         has_R = any(o.R_cam_from_obj is not None for f in preds.frames for o in f.objects)
@@ -132,6 +134,7 @@ class LVS6DEvaluator(Evaluator):
         # along the prediction's box axes (prediction_axes: its object axes, else its
         # R_cam_from_box, else the camera axes; the axes prediction_box gives its size_m).
         axes = prediction_axes(obj)
+        pred_ext: np.ndarray | None
         if obj.size_m is not None:
             pred_ext = np.asarray(obj.size_m, float)
         else:
@@ -161,7 +164,7 @@ class LVS6DEvaluator(Evaluator):
     @staticmethod
     def combine(results: list[CategoryResult]) -> dict:
         """A group's metrics: the mean of its categories' values (NaN values left out)."""
-        out = {"n_categories": len(results)}
+        out: dict[str, float] = {"n_categories": len(results)}
         for k in METRICS:
             vals = [r.metrics[k] for r in results if not math.isnan(r.metrics[k])]
             out[k] = float(np.mean(vals)) if vals else float("nan")

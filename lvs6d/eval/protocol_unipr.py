@@ -26,6 +26,7 @@ from __future__ import annotations
 from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -140,7 +141,8 @@ def score_frame(gt_center_cm: np.ndarray, gt_scale_cm: np.ndarray, gt_grid_cm: C
     pc, ps = np.asarray(pred_center_cm, float).reshape(-1, 3), np.asarray(pred_scale_cm, float).reshape(-1)
     out = []
     for i in range(len(gc)):
-        hits, outcome = 0, None
+        hits = 0
+        outcome_fields: dict[str, Any] | None = None
         for j in range(len(pc)):
             pos_err = float(np.linalg.norm(gc[i] - pc[j]))
             if not (pos_err <= HIT_CENTER_CM and abs(gs[i] - ps[j]) <= HIT_SCALE_CM):
@@ -150,10 +152,10 @@ def score_frame(gt_center_cm: np.ndarray, gt_scale_cm: np.ndarray, gt_grid_cm: C
             if len(pred) == 0:
                 continue  # unipr.py:251-252: the next prediction in limits may count again
             gt = gt_grid_cm(i)
-            outcome = dict(scored=True, position_error_cm=pos_err, iou=aabb_iou(pred, gt),
-                           chamfer_x100=squared_chamfer_x100(pred, gt))
+            outcome_fields = {"scored": True, "position_error_cm": pos_err, "iou": aabb_iou(pred, gt),
+                              "chamfer_x100": squared_chamfer_x100(pred, gt)}
             break
-        out.append(GTOutcome(hits=hits, **(outcome or {"scored": False})))
+        out.append(GTOutcome(hits=hits, **(outcome_fields or {"scored": False})))
     return tuple(out)
 
 
@@ -226,7 +228,9 @@ class UniPREvaluator(Evaluator):
         """Per-category results for every category with at least one scored ground truth."""
         models = ModelPoints(gt.root, self.n_points, self.seed)
         by_frame = {(f.scene_id, f.im_id): f.objects for f in preds.frames}
-        tallies, n_pred, n_matched = defaultdict(Tally), defaultdict(int), defaultdict(int)
+        tallies: defaultdict[str, Tally] = defaultdict(Tally)
+        n_pred: defaultdict[str, int] = defaultdict(int)
+        n_matched: defaultdict[str, int] = defaultdict(int)
         for key, gts in gt.frames.items():
             kept = [g for g in gts if self.gt_exclusion(g) is None]
             objs = by_frame.get(key, ())

@@ -10,12 +10,13 @@ others out (:attr:`EvalSummary.gt_counts`).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from lvs6d.config.evaluators import EVALUATORS
 from lvs6d.dataset.predictions import Predictions, load_predictions
-from lvs6d.eval.evaluator import Evaluator
+from lvs6d.eval.evaluator import CategoryScores, Evaluator
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, load_ground_truth
 
 SUBSETS = ("easy", "medium", "hard")
@@ -94,7 +95,7 @@ def count_ground_truth(gt: GroundTruth, evaluator) -> dict:
             "overall": overall}
 
 
-def summarise(results: dict, gt: GroundTruth, evaluator, method: str, protocol: str) -> EvalSummary:
+def summarise(results: Mapping[str, CategoryScores], gt: GroundTruth, evaluator, method: str, protocol: str) -> EvalSummary:
     """Aggregate per-category results (category -> result with ``metrics``, ``n_gt``, ``n_pred``,
     ``n_matched``) into an :class:`EvalSummary` with ``evaluator.combine``."""
     per_cat = {c: {**r.metrics, "n_gt": r.n_gt, "n_pred": r.n_pred, "n_matched": r.n_matched,

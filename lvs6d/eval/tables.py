@@ -23,15 +23,16 @@ def table_rows(summaries: list[EvalSummary], per_category: bool) -> tuple[list[s
     then categories)."""
     metrics = list(summaries[0].metrics)
     header = ["group", "method", *metrics]
-    groups = [(s.capitalize(), lambda e, s=s: e.subsets[s]) for s in SUBSETS]
-    groups.append(("Overall", lambda e: e.overall))
+    # (row name, where the row's values are in a summary: "subsets" / "overall" / "per_category", key)
+    groups: list[tuple[str, str, str]] = [(s.capitalize(), "subsets", s) for s in SUBSETS]
+    groups.append(("Overall", "overall", ""))
     if per_category:
         cats = sorted({c for e in summaries for c in e.per_category})
-        groups += [(c, lambda e, c=c: e.per_category.get(c)) for c in cats]
+        groups += [(c, "per_category", c) for c in cats]
     rows = []
-    for name, get in groups:
+    for name, part, key in groups:
         for e in summaries:
-            d = get(e)
+            d = e.overall if part == "overall" else getattr(e, part).get(key)
             if d is None or d.get("n_categories", 1) == 0:
                 continue
             rows.append([name, e.method, *[_fmt(d.get(m)) for m in metrics]])

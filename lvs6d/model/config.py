@@ -15,11 +15,10 @@ dotted key, e.g. ``model config: detector.dim: 0 is below the minimum 1``.
 from __future__ import annotations
 
 import dataclasses
-import typing
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from lvs6d.config import ConfigError, check_seed, coerce_field
+from lvs6d.config.fields import ConfigError, build, check_seed, merge, option
 
 # Prefix of every model config error (the run config's errors name the key alone).
 WHERE = "model config"
@@ -45,8 +44,9 @@ MAX_STEPS = 1_000_000_000      # optimiser steps and step counts
 
 def _f(default: Any, *, min: float | None = None, max: float | None = None,
        choices: tuple | None = None) -> Any:
-    """A field with its range (inclusive) or choices in ``metadata``, as :mod:`lvs6d.config`'s."""
-    return field(default=default, metadata={"min": min, "max": max, "choices": choices})
+    """A field with its range (inclusive) or choices: :func:`lvs6d.config.fields.option`, the one
+    field mechanism of every lvs6d configuration (its doc is the attribute docstring below it)."""
+    return option(default, min=min, max=max, choices=choices)
 
 
 @dataclass(frozen=True)
@@ -275,34 +275,9 @@ class ModelConfig:
     """Occupancy logit of the extracted surface (0: occupancy 0.5; the authors: -2)."""
 
 
-_SECTIONS = {"vae": ShapeVAEConfig, "detector": DetectorConfig, "loss": LossConfig,
-             "train_vae": TrainConfig, "train": TrainConfig}
-
-
 def config_to_dict(cfg: ModelConfig) -> dict:
     """A plain, JSON-ready dict of ``cfg`` (tuples become lists)."""
     return dataclasses.asdict(cfg)
-
-
-def _fields(cls: type, values: Mapping[str, Any], where: str, skip: tuple[str, ...] = ()) -> dict[str, Any]:
-    """``values`` checked and converted to ``cls``'s field types (ConfigError naming
-    ``where.key``); the names in ``skip`` are left to the caller."""
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    hints = typing.get_type_hints(cls)
-    kw = {}
-    for k, v in values.items():
-        key = f"{where}.{k}" if where else k
-        if k not in fields:
-            known = f" (known: {', '.join(sorted(fields))})" if where else ""
-            raise ConfigError(f"{WHERE}: unknown key {key}{known}")
-        kw[k] = v if k in skip else coerce_field(f"{WHERE}: {key}", fields[k], hints[k], v)
-    return kw
-
-
-def _section(cls: type, values: Any, where: str):
-    if not isinstance(values, Mapping):
-        raise ConfigError(f"{WHERE}: {where}: expected a mapping, got {values!r}")
-    return cls(**_fields(cls, values, where))
 
 
 def _check_cross_fields(cfg: ModelConfig) -> None:
@@ -335,33 +310,37 @@ def _check_cross_fields(cfg: ModelConfig) -> None:
 
 
 def config_from_dict(data: Mapping[str, Any]) -> ModelConfig:
-    """The inverse of :func:`config_to_dict`, validated: unknown keys, wrong types and values out
-    of range raise :class:`~lvs6d.config.ConfigError` naming the dotted key."""
+    """The inverse of :func:`config_to_dict`, validated by :func:`lvs6d.config.fields.build`:
+    unknown keys, wrong types and values out of range raise :class:`~lvs6d.config.ConfigError`
+    naming the dotted key, after ``model config:``."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"{WHERE}: expected a mapping of sections, got {type(data).__name__}")
-    top = _fields(ModelConfig, data, "", skip=tuple(_SECTIONS))
-    for k in _SECTIONS:
-        if k in top:
-            top[k] = _section(_SECTIONS[k], top[k], k)
-    cfg = ModelConfig(**top)
+    try:
+        cfg = build(ModelConfig, data)
+    except ConfigError as e:
+        raise ConfigError(f"{WHERE}: {e}") from None
     _check_cross_fields(cfg)
     return cfg
 
 
-def with_overrides(cfg: ModelConfig, overrides: Mapping[str, Any]) -> ModelConfig:
-    """``cfg`` with dotted overrides applied, e.g. ``{"train.steps": 10, "mesh_resolution": 32}``."""
-    d = config_to_dict(cfg)
+def nested(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Dotted overrides ``{"train.steps": 10}`` as a nested mapping ``{"train": {"steps": 10}}``."""
+    out: dict[str, Any] = {}
     for key, value in overrides.items():
-        parts = key.split(".")
-        node = d
-        for p in parts[:-1]:
-            if p not in node or not isinstance(node[p], dict):
-                raise ConfigError(f"{WHERE}: unknown key {key}")
-            node = node[p]
-        if parts[-1] not in node:
-            raise ConfigError(f"{WHERE}: unknown key {key}")
-        node[parts[-1]] = value
-    return config_from_dict(d)
+        *parents, last = key.split(".")
+        node = out
+        for p in parents:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"{WHERE}: {key}: {p} is given both a value and keys")
+        node[last] = value
+    return out
+
+
+def with_overrides(cfg: ModelConfig, overrides: Mapping[str, Any]) -> ModelConfig:
+    """``cfg`` with overrides applied: dotted (``{"train.steps": 10, "mesh_resolution": 32}``) or
+    nested, as ``--set`` gives them."""
+    return config_from_dict(merge(config_to_dict(cfg), nested(overrides)))
 
 
 def build_model_config(data: Mapping[str, Any]) -> ModelConfig:

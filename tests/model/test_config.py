@@ -28,7 +28,7 @@ from lvs6d.model.presets import PRESETS, build_preset
     ("detector.heads", 3, "detector.dim: 64 does not divide by detector.heads = 3"),       # across fields
     ("detector.input_hw", [112, 170], r"detector.input_hw: \[112, 170\] must be multiples of 14"),
     ("detector.z_min_m", 4.0, "detector.z_min_m: 4.0 must be below detector.z_max_m 3.0"),
-    ("detector.nope", 1, "unknown key detector.nope"),                                     # unknown
+    ("detector.nope", 1, "detector.nope: unknown key"),                                     # unknown
     ("vae", 3, "vae: expected a mapping, got 3"),
     # upper bounds of the size-like fields: a checkpoint's config sizes what is allocated
     ("mesh_resolution", 5000, "mesh_resolution: 5000 is above the maximum 256"),
@@ -74,9 +74,9 @@ def test_a_checkpoint_dict_is_validated_too():
     d["train_vae"]["batch_size"] = 0
     with pytest.raises(ConfigError, match="^model config: train_vae.batch_size: 0 is below the minimum 1"):
         config_from_dict(d)
-    with pytest.raises(ConfigError, match="^model config: unknown key extra_section"):
+    with pytest.raises(ConfigError, match="^model config: extra_section: unknown key"):
         config_from_dict({**config_to_dict(PRESETS["tiny"]), "extra_section": {}})
-    with pytest.raises(ConfigError, match="^model config: unknown key loss.w_nope"):
+    with pytest.raises(ConfigError, match="^model config: loss.w_nope: unknown key"):
         with_overrides(PRESETS["tiny"], {"loss.w_nope": 1.0})
 
 

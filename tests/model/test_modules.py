@@ -32,7 +32,7 @@ def test_presets_are_the_papers_and_round_trip():
         assert all(s % 14 == 0 for s in cfg.detector.input_hw)
     cfg = build_preset("tiny", ablations=("monocular", "canonical", "cube"))
     assert cfg.detector.monocular and not cfg.vae.pose_aware and cfg.vae.normalisation == "cube"
-    with pytest.raises(ValueError, match="unknown key detector.nope"):
+    with pytest.raises(ValueError, match="detector.nope: unknown key"):
         build_preset("tiny", overrides={"detector.nope": 1})
 
 
