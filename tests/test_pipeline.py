@@ -323,7 +323,7 @@ def test_injected_enospc_stops_the_run_cleanly(dataset, tmp_path, capsys, monkey
     import builtins
     import errno
 
-    from lvs6d.dataset import bop_io
+    from lvs6d import atomic
     base = _tree_bytes([p for p in dataset.iterdir() if p.name != "train"])
     budget = {"left": base + int(1.5 * _tree_bytes([dataset / "train" / "000000"]))}
     real_open = builtins.open
@@ -351,7 +351,7 @@ def test_injected_enospc_stops_the_run_cleanly(dataset, tmp_path, capsys, monkey
         f = real_open(file, mode, *a, **k)
         return Metered(f) if "w" in mode else f
 
-    monkeypatch.setattr(bop_io, "open", metered_open, raising=False)
+    monkeypatch.setattr(atomic, "open", metered_open, raising=False)
     out = tmp_path / "enospc"
     rc = _render(out, "--scenes", "2")
     scenes = _check_stopped_cleanly(out, dataset, rc, capsys.readouterr().err)
