@@ -452,7 +452,7 @@ CASES: list[Case] = [
          "lvs6d train-vae: error: --set train_vae.steps=[1,: the value is not valid YAML (…)", absent=("run",)),
     Case("train-set-unknown-key", "an unknown model config key",
          ("train-vae", "ds", "--out", "run", "--set", "train_vae.speed=1"), 2,
-         "lvs6d train-vae: error: model config: unknown key train_vae.speed", absent=("run",)),
+         "lvs6d train-vae: error: model config: train_vae.speed: unknown key (known: …)", absent=("run",)),
     Case("config-bool-not-boolean", "a boolean config value given as a number",
          ("render", "--set", "output.stereo_gt=2", "--out", "out"), 2,
          "lvs6d render: error: output.stereo_gt: expected bool, got 2", absent=("out",)),

@@ -83,15 +83,16 @@ def protocol_options(protocol: str, overrides: list[str]):
 
 def run(args: argparse.Namespace) -> int:
     from lvs6d.eval.ground_truth import load_ground_truth
-    from lvs6d.eval.summary import evaluate_predictions
+    from lvs6d.eval.summary import build_evaluator, evaluate_predictions
     from lvs6d.eval.tables import to_markdown
 
     options = protocol_options(args.protocol, args.overrides)
     gt = load_ground_truth(args.dir, args.split, args.min_visible_px)
     paths = [Path(args.predictions), *[Path(p) for p in args.compare]]
-    summaries = [evaluate_predictions(args.dir, p, split=args.split, protocol=args.protocol,
-                                      min_visible_px=args.min_visible_px, n_points=args.n_points, gt=gt,
-                                      options=options)
+    evaluator = build_evaluator(args.protocol, min_visible_px=args.min_visible_px, n_points=args.n_points,
+                                options=options)
+    summaries = [evaluate_predictions(args.dir, p, split=args.split, protocol=evaluator,
+                                      min_visible_px=args.min_visible_px, n_points=args.n_points, gt=gt)
                  for p in paths]
     print_tables(summaries, per_category=args.per_category)
     first = paths[0]

@@ -283,7 +283,7 @@ def parse_overrides(items: Iterable[str], flag: str = "--set") -> dict[str, Any]
     out: dict[str, Any] = {}
     for item in items:
         if "=" not in item:
-            raise ConfigError(f"{flag} {item}: an override must look like section.key=value")
+            raise ConfigError(f"{item}: an override must look like section.key=value")
         dotted, raw = item.split("=", 1)
         parts = [p.strip() for p in dotted.strip().split(".")]
         if not all(parts):

@@ -33,11 +33,13 @@ class Evaluator(abc.ABC):
     """One protocol.
 
     Class attributes: ``metrics`` (names, in display order) and ``has_overall`` (whether it has
-    an overall row beside the Easy / Medium / Hard subsets).
+    an overall row beside the Easy / Medium / Hard subsets); ``name`` is the name it is
+    registered under.
     """
 
     metrics: tuple[str, ...] = ()
     has_overall: bool = True
+    name: str = ""          # its registered name; :func:`lvs6d.eval.summary.build_evaluator` sets it
 
     @abc.abstractmethod
     def exclusion_texts(self) -> dict[str, str]:

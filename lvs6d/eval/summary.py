@@ -119,13 +119,14 @@ def build_evaluator(protocol: str, *, min_visible_px: int = DEFAULT_MIN_VISIBLE_
     if not isinstance(ev, Evaluator):
         raise TypeError(f"--protocol {protocol}: its factory gave a {type(ev).__name__}, not an "
                         "lvs6d.eval.evaluator.Evaluator")
+    ev.name = protocol
     return ev
 
 
 def evaluate_predictions(root: str | Path, preds: Predictions | str | Path, *, split: str = "test",
-                         protocol: str = "lvs6d", min_visible_px: int = DEFAULT_MIN_VISIBLE_PX,
+                         protocol: str | Evaluator = "lvs6d", min_visible_px: int = DEFAULT_MIN_VISIBLE_PX,
                          n_points: int = DEFAULT_N_POINTS, seed: int = DEFAULT_SEED,
-                         gt: GroundTruth | None = None, options=None) -> EvalSummary:
+                         gt: GroundTruth | None = None) -> EvalSummary:
     """Score one predictions file (or loaded :class:`Predictions`) on a dataset split.
 
     Parameters
@@ -136,9 +137,10 @@ def evaluate_predictions(root: str | Path, preds: Predictions | str | Path, *, s
         The predictions.
     split : str
         Split evaluated.
-    protocol : str
+    protocol : str or Evaluator
         A registered protocol: "lvs6d" (NOCS-style AP and friends), "unipr" (the authors'
-        metric loop), ...
+        metric loop), ...; or one built by :func:`build_evaluator` (with its options; then
+        ``n_points`` and ``seed`` are its own).
     min_visible_px : int
         Visibility threshold: lvs6d ignores ground truth with fewer visible pixels in the left
         view; unipr leaves out ground truth with fewer in the left or the right view.
@@ -147,16 +149,15 @@ def evaluate_predictions(root: str | Path, preds: Predictions | str | Path, *, s
     gt : GroundTruth or None
         Already loaded ground truth (to share it between methods); it must have been loaded
         with the same ``min_visible_px``.
-    options : dataclass or None
-        The protocol's options section (:mod:`lvs6d.config.evaluators`; None: defaults).
     """
-    ev = build_evaluator(protocol, min_visible_px=min_visible_px, n_points=n_points, seed=seed, options=options)
+    ev = protocol if isinstance(protocol, Evaluator) else build_evaluator(
+        protocol, min_visible_px=min_visible_px, n_points=n_points, seed=seed)
     source = "predictions"
     if not isinstance(preds, Predictions):
         source, preds = str(preds), load_predictions(preds)
     gt = gt or load_ground_truth(root, split, min_visible_px)
     check_predictions_match(preds, gt, source)
-    return summarise(ev.evaluate(gt, preds), gt, ev, preds.method, protocol)
+    return summarise(ev.evaluate(gt, preds), gt, ev, preds.method, ev.name)
 
 
 def check_predictions_match(preds: Predictions, gt: GroundTruth, source: str = "predictions") -> None:
