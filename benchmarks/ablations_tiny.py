@@ -117,7 +117,7 @@ def main() -> None:
         vrep = json.loads((vae_dir / "vae_report.json").read_text())
         unseen = vrep.get("iou_unseen")
         if (unseen is None or unseen != unseen) and test_data != data:  # measured without --unseen-shapes (NaN: older files)
-            from lvs6d.model.vae_report import report_and_choose_iso
+            from lvs6d.model.report.vae_report import report_and_choose_iso
 
             vrep = report_and_choose_iso(data, vae_dir / "checkpoint.pt", test_data).to_json()
         row.update({"vae_iou_seen": vrep.get("iou_seen"), "vae_iou_unseen": vrep.get("iou_unseen"),

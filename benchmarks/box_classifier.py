@@ -1,6 +1,6 @@
 """Closed-set naming: the box classifier on the frozen EfficientNet-Lite0, accuracy on unseen instances.
 
-Fits :class:`lvs6d.model.classifier.BoxClassifier`'s head on the training split's objects
+Fits :class:`lvs6d.model.nets.classifier.BoxClassifier`'s head on the training split's objects
 (projected bounding-sphere boxes, >= 200 visible pixels) and reports its top-1 accuracy on the
 test split (unseen instances of the same categories) on the true boxes and on jittered ones
 (a detector's), against the most frequent category's share, and for a head with box deltas the
@@ -34,7 +34,7 @@ def main() -> None:
     out = a.out or str(Path(__file__).parent / "results" / f"box_classifier_{a.mode}.json")
     torch.set_num_threads(a.threads)
     from lvs6d.commands.config_args import parse_size
-    from lvs6d.model.classifier_train import DEFAULT_ARCH, ROI_ARCH, ClassifierTraining, train_box_classifier
+    from lvs6d.model.train.classifier_train import DEFAULT_ARCH, ROI_ARCH, ClassifierTraining, train_box_classifier
 
     t0 = time.time()
     training = ClassifierTraining(epochs=a.epochs, input_hw=parse_size(a.input_hw), copies=a.copies)

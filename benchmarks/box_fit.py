@@ -3,11 +3,11 @@
     python benchmarks/box_fit.py --dataset DIR [--split test] [--frames 20] [--max-width-px 0] [--out JSON]
 
 ``--max-width-px W``: block-match a wider pair at a fraction of its size no wider than W
-(``lvs6d.model.refine.RefineParams.max_width_px``; 0, the default: at its own size).
+(``lvs6d.model.infer.refine.RefineParams.max_width_px``; 0, the default: at its own size).
 
 Each ground-truth object (>= 200 visible pixels) becomes a round mesh of its radius, 1 cm off
 its centre (what a briefly trained decoder gives thin objects); the block-matched depth of the
-pair (`lvs6d.model.refine.measured_depth_m`) and `lvs6d.model.boxfit.fit_boxes` then fit the
+pair (`lvs6d.model.infer.refine.measured_depth_m`) and `lvs6d.model.infer.boxfit.fit_boxes` then fit the
 boxes with the dataset's own category proportions. Prints the seconds per frame of the matching
 and of the fit, the support plane's angle to the true table normal, and the mean 3D IoU of the
 objects' boxes before and after; writes them as JSON.
@@ -41,9 +41,9 @@ def main() -> None:
     from lvs6d.dataset.reader import iter_frames, load_dataset_meta
     from lvs6d.eval.boxes import box_from_points, build_box, iou_3d
     from lvs6d.eval.ground_truth import load_ground_truth
-    from lvs6d.model.boxfit import BoxFitParams, extent_prior_of, fit_boxes, fit_support_plane
-    from lvs6d.model.predict import PredictedObject
-    from lvs6d.model.refine import RefineParams, measured_depth_m
+    from lvs6d.model.infer.boxfit import BoxFitParams, extent_prior_of, fit_boxes, fit_support_plane
+    from lvs6d.model.infer.predict import PredictedObject
+    from lvs6d.model.infer.refine import RefineParams, measured_depth_m
     from lvs6d.stereo_depth import backproject
 
     meta = load_dataset_meta(a.dataset)

@@ -22,11 +22,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lvs6d.model.criterion import build_criterion
-from lvs6d.model.engine import make_optimizer
-from lvs6d.model.predict import PredictOptions, StereoPair, predict_pair
+from lvs6d.model.infer.predict import PredictOptions, StereoPair, predict_pair
+from lvs6d.model.nets.unipr import build_unipr
 from lvs6d.model.presets import build_preset
-from lvs6d.model.unipr import build_unipr
+from lvs6d.model.train.criterion import build_criterion
+from lvs6d.model.train.engine import make_optimizer
 
 FULL_HW = (1200, 1920)
 K_FULL = np.array([[1437.195, 0, 959.5], [0, 1437.195, 599.5], [0, 0, 1.0]])  # the LVS6D camera's fx

@@ -6,7 +6,7 @@
 Per size, a fresh process renders (or takes from ``--dataset``, resized) one pair of the default
 scene (pyrender, seed 20261224), loads the bundled detector and box classifier as ``lvs6d
 predict`` does, predicts once to warm up and then ``--repeat`` times, and reports the median
-wall seconds of each stage of :func:`lvs6d.model.predict.predict_pair` (network, meshes,
+wall seconds of each stage of :func:`lvs6d.model.infer.predict.predict_pair` (network, meshes,
 box_refine, depth, refine, naming, box_fit), the whole call, the start-up (imports and
 loading), the objects found and the process's peak resident memory. ``--device cuda`` runs it
 on a GPU where there is one.
@@ -60,10 +60,10 @@ def child(a) -> dict:
     import torch
 
     torch.set_num_threads(a.threads)
-    from lvs6d.model.bundled import build_bundled, bundled_checkpoint
-    from lvs6d.model.checkpoint import load_classifier, load_unipr
-    from lvs6d.model.classifier import ClassifierNamer
-    from lvs6d.model.predict import PredictOptions, StereoPair, predict_pair
+    from lvs6d.model.infer.predict import PredictOptions, StereoPair, predict_pair
+    from lvs6d.model.io.bundled import build_bundled, bundled_checkpoint
+    from lvs6d.model.io.checkpoint import load_classifier, load_unipr
+    from lvs6d.model.nets.classifier import ClassifierNamer
 
     with tempfile.TemporaryDirectory() as tmp:
         left, right, K, baseline = _pair(a.size, a.dataset, Path(tmp))

@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "split_agreement.json"))
     args = ap.parse_args(argv)
 
-    from lvs6d.model.split_vae import VAE_STEPS, build_reconstructor
+    from lvs6d.model.report.split_vae import VAE_STEPS, build_reconstructor
 
     steps = args.steps or VAE_STEPS
     cfg = SplitsConfig()

@@ -4,7 +4,7 @@ Renders a 480 x 300 dataset (``--train-scenes`` x 4 pairs for training, ``--test
 for testing, pyrender, shape samples), then times ``lvs6d train-vae`` and ``lvs6d train`` with
 the ``tiny`` preset (seconds per step from the training logs), and measures what came out:
 
-- the VAE (trained on the seen instances' shapes; :mod:`lvs6d.model.vae_report`): IoU of the
+- the VAE (trained on the seen instances' shapes; :mod:`lvs6d.model.report.vae_report`): IoU of the
   occupancy at 4,096 uniform queries per shape in fresh random poses, seen and unseen instances,
   solid and thin categories, at the iso-level chosen from the seen shapes;
 - **oracle pairing**, score-blind: each ground-truth object (>= 200 visible pixels) matched
@@ -57,10 +57,10 @@ def _log_seconds(log_csv: Path) -> float:
 
 
 def vae_report(ckpt: Path, dataset: Path, test_data: Path) -> dict:
-    """The VAE's IoU (lvs6d.model.vae_report: seen / unseen instances, solid / thin categories,
+    """The VAE's IoU (lvs6d.model.report.vae_report: seen / unseen instances, solid / thin categories,
     the iso-level chosen from the data), without the per-category rows."""
-    from lvs6d.model.checkpoint import load_vae
-    from lvs6d.model.vae_report import evaluate_vae
+    from lvs6d.model.io.checkpoint import load_vae
+    from lvs6d.model.report.vae_report import evaluate_vae
 
     vae, cfg, _ = load_vae(ckpt)
     rep = evaluate_vae(vae, cfg.vae, dataset, unseen_dir=None if test_data == dataset else test_data).to_json()
@@ -71,10 +71,10 @@ def detector_errors(ckpt: Path, dataset: Path, split: str, max_frames: int = 64)
     from scipy.optimize import linear_sum_assignment
 
     from lvs6d.data import StereoSceneDataset, collate_stereo
-    from lvs6d.model.checkpoint import load_unipr
-    from lvs6d.model.predict import suppress_duplicates
-    from lvs6d.model.targets import build_target_builder
-    from lvs6d.model.uvd import disparity_range_px
+    from lvs6d.model.infer.predict import suppress_duplicates
+    from lvs6d.model.io.checkpoint import load_unipr
+    from lvs6d.model.nets.uvd import disparity_range_px
+    from lvs6d.model.train.targets import build_target_builder
 
     model, cfg, _ = load_unipr(ckpt)
     model.eval()
@@ -194,7 +194,7 @@ def main() -> None:
     data = Path(a.dataset) if a.dataset else work / "data"
     test_data = Path(a.test_dataset) if a.test_dataset else data
     if a.bundled:
-        from lvs6d.model.bundled import build_bundled
+        from lvs6d.model.io.bundled import build_bundled
 
         det_ckpt, ckpt = build_bundled("detector"), []
         row["weights"] = str(det_ckpt)

@@ -3,7 +3,7 @@
     python scripts/pack_bundled.py --detector RUN/det/checkpoint.pt --classifier RUN/cls/checkpoint.pt \
         [--out lvs6d/model/weights] [--info KEY=VALUE ...]
 
-Each checkpoint is packed (lvs6d.model.checkpoint.pack_checkpoint: no optimiser state, no frozen
+Each checkpoint is packed (lvs6d.model.io.checkpoint.pack_checkpoint: no optimiser state, no frozen
 EfficientNet-Lite0 weights, which come with the `model` extra, their digest kept), written under
 its bundled name, and manifest.json records the sha256 of each file plus the --info entries. The
 packed files are then loaded back and checked to predict exactly what the originals predict on
@@ -21,8 +21,8 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from lvs6d.model.bundled import FILES, WEIGHTS_DIR, write_manifest  # noqa: E402
-from lvs6d.model.checkpoint import load_classifier, load_unipr, pack_checkpoint, update_checkpoint  # noqa: E402
+from lvs6d.model.io.bundled import FILES, WEIGHTS_DIR, write_manifest  # noqa: E402
+from lvs6d.model.io.checkpoint import load_classifier, load_unipr, pack_checkpoint, update_checkpoint  # noqa: E402
 
 MAX_BYTES = 30 * 1024 * 1024
 
@@ -77,7 +77,7 @@ def main() -> None:
         update_checkpoint(out / FILES["detector"], config=sets)
         print(f"detector settings: {sets}")
     if a.extent_prior_from and a.classifier:
-        from lvs6d.model.boxfit import extent_prior_of
+        from lvs6d.model.infer.boxfit import extent_prior_of
 
         prior = extent_prior_of(a.extent_prior_from, "train")
         update_checkpoint(out / FILES["classifier"], extra={"extent_prior": {c: list(e) for c, e in prior.items()}})

@@ -277,7 +277,7 @@ def checkpoint_with_config(changes: dict) -> Callable[[Path], None]:
     def build(tmp: Path) -> None:
         import torch
 
-        from lvs6d.model.bundled import FILES, WEIGHTS_DIR
+        from lvs6d.model.io.bundled import FILES, WEIGHTS_DIR
 
         state = torch.load(WEIGHTS_DIR / FILES["detector"], weights_only=True)
         for key, value in changes.items():

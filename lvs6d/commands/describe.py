@@ -2,7 +2,7 @@
 
 Parts with trainable / frozen parameter counts (built on torch's meta device: no weights, no
 memory), the input size, every loss weight, the matcher costs and the optimiser settings
-(:mod:`lvs6d.model.summary`), as tables or as JSON.
+(:mod:`lvs6d.model.report.summary`), as tables or as JSON.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def _fmt(v) -> str:
 
 
 def print_tables(rep: dict, console=None) -> None:
-    """Rich tables of :func:`lvs6d.model.summary.describe_config`'s report."""
+    """Rich tables of :func:`lvs6d.model.report.summary.describe_config`'s report."""
     from rich import box
     from rich.console import Console
     from rich.table import Table
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = model_config(args, "train")
     require_model_extra("lvs6d describe", 0)
-    from lvs6d.model.summary import describe_config
+    from lvs6d.model.report.summary import describe_config
 
     rep = describe_config(cfg)
     if args.json:

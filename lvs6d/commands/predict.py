@@ -71,7 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 # a 12000 x 8000 pair ran 6.5 minutes at 6.3 GB).
 MIN_IMAGE_PX = 32
 MAX_IMAGE_PX = 4096
-# What predict writes into --out (lvs6d.model.outputs): files, and folders with their file names.
+# What predict writes into --out (lvs6d.model.infer.outputs): files, and folders with their file names.
 OUTPUT_FILES = ("predictions.json", "overlay.png")
 OUTPUT_FOLDERS = {"meshes": re.compile(r"\d{6,}_\d{6,}_\d{3,}\.obj"), "overlays": re.compile(r"\d{6,}_\d{6,}\.png")}
 
@@ -158,7 +158,7 @@ def read_pair(left: str, right: str, max_px: int) -> tuple[np.ndarray, np.ndarra
 def check_stereo(K: np.ndarray, k_text: str, baseline_m: float, hw: tuple[int, int], left: str) -> None:
     """K and the baseline against the image (``hw`` pixels): the principal point inside it, and
     the disparities of the depths block matching searches within its width."""
-    from lvs6d.model.refine import RefineParams
+    from lvs6d.model.infer.refine import RefineParams
     from lvs6d.stereo_depth import SgbmParams, check_disparity_range
 
     H, W = hw
@@ -196,10 +196,10 @@ def run(args: argparse.Namespace) -> int:
         left, right = read_pair(args.left, args.right, args.max_image_px)
         check_stereo(K, args.K, baseline_m, left.shape[:2], args.left)
     require_model_extra("lvs6d predict", args.threads)
-    from lvs6d.model.bundled import build_bundled, bundled_checkpoint
-    from lvs6d.model.checkpoint import load_unipr
-    from lvs6d.model.outputs import write_pair_outputs
-    from lvs6d.model.predict import PredictOptions, StereoPair, clip_namer, predict_pair
+    from lvs6d.model.infer.outputs import write_pair_outputs
+    from lvs6d.model.infer.predict import PredictOptions, StereoPair, clip_namer, predict_pair
+    from lvs6d.model.io.bundled import build_bundled, bundled_checkpoint
+    from lvs6d.model.io.checkpoint import load_unipr
 
     bundled = args.checkpoint is None
     model, cfg, state = load_unipr(build_bundled("detector") if bundled else args.checkpoint)
@@ -215,8 +215,8 @@ def run(args: argparse.Namespace) -> int:
         names = sorted(set((state["extra"].get("category_names") or {}).values()))
         namer = clip_namer(args.clip_checkpoint, args.clip_model, names)
     if args.classifier:
-        from lvs6d.model.checkpoint import load_classifier
-        from lvs6d.model.classifier import ClassifierNamer
+        from lvs6d.model.io.checkpoint import load_classifier
+        from lvs6d.model.nets.classifier import ClassifierNamer
 
         cls, cls_cfg, cls_state = load_classifier(args.classifier)
         namer = ClassifierNamer(cls, cls_state["extra"]["category_names"], cls_cfg["input_hw"], device=args.device,
@@ -226,7 +226,7 @@ def run(args: argparse.Namespace) -> int:
                              refine=args.refine, box_refine=args.box_refine == "head", box_fit=args.box_fit,
                              stereo_max_width_px=args.stereo_max_width)
     if args.dataset:
-        from lvs6d.model.dataset_predict import predict_dataset
+        from lvs6d.model.infer.dataset_predict import predict_dataset
 
         if args.overwrite:
             clear_outputs(out)

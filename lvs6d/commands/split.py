@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = resolve_splits_config(root, overrides)
     reconstruct = None
     if cfg.score == "reconstruction":
-        from lvs6d.model.split_vae import VAE_STEPS, build_reconstructor
+        from lvs6d.model.report.split_vae import VAE_STEPS, build_reconstructor
 
         if args.vae_steps is not None and (args.vae is not None or args.vae_steps < 1):
             raise ConfigError("--vae-steps: a positive number of steps, and only without --vae")

@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     cfg = model_config(args, "train")   # a bad --set fails before torch is loaded
     require_model_extra("lvs6d train", args.threads)
-    from lvs6d.model.engine import TrainRun, train_detector
+    from lvs6d.model.train.engine import TrainRun, train_detector
 
     res = train_detector(args.dir, args.out, cfg, vae_checkpoint=args.vae, split=args.split, max_frames=args.max_frames,
                          run=TrainRun(resume=args.resume, device=args.device, progress=None if args.quiet else print))

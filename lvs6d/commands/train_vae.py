@@ -84,13 +84,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     cfg = model_config(args, "train_vae")   # a bad --set fails before torch is loaded
     require_model_extra("lvs6d train-vae", args.threads)
-    from lvs6d.model.engine import TrainRun, train_vae
+    from lvs6d.model.train.engine import TrainRun, train_vae
 
     res = train_vae(args.dir, args.out, cfg, objects=args.objects,
                     run=TrainRun(resume=args.resume, device=args.device, progress=None if args.quiet else print))
     print(f"train-vae: {res.steps} steps in {res.seconds:.1f} s, loss {res.last_losses.get('loss', float('nan')):.4f} "
           f"-> {res.checkpoint}")
-    from lvs6d.model.vae_report import report_and_choose_iso
+    from lvs6d.model.report.vae_report import report_and_choose_iso
 
     report = report_and_choose_iso(args.dir, res.checkpoint, args.unseen_shapes)
     print(report.table())

@@ -155,7 +155,7 @@ def holds(root: Path, split: str, scene_ids: Iterable[int]) -> bool:
 def try_flock(fd: int, op: int, path: Path, wait_s: float) -> bool:
     """``flock(fd, op)``, polling up to ``wait_s`` (0: one try); False if still held by another;
     :class:`RunLockedError` naming ``path`` on a file system without ``flock``. (The training
-    runs' folder lock, :func:`lvs6d.model.engine.training_lock`, takes its lock here too.)"""
+    runs' folder lock, :func:`lvs6d.model.train.engine.training_lock`, takes its lock here too.)"""
     deadline = time.monotonic() + wait_s
     while True:
         try:

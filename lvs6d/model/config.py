@@ -134,13 +134,13 @@ class DetectorConfig:
     """Object queries."""
     query_init: str = _f("learned", choices=('learned', 'proposals'))
     """"learned" reference points and queries (the paper), or "proposals": the best cells of a
-    dense UV-plane heatmap head initialise them (two-stage; lvs6d.model.proposals)."""
+    dense UV-plane heatmap head initialise them (two-stage; lvs6d.model.nets.proposals)."""
     proposal_radius: int = _f(1, min=0, max=16)
     """Proposals: offsets and disparities are trained at the cells within this many cells of each
     centre's cell (0: the centre cell only, as in CenterNet)."""
     dense_disparity: bool = _f(False)
     """Auxiliary task: a head on the UV plane regresses the left depth map's disparity per cell
-    (trained with ``loss.w_depth``; needs rendered depth; lvs6d.model.dense_disparity)."""
+    (trained with ``loss.w_depth``; needs rendered depth; lvs6d.model.nets.dense_disparity)."""
     ffn_dim: int = _f(1024, min=1, max=MAX_FFN)
     """Hidden width of the feed-forward blocks."""
     dropout: float = _f(0.0, min=0.0, max=1.0)
@@ -163,7 +163,7 @@ class DetectorConfig:
     pillar_points_planes: tuple[int, ...] = _f((), min=1, max=256)
     """Reference points per cell pillar of the UV, UD and VD planes (three values; empty:
     pillar_points for all). Non-empty switches the stereo sampling to multi-scale deformable
-    attention (lvs6d.model.deformable), one module per plane."""
+    attention (lvs6d.model.nets.deformable), one module per plane."""
     tpv_self_attention: str = _f("dense", choices=('dense', 'deformable'))
     """Cross-plane attention: "dense" over all cells, or "deformable" (TPVFormer's cross-view
     hybrid attention: each cell samples the three planes around its own projections)."""

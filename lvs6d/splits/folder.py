@@ -153,7 +153,7 @@ def compute_splits(root: str | Path, *, splits_cfg, seed: int = 0, n_samples: in
         Surface samples per model (complexity score).
     reconstruct : Reconstructor, optional
         Needed by ``splits.score = "reconstruction"``: shape items in, reconstruction errors out
-        (:func:`lvs6d.model.split_vae.build_reconstructor`); its ``info`` attribute, when it has
+        (:func:`lvs6d.model.report.split_vae.build_reconstructor`); its ``info`` attribute, when it has
         one, goes into the settings.
     """
     root = Path(root)
@@ -171,7 +171,7 @@ def compute_splits(root: str | Path, *, splits_cfg, seed: int = 0, n_samples: in
     if splits_cfg.score == "reconstruction":
         if reconstruct is None:
             raise ValueError("splits.score=reconstruction needs a reconstructor "
-                             "(lvs6d.model.split_vae.build_reconstructor; lvs6d split builds one)")
+                             "(lvs6d.model.report.split_vae.build_reconstructor; lvs6d split builds one)")
         items = reconstruction_items(root, objects, instances, seed=seed, on_model=on_model)
         cats = score_reconstruction(reconstruct(items), metric=splits_cfg.reconstruction_metric)
         settings.update({"reconstruction_metric": splits_cfg.reconstruction_metric,

@@ -2,7 +2,7 @@
 
 The paper's subsets follow reconstruction difficulty. This score measures it directly: a shape
 VAE (the bundled UniPR one, a given checkpoint, or one trained briefly on the *seen* instances;
-:mod:`lvs6d.model.split_vae`) encodes each *unseen* instance's surface points in a few random
+:mod:`lvs6d.model.report.split_vae`) encodes each *unseen* instance's surface points in a few random
 poses and decodes its occupancy; the error of that reconstruction, averaged over the
 category's unseen instances, is its difficulty. Two errors are measured for every shape:
 
@@ -14,14 +14,14 @@ category's unseen instances, is its difficulty. Two errors are measured for ever
 - ``iou``: the volume IoU of the decoded occupancy and the true one at uniform points of the
   unit ball (what ``lvs6d train-vae`` reports); the difficulty is 1 - IoU. It is harsh on thin
   walls and slender parts, whose few inside points a surface a grid step off misses
-  (``lvs6d.model.vae_report``).
+  (``lvs6d.model.report.vae_report``).
 
 ``splits.reconstruction_metric`` picks which one is the difficulty; both are reported. The
 category's score is its difficulty min-max rescaled over the categories scored together (0:
 easiest, 1: hardest), cut into subsets like the complexity score (:mod:`lvs6d.splits.assign`).
 A category without unseen instances (one instance, or ``unseen_fraction`` 0) is scored on its
 seen ones. This module prepares the shapes and turns per-shape errors into scores; the network
-work is a callable from :mod:`lvs6d.model.split_vae` (``splits`` sits below ``model``).
+work is a callable from :mod:`lvs6d.model.report.split_vae` (``splits`` sits below ``model``).
 """
 
 from __future__ import annotations

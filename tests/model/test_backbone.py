@@ -9,10 +9,10 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from lvs6d.model import dinov2 as dn
-from lvs6d.model.backbone import build_backbone, feature_level_hw, grid_mask, pack_levels, unpack_levels
-from lvs6d.model.dinov2 import DINOv2Backbone, DINOv2ViT, build_dinov2_vit
-from lvs6d.model.pretrained import load_state_file
+from lvs6d.model.nets import dinov2 as dn
+from lvs6d.model.nets.backbone import build_backbone, feature_level_hw, grid_mask, pack_levels, unpack_levels
+from lvs6d.model.nets.dinov2 import DINOv2Backbone, DINOv2ViT, build_dinov2_vit
+from lvs6d.model.nets.pretrained import load_state_file
 
 
 def official_layout(dim: int, depth: int, registers: int, grid: int = 37, patch: int = 14,

@@ -16,8 +16,8 @@ from dataclasses import replace
 import pytest
 import torch
 
-from lvs6d.model.backbone import build_backbone
-from lvs6d.model.dinov2 import DINOv2Backbone
+from lvs6d.model.nets.backbone import build_backbone
+from lvs6d.model.nets.dinov2 import DINOv2Backbone
 
 HUBCONF = textwrap.dedent('''
     import torch

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lvs6d.eval.boxes import Box3D, box_from_points, build_box, iou_3d
-from lvs6d.model.boxfit import (
+from lvs6d.model.infer.boxfit import (
     BoxFitParams,
     SupportPlane,
     build_box_fitter,
@@ -20,7 +20,7 @@ from lvs6d.model.boxfit import (
     mesh_onto_box,
     plane_supports,
 )
-from lvs6d.model.predict import PredictedObject
+from lvs6d.model.infer.predict import PredictedObject
 
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -180,7 +180,7 @@ def test_block_matching_gives_blobs_the_boxes_of_their_objects(tiny_dataset):
 
     from lvs6d.dataset.reader import iter_frames, load_dataset_meta
     from lvs6d.eval.ground_truth import load_ground_truth
-    from lvs6d.model.refine import measured_depth_m
+    from lvs6d.model.infer.refine import measured_depth_m
 
     meta = load_dataset_meta(tiny_dataset)
     gt = load_ground_truth(tiny_dataset, "train", min_visible_px=400)
@@ -217,7 +217,7 @@ def test_a_fitted_box_is_what_the_predictions_file_says(tmp_path):
 
     from lvs6d.eval.predictions import PredFrame, Predictions, load_predictions, save_predictions
     from lvs6d.eval.reconstruction import prediction_box, prediction_points_m
-    from lvs6d.model.outputs import frame_objects
+    from lvs6d.model.infer.outputs import frame_objects
 
     ball = trimesh.creation.icosphere(subdivisions=1, radius=0.05)
     R = _rotation([0, 0, 1], 0.3)

@@ -7,9 +7,9 @@ from dataclasses import replace
 import pytest
 import torch
 
-from lvs6d.model.bundled import FILES, bundled_checkpoint, write_manifest
-from lvs6d.model.checkpoint import load_checkpoint, load_unipr, pack_checkpoint, save_checkpoint
-from lvs6d.model.unipr import build_unipr
+from lvs6d.model.io.bundled import FILES, bundled_checkpoint, write_manifest
+from lvs6d.model.io.checkpoint import load_checkpoint, load_unipr, pack_checkpoint, save_checkpoint
+from lvs6d.model.nets.unipr import build_unipr
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from lvs6d.model.bundled import FILES, WEIGHTS_DIR, bundled_checkpoint, manifest
+from lvs6d.model.io.bundled import FILES, WEIGHTS_DIR, bundled_checkpoint, manifest
 
 pytest.importorskip("mcubes")
 pytest.importorskip("efficientnet_lite_pytorch")

@@ -7,9 +7,9 @@ import csv
 import pytest
 import torch
 
-from lvs6d.model.checkpoint import load_checkpoint, load_unipr, load_vae, save_checkpoint
-from lvs6d.model.engine import TrainRun, train_vae, warmup_cosine
-from lvs6d.model.unipr import build_unipr
+from lvs6d.model.io.checkpoint import load_checkpoint, load_unipr, load_vae, save_checkpoint
+from lvs6d.model.nets.unipr import build_unipr
+from lvs6d.model.train.engine import TrainRun, train_vae, warmup_cosine
 from lvs6d.shapes.dataset import shape_sample_paths
 
 
@@ -160,7 +160,7 @@ def test_plain_numpy_arrays_of_older_checkpoints_load_but_object_arrays_do_not(t
 ])
 def test_a_checkpoint_config_out_of_range_names_the_file_and_key_before_building(tmp_path, test_cfg, monkeypatch,
                                                                                  key, value, message):
-    import lvs6d.model.unipr as unipr
+    import lvs6d.model.nets.unipr as unipr
 
     path = save_checkpoint(tmp_path / "c.pt", kind="unipr", cfg=test_cfg, model=build_unipr(test_cfg), step=1)
     state = torch.load(path, weights_only=True)

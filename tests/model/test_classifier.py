@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from lvs6d.model.classifier import apply_box_deltas, box_deltas, box_uvr, crop_pool, sphere_box_xyxy
+from lvs6d.model.nets.classifier import apply_box_deltas, box_deltas, box_uvr, crop_pool, sphere_box_xyxy
 
 
 def test_crop_pool_is_the_mean_of_bilinear_samples_in_each_bin():
@@ -49,7 +49,7 @@ def test_box_deltas_invert_and_move_boxes_onto_their_targets():
 
 
 def test_jitter_is_seeded_and_its_deltas_lead_back():
-    from lvs6d.model.classifier_train import JITTER_CENTRE, jitter_boxes
+    from lvs6d.model.train.classifier_train import JITTER_CENTRE, jitter_boxes
 
     true = torch.tensor([[100.0, 80.0, 140.0, 120.0]]).repeat(4000, 1)
     a, b = jitter_boxes(true, np.random.default_rng(3)), jitter_boxes(true, np.random.default_rng(3))
@@ -61,7 +61,7 @@ def test_jitter_is_seeded_and_its_deltas_lead_back():
 
 
 def test_crops_are_the_box_context_resized():
-    from lvs6d.model.classifier import BoxClassifier, ClassifierArch
+    from lvs6d.model.nets.classifier import BoxClassifier, ClassifierArch
 
     m = BoxClassifier(n_classes=3, arch=ClassifierArch(mode="crop", crop_px=16, context=1.0, layer=2, pool=2))
     H, W = 60, 80
@@ -79,8 +79,8 @@ def test_crops_are_the_box_context_resized():
 
 @pytest.fixture(scope="module")
 def trained_classifier(tiny_dataset, tmp_path_factory):
-    from lvs6d.model.classifier import save_box_classifier
-    from lvs6d.model.classifier_train import ClassifierTraining, train_box_classifier
+    from lvs6d.model.nets.classifier import save_box_classifier
+    from lvs6d.model.train.classifier_train import ClassifierTraining, train_box_classifier
 
     torch.set_num_threads(1)
     res = train_box_classifier(tiny_dataset, train_split="train", test_split="test",
@@ -102,8 +102,8 @@ def _first_frame(root):
 
 
 def test_checkpoint_round_trip_gives_the_same_logits(trained_classifier):
-    from lvs6d.model.checkpoint import load_checkpoint, load_classifier
-    from lvs6d.model.classifier import ClassifierNamer
+    from lvs6d.model.io.checkpoint import load_checkpoint, load_classifier
+    from lvs6d.model.nets.classifier import ClassifierNamer
 
     root, res, path = trained_classifier
     model, cfg, state = load_classifier(path)
@@ -117,7 +117,7 @@ def test_checkpoint_round_trip_gives_the_same_logits(trained_classifier):
     assert before.shape == (len(c), max(res.category_names) + 1)
     assert torch.equal(before, after)
     # the category proportions of the training instances travel with it, for the box fit
-    from lvs6d.model.boxfit import extent_prior_of
+    from lvs6d.model.infer.boxfit import extent_prior_of
 
     assert res.extent_prior == extent_prior_of(root, "train") and res.extent_prior
     assert {c: list(e) for c, e in state["extra"]["extent_prior"].items()} == \
@@ -127,7 +127,7 @@ def test_checkpoint_round_trip_gives_the_same_logits(trained_classifier):
 def test_bad_extent_prior_names_the_file(trained_classifier, tmp_path):
     import shutil
 
-    from lvs6d.model.checkpoint import load_classifier, update_checkpoint
+    from lvs6d.model.io.checkpoint import load_classifier, update_checkpoint
 
     _, _, path = trained_classifier
     bad = tmp_path / "bad.pt"
@@ -138,7 +138,7 @@ def test_bad_extent_prior_names_the_file(trained_classifier, tmp_path):
 
 
 def test_crafted_checkpoint_is_refused_and_not_run(trained_classifier, tmp_path):
-    from lvs6d.model.checkpoint import load_checkpoint, load_classifier
+    from lvs6d.model.io.checkpoint import load_checkpoint, load_classifier
 
     marker = tmp_path / "ran"
 
@@ -165,7 +165,7 @@ def test_crafted_checkpoint_is_refused_and_not_run(trained_classifier, tmp_path)
     ("crop_px", 4, "config crop_px must be an integer"),
 ])
 def test_bad_classifier_config_names_file_and_key(trained_classifier, tmp_path, key, value, match):
-    from lvs6d.model.checkpoint import load_checkpoint, load_classifier
+    from lvs6d.model.io.checkpoint import load_checkpoint, load_classifier
 
     state = load_checkpoint(trained_classifier[2])
     state["config"] = {**state["config"], "input_hw": list(state["config"]["input_hw"]), key: value}
@@ -175,7 +175,7 @@ def test_bad_classifier_config_names_file_and_key(trained_classifier, tmp_path, 
 
 
 def test_a_detector_checkpoint_is_not_a_classifier(trained_classifier, tmp_path):
-    from lvs6d.model.checkpoint import load_checkpoint, load_classifier, load_vae
+    from lvs6d.model.io.checkpoint import load_checkpoint, load_classifier, load_vae
 
     state = load_checkpoint(trained_classifier[2])
     state["config"] = dict(state["config"], input_hw=list(state["config"]["input_hw"]))
@@ -189,7 +189,7 @@ def test_a_detector_checkpoint_is_not_a_classifier(trained_classifier, tmp_path)
 
 def test_trained_classifier_beats_chance_on_its_training_objects(trained_classifier):
     from lvs6d.data import ItemContents, StereoSceneDataset
-    from lvs6d.model.classifier_train import object_features
+    from lvs6d.model.train.classifier_train import object_features
 
     root, res, _ = trained_classifier
     ds = StereoSceneDataset(root, split="train", resize=res.input_hw, min_visible_px=0,
@@ -205,7 +205,7 @@ def test_trained_classifier_beats_chance_on_its_training_objects(trained_classif
 
 
 def test_namer_chooses_only_named_categories(trained_classifier):
-    from lvs6d.model.classifier import ClassifierNamer
+    from lvs6d.model.nets.classifier import ClassifierNamer
 
     root, res, _ = trained_classifier
     rgb, K, c, s, _ = _first_frame(root)
@@ -223,8 +223,8 @@ def test_namer_chooses_only_named_categories(trained_classifier):
 def test_refined_spheres_move_misplaced_objects_back(trained_classifier):
     """On its training frames, spheres misplaced the way a detector misplaces them (a fresh
     jitter) come back closer to the objects' true ones, at their own depth."""
-    from lvs6d.model.classifier import ClassifierNamer
-    from lvs6d.model.classifier_train import jitter_boxes
+    from lvs6d.model.nets.classifier import ClassifierNamer
+    from lvs6d.model.train.classifier_train import jitter_boxes
 
     root, res, _ = trained_classifier
     rgb, K, c, s, _ = _first_frame(root)
@@ -247,9 +247,9 @@ def test_refined_spheres_move_misplaced_objects_back(trained_classifier):
 
 def test_checkpoint_written_before_crop_mode_reads_as_roi(tiny_dataset, tmp_path):
     """A config without the crop-mode keys (an older checkpoint) loads as the RoI classifier it was."""
-    from lvs6d.model.checkpoint import load_checkpoint, load_classifier
-    from lvs6d.model.classifier import OPTIONAL_KEYS, ClassifierNamer, save_box_classifier
-    from lvs6d.model.classifier_train import ROI_ARCH, ClassifierTraining, train_box_classifier
+    from lvs6d.model.io.checkpoint import load_checkpoint, load_classifier
+    from lvs6d.model.nets.classifier import OPTIONAL_KEYS, ClassifierNamer, save_box_classifier
+    from lvs6d.model.train.classifier_train import ROI_ARCH, ClassifierTraining, train_box_classifier
 
     torch.set_num_threads(1)
     res = train_box_classifier(tiny_dataset, test_split=None, arch=ROI_ARCH,
@@ -268,7 +268,7 @@ def test_checkpoint_written_before_crop_mode_reads_as_roi(tiny_dataset, tmp_path
 def test_mirror_average_is_the_mean_over_the_mirrored_image():
     """The mirror average of a crop head equals averaging its outputs on the image and on the
     image flipped left to right (boxes flipped with it, the horizontal correction negated)."""
-    from lvs6d.model.classifier import BoxClassifier, ClassifierArch
+    from lvs6d.model.nets.classifier import BoxClassifier, ClassifierArch
 
     torch.manual_seed(0)
     m = BoxClassifier(n_classes=4, arch=ClassifierArch(mode="crop", crop_px=32, layer=3, pool=2, box_deltas=True)).eval()

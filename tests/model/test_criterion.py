@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from lvs6d.model.criterion import build_criterion, sigmoid_focal_loss
-from lvs6d.model.vae import build_shape_vae
+from lvs6d.model.nets.vae import build_shape_vae
+from lvs6d.model.train.criterion import build_criterion, sigmoid_focal_loss
 
 
 def _layers(cfg, B, g, rot=False):
@@ -59,7 +59,7 @@ def test_focal_loss_down_weights_easy_examples():
 def test_the_total_weighs_each_term_by_its_full_name(test_cfg):
     from dataclasses import replace
 
-    from lvs6d.model.criterion import loss_weights
+    from lvs6d.model.train.criterion import loss_weights
 
     L = replace(test_cfg.loss, w_class=3.0, w_uvd=0.5, w_kl=7.0, w_rot=0.25)
     cfg = replace(test_cfg, loss=L)

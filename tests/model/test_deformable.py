@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from lvs6d.model.deformable import MSDeformableAttention, ms_deform_sample
+from lvs6d.model.nets.deformable import MSDeformableAttention, ms_deform_sample
 
 
 def _bilinear(img: torch.Tensor, x: float, y: float) -> torch.Tensor:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from lvs6d.model.dense_disparity import DenseDisparityHead, dense_disparity_loss, dense_disparity_targets
-from lvs6d.model.uvd import camera_to_uvd
+from lvs6d.model.nets.dense_disparity import DenseDisparityHead, dense_disparity_loss, dense_disparity_targets
+from lvs6d.model.nets.uvd import camera_to_uvd
 
 K = torch.tensor([[[100.0, 0, 80], [0, 100.0, 50], [0, 0, 1]]])
 BASE = torch.tensor([0.13])
@@ -56,10 +56,10 @@ def test_real_frame_targets_and_the_model_output(tiny_dataset, test_cfg):
     """On a rendered frame: most cells have a valid target in [0, 1], not all the same; the
     model's head gives a map of the plane's size that the criterion trains."""
     from lvs6d.data import ItemContents, StereoSceneDataset, collate_stereo
-    from lvs6d.model.criterion import build_criterion
-    from lvs6d.model.targets import build_target_builder
-    from lvs6d.model.unipr import build_unipr
-    from lvs6d.model.vae import build_shape_vae
+    from lvs6d.model.nets.unipr import build_unipr
+    from lvs6d.model.nets.vae import build_shape_vae
+    from lvs6d.model.train.criterion import build_criterion
+    from lvs6d.model.train.targets import build_target_builder
 
     d = test_cfg.detector
     assert d.dense_disparity  # the tiny preset (and so the test config) trains with it

@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 from dataclasses import replace
 
-from lvs6d.model.engine import TrainRun, train_detector, train_vae
+from lvs6d.model.train.engine import TrainRun, train_detector, train_vae
 
 
 def test_epochs_replace_steps(tmp_path, tiny_dataset, test_cfg):
@@ -24,7 +24,7 @@ def test_a_second_run_into_a_locked_folder_is_refused_before_writing(tmp_path, t
     and writes no checkpoint or log; once the first ends, the folder trains again."""
     import pytest
 
-    from lvs6d.model.engine import CHECKPOINT, LOG, training_lock
+    from lvs6d.model.train.engine import CHECKPOINT, LOG, training_lock
 
     vae_cfg = replace(test_cfg, train_vae=replace(test_cfg.train_vae, steps=1, batch_size=2))
     out = tmp_path / "vae"

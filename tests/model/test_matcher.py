@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from lvs6d.model.matcher import HungarianMatcher
+from lvs6d.model.train.matcher import HungarianMatcher
 
 
 def _matcher():
@@ -50,7 +50,7 @@ def test_matching_finds_the_planted_queries():
 
 
 def test_pixel_box_space_scales_u_v_d_by_image_size_and_disparity_span():
-    from lvs6d.model.matcher import box_scales
+    from lvs6d.model.train.matcher import box_scales
 
     K = torch.tensor([[600.0, 0, 400], [0, 600.0, 250], [0, 0, 1]])
     t = [{"uvd": torch.tensor([[0.5, 0.5, 0.5]]), "log_scale": torch.tensor([0.0]), "K": K,

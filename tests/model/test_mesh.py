@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from lvs6d.model.mesh import build_mesh_extractor, extract_mesh
+from lvs6d.model.infer.mesh import build_mesh_extractor, extract_mesh
 
 
 class Ball:
@@ -56,7 +56,7 @@ LATENTS = torch.tensor([[0.0, 0.0, 0.0, 0.5], [0.2, -0.1, 0.3, 0.3], [-0.4, 0.4,
 @pytest.mark.parametrize("resolution", [17, 24, 40])
 def test_coarse_to_fine_gives_the_full_grid_s_meshes(resolution):
     pytest.importorskip("mcubes")
-    from lvs6d.model.mesh import extract_meshes
+    from lvs6d.model.infer.mesh import extract_meshes
 
     fast = extract_meshes(Blobs(), LATENTS, resolution, 0.0)
     full = extract_meshes(Blobs(), LATENTS, resolution, 0.0, coarse_to_fine=False)
@@ -69,9 +69,9 @@ def test_coarse_to_fine_on_the_bundled_model_s_latents():
     """The bundled VAE's own latents (its training set's): the same meshes as the full grid at
     the checkpoint's resolution and level, to float32 round-off of batched evaluation."""
     pytest.importorskip("mcubes")
-    from lvs6d.model.bundled import build_bundled
-    from lvs6d.model.checkpoint import load_unipr
-    from lvs6d.model.mesh import extract_meshes
+    from lvs6d.model.infer.mesh import extract_meshes
+    from lvs6d.model.io.bundled import build_bundled
+    from lvs6d.model.io.checkpoint import load_unipr
 
     model, cfg, state = load_unipr(build_bundled("detector"))
     bank = torch.as_tensor(np.asarray(state["extra"]["latent_bank"]["latent"]), dtype=torch.float32)

@@ -8,13 +8,13 @@ import pytest
 import torch
 
 from lvs6d.model.config import config_from_dict, config_to_dict
-from lvs6d.model.embedding import PointEmbedding, sine_encoding
-from lvs6d.model.heads import rotation_from_6d
+from lvs6d.model.nets.embedding import PointEmbedding, sine_encoding
+from lvs6d.model.nets.heads import rotation_from_6d
+from lvs6d.model.nets.triplane import plane_layout, sample_planes
+from lvs6d.model.nets.unipr import build_unipr
+from lvs6d.model.nets.uvd import camera_to_uvd, right_view_u, uvd_to_camera
+from lvs6d.model.nets.vae import build_shape_vae, farthest_point_indices, gaussian_kl
 from lvs6d.model.presets import PRESETS, build_preset
-from lvs6d.model.triplane import plane_layout, sample_planes
-from lvs6d.model.unipr import build_unipr
-from lvs6d.model.uvd import camera_to_uvd, right_view_u, uvd_to_camera
-from lvs6d.model.vae import build_shape_vae, farthest_point_indices, gaussian_kl
 
 
 def _K(B, H, W, f=150.0):
@@ -152,7 +152,7 @@ def test_frozen_vae_stays_in_eval(test_cfg):
 
 @pytest.mark.parametrize("stem", ["patch", "conv"])
 def test_vit_stems_give_14_pixel_tokens_that_see_only_their_neighbourhood(stem):
-    from lvs6d.model.backbone import ViTBackbone
+    from lvs6d.model.nets.backbone import ViTBackbone
 
     torch.manual_seed(0)
     vit = ViTBackbone(dim=32, depth=0, heads=2, base_grid_hw=(4, 6), stem=stem).eval()

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 import torch
 
-from lvs6d.model.criterion import build_criterion
-from lvs6d.model.engine import make_optimizer
-from lvs6d.model.mesh import extract_mesh
-from lvs6d.model.targets import ShapeQueryBank, build_target_builder
-from lvs6d.model.unipr import build_unipr
-from lvs6d.model.vae import build_shape_vae
+from lvs6d.model.infer.mesh import extract_mesh
+from lvs6d.model.nets.unipr import build_unipr
+from lvs6d.model.nets.vae import build_shape_vae
+from lvs6d.model.train.criterion import build_criterion
+from lvs6d.model.train.engine import make_optimizer
+from lvs6d.model.train.targets import ShapeQueryBank, build_target_builder
 
 pytestmark = pytest.mark.slow  # trains a model for tens of seconds
 

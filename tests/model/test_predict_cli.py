@@ -110,7 +110,7 @@ def test_predict_bad_input(trained, tmp_path):
 
 
 def test_duplicates_are_suppressed_by_the_larger_radius():
-    from lvs6d.model.predict import suppress_duplicates
+    from lvs6d.model.infer.predict import suppress_duplicates
 
     # a large object (r 10 cm) found twice with small radii, 4 cm apart; a small object 12 cm away
     centres = np.array([[0.0, 0.0, 1.0], [0.04, 0.0, 1.0], [0.12, 0.0, 1.0], [0.0, 0.0, 1.0]])
@@ -133,7 +133,7 @@ def classifier(trained, tmp_path_factory):
 
 def test_predict_names_objects_with_the_classifier(trained, classifier, tmp_path, capsys):
     from lvs6d.eval.predictions import load_predictions
-    from lvs6d.model.checkpoint import load_classifier
+    from lvs6d.model.io.checkpoint import load_classifier
 
     root, out = trained
     names = set(load_classifier(classifier)[2]["extra"]["category_names"].values())
@@ -205,7 +205,7 @@ def test_train_classifier_prints_held_out_accuracy(trained, tmp_path, capsys):
     assert m, text
     # the same frames: the accuracy is the training accuracy, well above the majority share
     assert int(m.group(2)) >= 3 and float(m.group(1)) > float(m.group(3))
-    from lvs6d.model.checkpoint import load_checkpoint
+    from lvs6d.model.io.checkpoint import load_checkpoint
 
     extra = load_checkpoint(tmp_path / "c" / "checkpoint.pt")["extra"]
     assert abs(extra["accuracy"] - float(m.group(1))) < 1e-3 and extra["n_test"] == int(m.group(2))
@@ -216,8 +216,8 @@ def test_predict_without_checkpoint_uses_the_bundled_weights(trained, classifier
     """No --checkpoint: the packed detector and classifier of the weights folder, named by the
     classifier; --names bank keeps the latent bank's names; a folder with no weights says so."""
     from lvs6d.eval.predictions import load_predictions
-    from lvs6d.model import bundled
-    from lvs6d.model.checkpoint import load_classifier, pack_checkpoint
+    from lvs6d.model.io import bundled
+    from lvs6d.model.io.checkpoint import load_classifier, pack_checkpoint
 
     root, out = trained
     weights = tmp_path / "weights"

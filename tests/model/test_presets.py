@@ -7,9 +7,9 @@ import json
 import pytest
 import torch
 
-from lvs6d.model import dinov2 as dn
+from lvs6d.model.nets import dinov2 as dn
 from lvs6d.model.presets import build_preset
-from lvs6d.model.summary import describe_config, part_parameters
+from lvs6d.model.report.summary import describe_config, part_parameters
 
 # From the authors' release (github xingyoujun/unipr, projects/configs/unipr/unipr_dinov2_uvd.py,
 # uniprhead.py, models_ae.py, inference.py): queries, layers, VAE latent, optimiser, loss weights.
@@ -54,7 +54,7 @@ def test_describe_table_and_set_overrides(capsys):
 
 
 def test_tiny_counts_are_the_built_models():
-    from lvs6d.model.unipr import build_unipr
+    from lvs6d.model.nets.unipr import build_unipr
 
     cfg = build_preset("tiny", overrides={"detector.backbone": "vit", "detector.backbone_layers": [],
                                           "detector.backbone_frozen": False})
@@ -73,8 +73,8 @@ REDUCED = {"detector.input_hw": [112, 168], "detector.dim": 32, "detector.heads"
 
 
 def test_reduced_paper_structure_trains_one_step_on_cpu(tmp_path, monkeypatch):
-    from lvs6d.model.criterion import build_criterion
-    from lvs6d.model.unipr import build_unipr
+    from lvs6d.model.nets.unipr import build_unipr
+    from lvs6d.model.train.criterion import build_criterion
     from tests.model.test_backbone import official_layout
 
     monkeypatch.setitem(dn.DINOV2_ARCHS, "vitb14", (32, 12, 2))

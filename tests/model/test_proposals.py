@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from lvs6d.model.proposals import UVProposals, proposal_losses, proposal_targets
+from lvs6d.model.nets.proposals import UVProposals, proposal_losses, proposal_targets
 
 H, W, NV, NU = 112, 168, 8, 12
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from lvs6d.model.targets import ShapeQueryBank, TargetSpec, build_targets
-from lvs6d.model.uvd import uvd_to_camera
-from lvs6d.model.vae import build_shape_vae
+from lvs6d.model.nets.uvd import uvd_to_camera
+from lvs6d.model.nets.vae import build_shape_vae
+from lvs6d.model.train.targets import ShapeQueryBank, TargetSpec, build_targets
 
 
 @pytest.mark.parametrize("pose_aware,normalisation", [(True, "sphere"), (False, "sphere"), (True, "cube"), (False, "cube")])
@@ -53,7 +53,7 @@ def test_latent_cache_gives_what_the_encoder_gives(tiny_dataset, test_cfg, monke
     """One batched encoder call equals encoding each image alone; the second epoch's targets come
     from the cache (no encoder call) and equal the first's."""
     from lvs6d.data import StereoSceneDataset, collate_stereo
-    from lvs6d.model.targets import LatentCache
+    from lvs6d.model.train.targets import LatentCache
 
     hw = tuple(test_cfg.detector.input_hw)
     ds = StereoSceneDataset(tiny_dataset, resize=hw, n_shape_points=256)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from lvs6d.model.checkpoint import load_checkpoint, load_unipr, load_vae
-from lvs6d.model.mesh import MIN_FRACTION, extract_mesh, fallback_level, occupancy_grid
-from lvs6d.model.vae_report import ISO_LEVELS, _iou, evaluate_vae
+from lvs6d.model.infer.mesh import MIN_FRACTION, extract_mesh, fallback_level, occupancy_grid
+from lvs6d.model.io.checkpoint import load_checkpoint, load_unipr, load_vae
+from lvs6d.model.report.vae_report import ISO_LEVELS, _iou, evaluate_vae
 
 pytest.importorskip("mcubes")
 

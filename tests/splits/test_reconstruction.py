@@ -14,9 +14,9 @@ import torch
 
 from lvs6d.catalogue.procedural import ProceduralCatalogue
 from lvs6d.cli import main
-from lvs6d.model.checkpoint import save_checkpoint
 from lvs6d.model.config import ModelConfig
-from lvs6d.model.split_vae import (
+from lvs6d.model.io.checkpoint import save_checkpoint
+from lvs6d.model.report.split_vae import (
     build_reconstructor,
     choose_iso_logit,
     item_errors,

@@ -17,14 +17,14 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from lvs6d.model.backbone import build_backbone, build_neck
-from lvs6d.model.decoder import build_decoder
-from lvs6d.model.dense_disparity import build_dense_disparity
-from lvs6d.model.heads import build_heads, rotation_from_6d
-from lvs6d.model.proposals import build_proposals
-from lvs6d.model.triplane import build_triplane_encoder
-from lvs6d.model.uvd import SCALE_REF_M, uvd_to_camera
-from lvs6d.model.vae import ShapeVAE, build_shape_vae
+from lvs6d.model.nets.backbone import build_backbone, build_neck
+from lvs6d.model.nets.decoder import build_decoder
+from lvs6d.model.nets.dense_disparity import build_dense_disparity
+from lvs6d.model.nets.heads import build_heads, rotation_from_6d
+from lvs6d.model.nets.proposals import build_proposals
+from lvs6d.model.nets.triplane import build_triplane_encoder
+from lvs6d.model.nets.uvd import SCALE_REF_M, uvd_to_camera
+from lvs6d.model.nets.vae import ShapeVAE, build_shape_vae
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from lvs6d.model.backbone import MEAN, PATCH, STD
-from lvs6d.model.pretrained import building_without_weights, load_state_file
+from lvs6d.model.nets.backbone import MEAN, PATCH, STD
+from lvs6d.model.nets.pretrained import building_without_weights, load_state_file
 
 DINOV2_ARCHS = {"vits14": (384, 12, 6), "vitb14": (768, 12, 12)}
 DINOV2_PRETRAIN_GRID = 37   # 518 px / 14

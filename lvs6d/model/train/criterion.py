@@ -8,9 +8,9 @@ decoder's occupancy at the predicted latent against the object's stored labels) 
 rotation head, ``loss_rot`` (L1 between rotation matrices). Sums are normalised by the number of
 ground-truth objects of the batch (at least 1). Layer i < last adds the same terms with suffix
 ``_i``. With proposals (``detector.query_init = "proposals"``), ``loss_heat``, ``loss_offset`` and
-``loss_disp`` train the dense UV head once per step (:mod:`lvs6d.model.proposals`); with
+``loss_disp`` train the dense UV head once per step (:mod:`lvs6d.model.nets.proposals`); with
 ``detector.dense_disparity``, ``loss_depth`` trains the UV plane's dense disparity head
-(:mod:`lvs6d.model.dense_disparity`; the targets need ``depth_m``). The total ``loss`` weighs
+(:mod:`lvs6d.model.nets.dense_disparity`; the targets need ``depth_m``). The total ``loss`` weighs
 each term by its full name in a ``weight_dict`` (loss name -> weight, as DETR's), which
 :func:`loss_weights` builds from the config.
 """
@@ -21,11 +21,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from lvs6d.model.dense_disparity import dense_disparity_loss, dense_disparity_targets
-from lvs6d.model.heads import rotation_from_6d
-from lvs6d.model.matcher import HungarianMatcher, box_scales
-from lvs6d.model.proposals import proposal_losses, proposal_targets
-from lvs6d.model.vae import ShapeVAE, gaussian_kl
+from lvs6d.model.nets.dense_disparity import dense_disparity_loss, dense_disparity_targets
+from lvs6d.model.nets.heads import rotation_from_6d
+from lvs6d.model.nets.proposals import proposal_losses, proposal_targets
+from lvs6d.model.nets.vae import ShapeVAE, gaussian_kl
+from lvs6d.model.train.matcher import HungarianMatcher, box_scales
 
 # The terms every decoder layer has (the auxiliary layers' copies carry a suffix "_i"), and the
 # LossConfig weight of each term.
@@ -95,7 +95,7 @@ class SetCriterion(nn.Module):
 
         if self.box_space == "normalised":
             losses["loss_uvd"] = F.l1_loss(pred["uvd"][b_idx, q_idx], tgt("uvd"), reduction="sum") / num
-        else:  # pixels: (u, v, d) scaled per image (lvs6d.model.matcher.box_scales)
+        else:  # pixels: (u, v, d) scaled per image (lvs6d.model.train.matcher.box_scales)
             sc = box_scales(targets, self.box_space, self.image_hw, self.z_range_m).to(pred["uvd"].device)[b_idx, :3]
             losses["loss_uvd"] = F.l1_loss(pred["uvd"][b_idx, q_idx] * sc, tgt("uvd") * sc, reduction="sum") / num
         losses["loss_scale"] = F.l1_loss(pred["log_scale"][b_idx, q_idx], tgt("log_scale"), reduction="sum") / num
@@ -122,7 +122,7 @@ class SetCriterion(nn.Module):
         return dense_disparity_loss(pred, disp, valid)
 
     def forward(self, layers: list[dict], targets: list[dict], generator: torch.Generator | None = None) -> dict:
-        """layers: :meth:`UniPR.forward`'s list; targets: :func:`lvs6d.model.targets.build_targets`.
+        """layers: :meth:`UniPR.forward`'s list; targets: :func:`lvs6d.model.train.targets.build_targets`.
 
         Returns every loss term and ``loss`` (the weighted total).
         """
@@ -147,7 +147,7 @@ class SetCriterion(nn.Module):
 
 def build_criterion(cfg, vae: ShapeVAE) -> SetCriterion:
     """Factory from a :class:`~lvs6d.model.config.ModelConfig` and the frozen VAE."""
-    from lvs6d.model.matcher import build_matcher
+    from lvs6d.model.train.matcher import build_matcher
 
     return SetCriterion(matcher=build_matcher(cfg.loss, cfg.detector), vae=vae,
                         weight_dict=loss_weights(cfg.loss, cfg.detector.decoder_layers), loss=cfg.loss,

@@ -1,4 +1,4 @@
-"""Training the box classifier (:mod:`lvs6d.model.classifier`): features of every training object
+"""Training the box classifier (:mod:`lvs6d.model.nets.classifier`): features of every training object
 once, then the head alone.
 
 The backbone is frozen, so each object's features are computed once (``copies`` times: the
@@ -6,7 +6,7 @@ object's true sphere box, then boxes jittered the way a detector misplaces them)
 float16; the head is then fitted on the cache with AdamW and a one-cycle schedule. Its loss is
 the cross-entropy of the category (label smoothing 0.1) plus, for a head with box deltas, the
 smooth-L1 distance of the predicted deltas to the ones that move the jittered box back onto the
-true one (:func:`lvs6d.model.classifier.box_deltas`).
+true one (:func:`lvs6d.model.nets.classifier.box_deltas`).
 
 The jitter: the centre moves by ``JITTER_CENTRE`` x the projected radius (normal, per image
 axis) and the radius scales by exp(``JITTER_LOG_RADIUS`` x normal). These are about the bundled
@@ -24,7 +24,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from lvs6d.model.classifier import BoxClassifier, ClassifierArch, apply_box_deltas, box_deltas, sphere_box_xyxy
+from lvs6d.model.nets.classifier import BoxClassifier, ClassifierArch, apply_box_deltas, box_deltas, sphere_box_xyxy
 
 JITTER_CENTRE = 0.25
 JITTER_LOG_RADIUS = 0.25
@@ -59,7 +59,7 @@ class ClassifierResult:
     centre_error_after: float | None = None
     extent_prior: dict | None = None
     """Category -> sorted extents in bounding-sphere radii of the training instances
-    (:func:`lvs6d.model.boxfit.extent_prior_of`), for the box fit."""
+    (:func:`lvs6d.model.infer.boxfit.extent_prior_of`), for the box fit."""
 
 
 def jitter_boxes(boxes: torch.Tensor, rng: np.random.Generator) -> torch.Tensor:
@@ -151,7 +151,7 @@ def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split:
     classifier's shape (default :data:`DEFAULT_ARCH`: crops, block 10, 4 x 4, box deltas).
     ``progress``: ``f(str)`` or None."""
     from lvs6d.data import ItemContents, StereoSceneDataset
-    from lvs6d.model.boxfit import extent_prior_of
+    from lvs6d.model.infer.boxfit import extent_prior_of
 
     epochs, lr, seed, copies, input_hw = (training.epochs, training.lr, training.seed, training.copies,
                                           training.input_hw)

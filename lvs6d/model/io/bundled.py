@@ -1,7 +1,7 @@
 """The trained ``tiny`` model that ships inside the package (``lvs6d/model/weights/``).
 
 ``lvs6d predict`` uses it when no ``--checkpoint`` is given. The folder holds packed checkpoints
-(:func:`lvs6d.model.checkpoint.pack_checkpoint`: no optimiser state, no frozen EfficientNet-Lite0
+(:func:`lvs6d.model.io.checkpoint.pack_checkpoint`: no optimiser state, no frozen EfficientNet-Lite0
 weights, which come with the ``model`` extra and are checked against the digest recorded at
 packing), ``manifest.json`` (the sha256 of each file, checked before a file is read, so a
 damaged install says so instead of loading noise) and ``MODEL_CARD.md`` (data, seed, steps,
@@ -14,7 +14,7 @@ import hashlib
 import json
 from pathlib import Path
 
-WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
+WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"   # lvs6d/model/weights
 MANIFEST = "manifest.json"
 # role -> file name in WEIGHTS_DIR
 FILES = {"detector": "tiny_unipr.pt", "classifier": "tiny_classifier.pt"}

@@ -182,7 +182,7 @@ def check_extent_prior(data, where: str) -> dict[str, np.ndarray]:
 
 def fit_box(points_m: np.ndarray, plane: SupportPlane, center_m: np.ndarray, radius_m: float,
             prior: np.ndarray, params: BoxFitParams = BoxFitParams()) -> Box3D | None:
-    """The box of one object from its points above the plane (:mod:`module docstring <lvs6d.model.boxfit>`).
+    """The box of one object from its points above the plane (:mod:`module docstring <lvs6d.model.infer.boxfit>`).
 
     ``points_m`` (N, 3): the block-matched points near the object (those outside its sphere or
     within ``min_height_m`` of the plane are dropped here); ``center_m`` (3,), ``radius_m``: its
@@ -234,7 +234,7 @@ def mesh_onto_box(vertices_m: np.ndarray, box: Box3D) -> np.ndarray:
 
 def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[str, np.ndarray],
               params: BoxFitParams = BoxFitParams()) -> list:
-    """``objects`` (:class:`~lvs6d.model.predict.PredictedObject`, named, left camera frame) with
+    """``objects`` (:class:`~lvs6d.model.infer.predict.PredictedObject`, named, left camera frame) with
     the boxes fitted on ``measured_m`` (H, W) depth of the left view (metres, NaN unknown; images
     of ``K``): ``R_cam_from_box``, ``size_m``, the centre on the plane and the mesh mapped onto
     the box. Objects without a category prior or enough points, and every object of a frame

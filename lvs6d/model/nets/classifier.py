@@ -4,7 +4,7 @@ features in a box.
 The alternative to CLIP naming (which stays optional). The box of an object is its bounding
 sphere projected (:func:`sphere_box_xyxy`), which a prediction has too (``center_m``,
 ``scale_m``), so the classifier names predictions the way it was trained. Two ways to read a
-box (:data:`MODES`), both with the frozen EfficientNet-Lite0 (:mod:`lvs6d.model.efficientnet`):
+box (:data:`MODES`), both with the frozen EfficientNet-Lite0 (:mod:`lvs6d.model.nets.efficientnet`):
 
 - "roi": the left image goes through the backbone once; each box is pooled from its feature map
   by :func:`crop_pool` (RoIAlign's bilinear crop-and-average, in plain PyTorch: torchvision is
@@ -16,8 +16,8 @@ box (:data:`MODES`), both with the frozen EfficientNet-Lite0 (:mod:`lvs6d.model.
 A small MLP maps the features to the dataset's categories and, with ``box_deltas``, to the
 correction that moves the box onto the object's true sphere box (:func:`box_deltas`: R-CNN's
 box regression, centre offset in half-sizes and log scale). Training is in
-:mod:`lvs6d.model.classifier_train`. :func:`save_box_classifier` writes a ``kind =
-"classifier"`` checkpoint (:mod:`lvs6d.model.checkpoint`: the whole module, frozen backbone
+:mod:`lvs6d.model.train.classifier_train`. :func:`save_box_classifier` writes a ``kind =
+"classifier"`` checkpoint (:mod:`lvs6d.model.io.checkpoint`: the whole module, frozen backbone
 included, its :data:`CONFIG_KEYS` config and the category names); :class:`ClassifierNamer` names
 (and moves) the objects of ``lvs6d predict --classifier``.
 """
@@ -132,8 +132,8 @@ class BoxClassifier(nn.Module):
             raise ValueError(f"classifier mode must be one of {MODES}, got {arch.mode!r}")
         layer, pool, hidden, dropout = arch.layer, arch.pool, arch.hidden, arch.dropout
         self.arch = {"n_classes": int(n_classes), **asdict(arch)}
-        from lvs6d.model.backbone import FrozenBackbone
-        from lvs6d.model.efficientnet import EFFICIENTNET_LITE0_STRIDES, EfficientNetLite0Backbone
+        from lvs6d.model.nets.backbone import FrozenBackbone
+        from lvs6d.model.nets.efficientnet import EFFICIENTNET_LITE0_STRIDES, EfficientNetLite0Backbone
 
         self.backbone = FrozenBackbone(EfficientNetLite0Backbone(layers=(layer,), checkpoint=checkpoint))
         self.stride = float(EFFICIENTNET_LITE0_STRIDES[layer])
@@ -194,9 +194,9 @@ OPTIONAL_KEYS = {k: getattr(ClassifierArch(), k) for k in ("mode", "crop_px", "c
 
 
 def save_box_classifier(path, result) -> Path:
-    """Write ``result``'s classifier (a :class:`~lvs6d.model.classifier_train.ClassifierResult`) as
+    """Write ``result``'s classifier (a :class:`~lvs6d.model.train.classifier_train.ClassifierResult`) as
     a ``kind = "classifier"`` checkpoint (atomically); its path."""
-    from lvs6d.model.checkpoint import save_checkpoint
+    from lvs6d.model.io.checkpoint import save_checkpoint
 
     cfg = dict(result.model.arch, input_hw=list(result.input_hw), min_visible_px=200)
     extra = {"category_names": {int(k): str(v) for k, v in result.category_names.items()},
@@ -226,7 +226,7 @@ def classifier_config(data, where: str) -> dict:
     """A classifier checkpoint's config (untrusted) checked: :data:`CONFIG_KEYS` and no key outside
     them and :data:`OPTIONAL_KEYS` (missing optional ones take their defaults), types and ranges;
     ValueError naming ``where`` (the file) and the key otherwise."""
-    from lvs6d.model.efficientnet import EFFICIENTNET_LITE0_CHANNELS
+    from lvs6d.model.nets.efficientnet import EFFICIENTNET_LITE0_CHANNELS
 
     if (not isinstance(data, dict) or not set(CONFIG_KEYS) <= set(data)
             or not set(data) <= set(CONFIG_KEYS) | set(OPTIONAL_KEYS)):
@@ -274,7 +274,7 @@ class ClassifierNamer:
     names and box corrections from each crop and its mirror image averaged
     (:meth:`BoxClassifier.outputs`; measured on two development splits: APE 0.08-0.10 cm lower,
     AP25 the same or higher). ``extent_prior``: category -> its sorted extents in bounding-sphere
-    radii (:func:`lvs6d.model.boxfit.extent_prior_of`, the checkpoint's ``extra.extent_prior``)
+    radii (:func:`lvs6d.model.infer.boxfit.extent_prior_of`, the checkpoint's ``extra.extent_prior``)
     for the box fit; None: no box fit."""
 
     def __init__(self, model: BoxClassifier, category_names: dict[int, str], input_hw: tuple[int, int],

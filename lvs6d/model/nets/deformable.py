@@ -7,7 +7,7 @@ attention weight; the weights are normalised by a softmax over all (level, ancho
 triples of the head; the output is the weighted sum of the value maps sampled bilinearly at
 the offset locations (zero outside the map). The sampling is ``torch.nn.functional.grid_sample``
 (``align_corners=False``, so a normalised coordinate 0 / 1 is a map's edge, as in
-:mod:`lvs6d.model.uvd`), which runs on any device: no custom CUDA kernel. A test compares it
+:mod:`lvs6d.model.nets.uvd`), which runs on any device: no custom CUDA kernel. A test compares it
 with an explicit per-point bilinear loop.
 
 Locations and reference points are normalised (x, y) in [0, 1] of each level, x along the

@@ -52,7 +52,7 @@ class EfficientNetLite0Backbone(nn.Module):
         if bad:
             raise ValueError(f"detector.backbone_layers: {bad} outside EfficientNet-Lite0's {n} blocks (0 .. {n - 1})")
         self.net = _lib().EfficientNet.from_name("efficientnet-lite0")
-        from lvs6d.model.pretrained import building_without_weights
+        from lvs6d.model.nets.pretrained import building_without_weights
 
         if not building_without_weights():  # a shape-only build, or one a checkpoint fills, reads no weights
             self.load(checkpoint or bundled_weights_path())
@@ -67,7 +67,7 @@ class EfficientNetLite0Backbone(nn.Module):
     def load(self, path: str) -> None:
         """The state dict at ``path`` (lukemelas' key layout), ``strict=True``; ValueError naming
         the file and the keys that do not fit."""
-        from lvs6d.model.pretrained import load_state_file
+        from lvs6d.model.nets.pretrained import load_state_file
 
         state = load_state_file(path, "efficientnet-lite0")
         own = self.net.state_dict()

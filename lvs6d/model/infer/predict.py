@@ -7,7 +7,7 @@ unit-ball mesh (marching cubes) and placed with ``center + scale * p`` (pose-awa
 no rotation; canonical ones use the predicted rotation when there is one). Categories: the
 category of the nearest latent of the training set (the checkpoint's latent bank), CLIP on
 the projected box when a local open_clip checkpoint is given, or the closed-set box classifier
-(:class:`lvs6d.model.classifier.ClassifierNamer`) on each object's projected bounding sphere.
+(:class:`lvs6d.model.nets.classifier.ClassifierNamer`) on each object's projected bounding sphere.
 """
 
 from __future__ import annotations
@@ -22,10 +22,10 @@ import numpy as np
 import torch
 
 from lvs6d.data.resize import resize_image, resize_K
-from lvs6d.model.boxfit import build_box_fitter
-from lvs6d.model.classifier import ClassifierNamer
-from lvs6d.model.mesh import extract_meshes
-from lvs6d.model.refine import RefineParams, build_refiner, measured_depth_m
+from lvs6d.model.infer.boxfit import build_box_fitter
+from lvs6d.model.infer.mesh import extract_meshes
+from lvs6d.model.infer.refine import RefineParams, build_refiner, measured_depth_m
+from lvs6d.model.nets.classifier import ClassifierNamer
 from lvs6d.optional import optional_import
 
 # A detection whose centre lies within this fraction of the larger of the two radii of a
@@ -57,7 +57,7 @@ class PredictedObject:
     radius); R_cam_from_obj (3, 3) float64 or None; latent (C,) float32; vertices_m (V, 3)
     float64 and faces (F, 3) int64: the mesh, empty when the occupancy has no surface;
     R_cam_from_box (3, 3) float64 and size_m (3,) float64 metres: the object's box when fitted
-    (:mod:`lvs6d.model.boxfit`; None: the box is the mesh's smallest box).
+    (:mod:`lvs6d.model.infer.boxfit`; None: the box is the mesh's smallest box).
     """
 
     score: float
@@ -151,29 +151,29 @@ class PredictOptions:
     """Extract each object's mesh (False: empty meshes, the radius from the scale)."""
     namer: Callable | None = None
     """``f(crop_rgb) -> category`` (e.g. :func:`clip_namer`), a
-    :class:`~lvs6d.model.classifier.ClassifierNamer` (all objects of the pair at once, from their
+    :class:`~lvs6d.model.nets.classifier.ClassifierNamer` (all objects of the pair at once, from their
     ``center_m`` / ``scale_m`` spheres in the left image); None: the nearest training latent."""
     device: str = "cpu"
     """Torch device the model runs on."""
     class_scores: bool = True
-    """With a :class:`~lvs6d.model.classifier.ClassifierNamer`: report objectness x the named
+    """With a :class:`~lvs6d.model.nets.classifier.ClassifierNamer`: report objectness x the named
     category's probability as the score (False: objectness alone); the threshold applies to
     the reported score."""
     refine: str = "none"
     """"stereo": move each object along its ray onto the pair's block-matched depth
-    (:mod:`lvs6d.model.refine`); "none": the network's own placement."""
+    (:mod:`lvs6d.model.infer.refine`); "none": the network's own placement."""
     box_refine: bool = True
-    """With a :class:`~lvs6d.model.classifier.ClassifierNamer` whose head regresses box
+    """With a :class:`~lvs6d.model.nets.classifier.ClassifierNamer` whose head regresses box
     corrections: move each object's centre across the image and scale its radius by them (at its
     depth), before the stereo refinement and the naming (False: the detector's spheres)."""
     box_fit: str = "plane"
     """"plane": fit each named object's box on the pair's support plane, its block-matched points
-    and its category's proportions, and map its mesh onto that box (:mod:`lvs6d.model.boxfit`;
-    needs a :class:`~lvs6d.model.classifier.ClassifierNamer` with an ``extent_prior``, else
+    and its category's proportions, and map its mesh onto that box (:mod:`lvs6d.model.infer.boxfit`;
+    needs a :class:`~lvs6d.model.nets.classifier.ClassifierNamer` with an ``extent_prior``, else
     nothing is fitted); "none": the box is the mesh's."""
     stereo_max_width_px: int = 0
     """Block-match a pair wider than this at an integer fraction of its size no wider than it
-    (:attr:`lvs6d.model.refine.RefineParams.max_width_px`); 0: at its own size."""
+    (:attr:`lvs6d.model.infer.refine.RefineParams.max_width_px`); 0: at its own size."""
 
 
 @torch.no_grad()
@@ -318,7 +318,7 @@ def overlay(left_rgb: np.ndarray, objects: list[PredictedObject], K: np.ndarray,
 def build_predictor(checkpoint: str | Path, device: str = "cpu"):
     """Factory: ``f(pair, options=PredictOptions()) -> [PredictedObject]`` from a UniPR checkpoint
     (run on ``device``, whatever ``options.device`` says)."""
-    from lvs6d.model.checkpoint import load_unipr
+    from lvs6d.model.io.checkpoint import load_unipr
 
     model, cfg, state = load_unipr(checkpoint)
     model.to(device)

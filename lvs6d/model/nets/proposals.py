@@ -27,7 +27,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from lvs6d.model.heads import plane_head
+from lvs6d.model.nets.heads import plane_head
 
 QUERY_INITS = ("learned", "proposals")
 
@@ -80,7 +80,7 @@ class UVProposals(nn.Module):
 
 
 def proposal_targets(targets: list[dict], image_hw: tuple[int, int], nv: int, nu: int, radius: int = 1) -> dict:
-    """Dense targets on the (nv, nu) UV grid from :func:`lvs6d.model.targets.build_targets`
+    """Dense targets on the (nv, nu) UV grid from :func:`lvs6d.model.train.targets.build_targets`
     (``uvd``, ``center_m``, ``scale_m`` and ``K`` of each image, at the model input ``image_hw``).
 
     Returns ``heat`` (B, nv, nu) in [0, 1] (1 exactly at each centre's cell), ``mask`` (B, nv, nu)

@@ -25,8 +25,8 @@ from typing import Callable
 import numpy as np
 import torch
 
-from lvs6d.model.checkpoint import load_checkpoint, load_vae, save_checkpoint
 from lvs6d.model.config import ModelConfig, TrainConfig
+from lvs6d.model.io.checkpoint import load_checkpoint, load_vae, save_checkpoint
 
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.csv"
@@ -200,7 +200,7 @@ def train_vae(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfig, *,
     """Train the shape VAE on ``DATASET/shapes``: the shapes of the seen instances (``objects``
     "train", the default), the unseen ones ("test") or all; ``paths``: explicit npz files instead.
     ``run``: resume, device and progress (:class:`TrainRun`)."""
-    from lvs6d.model.vae import build_shape_vae
+    from lvs6d.model.nets.vae import build_shape_vae
     from lvs6d.shapes.dataset import ShapeSampleDataset, shape_sample_paths
 
     tc, v, device = cfg.train_vae, cfg.vae, run.device
@@ -235,9 +235,9 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
     from dataclasses import replace
 
     from lvs6d.data import ItemContents, StereoSceneDataset, collate_stereo
-    from lvs6d.model.criterion import build_criterion
-    from lvs6d.model.targets import LatentCache, ShapeQueryBank, build_target_builder
-    from lvs6d.model.unipr import build_unipr
+    from lvs6d.model.nets.unipr import build_unipr
+    from lvs6d.model.train.criterion import build_criterion
+    from lvs6d.model.train.targets import LatentCache, ShapeQueryBank, build_target_builder
 
     vae, vae_cfg, vae_state = load_vae(vae_checkpoint)
     cfg = replace(cfg, vae=vae_cfg.vae)

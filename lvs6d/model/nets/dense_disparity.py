@@ -2,7 +2,7 @@
 
 An option of the detector (``detector.dense_disparity``, on in ``tiny``). A small
 convolutional head on the UV plane (B, C, tpv_v, tpv_u) predicts, per cell, the normalised
-disparity ``d_n`` (:mod:`lvs6d.model.uvd`) of the surface the left camera sees there; its
+disparity ``d_n`` (:mod:`lvs6d.model.nets.uvd`) of the surface the left camera sees there; its
 target is the rendered left depth map, turned into disparity (d = fx B / z) and averaged over
 each cell's pixels. The loss is the L1 over the cells where most pixels have a surface inside
 the detector's depth range (HDRI background, 0 in the depth map, is left out).
@@ -20,8 +20,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from lvs6d.model.heads import plane_head
-from lvs6d.model.uvd import normalised_disparity
+from lvs6d.model.nets.heads import plane_head
+from lvs6d.model.nets.uvd import normalised_disparity
 
 
 class DenseDisparityHead(nn.Module):
@@ -40,7 +40,7 @@ def dense_disparity_targets(depth_m: torch.Tensor, K: torch.Tensor, baseline_m: 
     """Per-cell targets from left depth maps.
 
     depth_m (B, 1, H, W) metres at the model input (0: no surface); K (B, 3, 3) of those images;
-    baseline (B,) m. Returns (disparity (B, nv, nu) normalised as in :mod:`lvs6d.model.uvd`, the
+    baseline (B,) m. Returns (disparity (B, nv, nu) normalised as in :mod:`lvs6d.model.nets.uvd`, the
     mean over the cell's valid pixels; valid (B, nv, nu) bool: at least ``min_valid`` of the
     cell's pixels have a surface in [z_min_m, z_max_m]).
     """

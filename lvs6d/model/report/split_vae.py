@@ -4,7 +4,7 @@ Either a checkpoint (``--vae PATH``: a ``vae`` or ``unipr`` checkpoint, read wit
 loader, ``weights_only``; ``--vae bundled``: the packaged ``tiny`` model's VAE), used at its own
 iso-level, or a small VAE (:func:`split_vae_config`) trained here on the *seen* instances for
 ``steps`` steps with a fixed seed, its iso-level then chosen on those seen instances as
-``lvs6d train-vae`` chooses it (the level of :data:`lvs6d.model.vae_report.ISO_LEVELS` with
+``lvs6d train-vae`` chooses it (the level of :data:`lvs6d.model.report.vae_report.ISO_LEVELS` with
 the best mean IoU). Each shape scored is encoded from its surface points in
 :data:`N_POSES` random poses (pose-aware VAEs; canonical ones see it as stored) and decoded
 at its uniform query points (IoU) and on the full :data:`MESH_RESOLUTION`^3 grid, whose
@@ -81,14 +81,14 @@ def _surface(samples, n: int) -> np.ndarray:
 
 def train_split_vae(items: Sequence[ShapeItem], *, seed: int, steps: int = VAE_STEPS, cfg=None,
                     batch_size: int = BATCH_SIZE, lr: float = LR):
-    """A :class:`~lvs6d.model.vae.ShapeVAE` trained on ``items`` (their seen ones; all when none
+    """A :class:`~lvs6d.model.nets.vae.ShapeVAE` trained on ``items`` (their seen ones; all when none
     is seen) for ``steps`` AdamW steps; returned in eval mode.
 
     Each step draws ``batch_size`` shapes, a uniform rotation each (pose-aware config), a subset
     of their surface points and ``n_query`` queries (half uniform, half near the surface) from
     ``numpy.random.default_rng([seed, step])``.
     """
-    from lvs6d.model.vae import build_shape_vae
+    from lvs6d.model.nets.vae import build_shape_vae
     from lvs6d.shapes.sampling import sample_rotation
 
     cfg = cfg or split_vae_config()
@@ -158,8 +158,8 @@ def item_ious(vae, cfg, item: ShapeItem, *, seed: int, n_poses: int, levels: Seq
 
 def choose_iso_logit(vae, cfg, items: Sequence[ShapeItem], *, seed: int, n_poses: int = N_POSES) -> float:
     """The level of ``ISO_LEVELS`` with the best mean IoU over ``items`` (ties: nearer 0), the
-    rule of :func:`lvs6d.model.vae_report.evaluate_vae`."""
-    from lvs6d.model.vae_report import ISO_LEVELS
+    rule of :func:`lvs6d.model.report.vae_report.evaluate_vae`."""
+    from lvs6d.model.report.vae_report import ISO_LEVELS
 
     if not items:
         raise ValueError("no shapes to choose the iso-level on")
@@ -181,11 +181,11 @@ def item_errors(vae, cfg, items: Sequence[ShapeItem], *, seed: int, iso_logit: f
 
 def surface_mesh(vae, latent: torch.Tensor, resolution: int, iso_logit: float):
     """(vertices (V, 3) float64 unit-ball frame, faces (F, 3) int64) of the marching-cubes surface
-    of ``latent`` (C,) on the full :func:`lvs6d.model.mesh.occupancy_grid` (every in-ball point
+    of ``latent`` (C,) on the full :func:`lvs6d.model.infer.mesh.occupancy_grid` (every in-ball point
     decoded, so nothing thinner than a coarse cell is skipped), at ``iso_logit`` lowered by
-    :func:`lvs6d.model.mesh.fallback_level` for a nearly empty field; None when the field has no
+    :func:`lvs6d.model.infer.mesh.fallback_level` for a nearly empty field; None when the field has no
     crossing at all."""
-    from lvs6d.model.mesh import fallback_level, occupancy_grid
+    from lvs6d.model.infer.mesh import fallback_level, occupancy_grid
     from lvs6d.optional import optional_import
 
     grid = occupancy_grid(vae, latent, resolution)
@@ -260,11 +260,11 @@ def load_split_vae(path: str | Path):
     """(VAE in eval mode, its ShapeVAEConfig, its iso-level, a JSON-ready description) from a
     ``vae`` or ``unipr`` checkpoint (the safe loader: tensors and plain data only), or the
     packaged model's for ``"bundled"``."""
-    from lvs6d.model.checkpoint import load_vae
+    from lvs6d.model.io.checkpoint import load_vae
 
     name = str(path)
     if name == BUNDLED:
-        from lvs6d.model.bundled import bundled_checkpoint
+        from lvs6d.model.io.bundled import bundled_checkpoint
 
         found = bundled_checkpoint("detector")
         if found is None:

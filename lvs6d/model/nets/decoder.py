@@ -6,12 +6,12 @@ position head then refines the reference point (iterative refinement as in Defor
 but additive, ``uvd = ref + delta``, rather than in logit space: a sigmoid saturates for a
 query far from every object, which then never recovers once matched; the next layer's reference
 is ``uvd`` detached and clamped to [0, 1]). Every layer's output goes to
-the shared prediction heads (:mod:`lvs6d.model.heads`), which gives the auxiliary losses.
+the shared prediction heads (:mod:`lvs6d.model.nets.heads`), which gives the auxiliary losses.
 
 The authors' release (the ``paper`` preset): ``cross="deformable"`` replaces the dense
 cross-attention and the added plane sample by a deformable cross-attention on the three planes
 (each query's reference point projected onto UV, UD and VD, ``points`` samples per head and
-plane; :mod:`lvs6d.model.deformable`), and ``refine=False`` keeps every layer's reference
+plane; :mod:`lvs6d.model.nets.deformable`), and ``refine=False`` keeps every layer's reference
 points at the initial ones (each layer's ``uvd`` is still ``ref + delta``).
 """
 
@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from lvs6d.model.attention import CrossAttentionBlock, FeedForward, SelfAttentionBlock
-from lvs6d.model.deformable import MSDeformableAttention
-from lvs6d.model.embedding import sine_encoding
-from lvs6d.model.triplane import sample_planes
-from lvs6d.model.uvd import inverse_sigmoid
+from lvs6d.model.nets.attention import CrossAttentionBlock, FeedForward, SelfAttentionBlock
+from lvs6d.model.nets.deformable import MSDeformableAttention
+from lvs6d.model.nets.embedding import sine_encoding
+from lvs6d.model.nets.triplane import sample_planes
+from lvs6d.model.nets.uvd import inverse_sigmoid
 
 
 class DecoderLayer(nn.Module):

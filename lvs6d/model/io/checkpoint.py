@@ -2,9 +2,9 @@
 
 A VAE checkpoint (``kind = "vae"``) holds the VAE; a detector checkpoint (``kind = "unipr"``)
 holds the whole UniPR module, frozen VAE included, so that ``lvs6d predict`` needs that one
-file; a box classifier checkpoint (``kind = "classifier"``, :mod:`lvs6d.model.classifier`) holds
+file; a box classifier checkpoint (``kind = "classifier"``, :mod:`lvs6d.model.nets.classifier`) holds
 the classifier, frozen backbone included, with a plain-dict config (its own, checked on load by
-:func:`lvs6d.model.classifier.classifier_config`) and the category names in ``extra``. All carry
+:func:`lvs6d.model.nets.classifier.classifier_config`) and the category names in ``extra``. All carry
 ``config`` (:func:`lvs6d.model.config.config_to_dict`), ``step``, the optimiser and scheduler
 states (for resume) and ``extra`` (e.g. the latent bank that names categories). Files are
 written to a temporary name beside the target and renamed.
@@ -68,7 +68,7 @@ def load_checkpoint(path: str | Path, *, kind: str | None = None, map_location="
     """Read a checkpoint; ValueError naming the file if it is not one (of ``kind``)."""
     state = _read_state(Path(path), kind, map_location)
     if state["kind"] == "classifier":
-        from lvs6d.model.classifier import classifier_config
+        from lvs6d.model.nets.classifier import classifier_config
 
         state["config"] = classifier_config(state["config"], str(path))
     else:
@@ -154,7 +154,7 @@ def _omitted(state: dict) -> dict | None:
 def _weights_source(state: dict):
     """Build context of a checkpoint's model: no weights file read when the file holds every
     weight; the package's pretrained backbone read when it was left out (packed)."""
-    from lvs6d.model.pretrained import without_pretrained_weights
+    from lvs6d.model.nets.pretrained import without_pretrained_weights
 
     return contextlib.nullcontext() if _omitted(state) else without_pretrained_weights()
 
@@ -192,7 +192,7 @@ def pack_checkpoint(src: str | Path, dst: str | Path) -> Path:
     raw = _read_state(Path(src))
     raw["optimizer"] = raw["scheduler"] = None
     if raw["kind"] == "classifier":
-        from lvs6d.model.classifier import classifier_config
+        from lvs6d.model.nets.classifier import classifier_config
 
         classifier_config(raw["config"], str(src))      # a bad config fails before anything is written
         det = None
@@ -213,7 +213,7 @@ def pack_checkpoint(src: str | Path, dst: str | Path) -> Path:
 
 def load_vae(path: str | Path, map_location="cpu"):
     """(VAE in eval mode, its ModelConfig, the checkpoint dict) from a VAE or UniPR checkpoint."""
-    from lvs6d.model.vae import build_shape_vae
+    from lvs6d.model.nets.vae import build_shape_vae
 
     state = load_checkpoint(path, map_location=map_location)
     if state["kind"] == "classifier":
@@ -229,7 +229,7 @@ def load_vae(path: str | Path, map_location="cpu"):
 
 def load_unipr(path: str | Path, map_location="cpu"):
     """(UniPR in eval mode, its ModelConfig, the checkpoint dict) from a UniPR checkpoint."""
-    from lvs6d.model.unipr import build_unipr
+    from lvs6d.model.nets.unipr import build_unipr
 
     state = load_checkpoint(path, kind="unipr", map_location=map_location)
     with _weights_source(state):  # every weight is in the file, or all but the package's frozen backbone
@@ -242,13 +242,13 @@ def load_unipr(path: str | Path, map_location="cpu"):
 def load_classifier(path: str | Path, map_location="cpu"):
     """(BoxClassifier in eval mode, its config dict, the checkpoint dict) from a classifier
     checkpoint; ValueError naming the file when its weights do not fit its config."""
-    from lvs6d.model.classifier import arch_of, build_box_classifier, category_names_of
+    from lvs6d.model.nets.classifier import arch_of, build_box_classifier, category_names_of
 
     state = load_checkpoint(path, kind="classifier", map_location=map_location)
     cfg = state["config"]
     state["extra"]["category_names"] = category_names_of(state["extra"], cfg["n_classes"], str(path))
     if state["extra"].get("extent_prior") is not None:
-        from lvs6d.model.boxfit import check_extent_prior
+        from lvs6d.model.infer.boxfit import check_extent_prior
 
         state["extra"]["extent_prior"] = check_extent_prior(state["extra"]["extent_prior"],
                                                             f"{path}: extra")

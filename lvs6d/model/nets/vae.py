@@ -21,8 +21,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from lvs6d.model.attention import CrossAttentionBlock, SelfAttentionBlock
-from lvs6d.model.embedding import PointEmbedding
+from lvs6d.model.nets.attention import CrossAttentionBlock, SelfAttentionBlock
+from lvs6d.model.nets.embedding import PointEmbedding
 
 
 def farthest_point_indices(points: torch.Tensor, n: int, generator: torch.Generator | None = None) -> torch.Tensor:

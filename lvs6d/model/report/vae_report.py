@@ -161,7 +161,7 @@ def report_and_choose_iso(dataset_dir: str | Path, checkpoint: str | Path,
     import json
 
     from lvs6d.dataset.bop_io import atomic_write_bytes
-    from lvs6d.model.checkpoint import load_vae, update_checkpoint
+    from lvs6d.model.io.checkpoint import load_vae, update_checkpoint
 
     vae, cfg, _ = load_vae(checkpoint)
     report = evaluate_vae(vae, cfg.vae, dataset_dir, unseen_dir=unseen_dir)

@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from lvs6d.dataset.shape_samples import load_shape_arrays, shape_path
-from lvs6d.model.uvd import SCALE_REF_M, camera_to_uvd
+from lvs6d.model.nets.uvd import SCALE_REF_M, camera_to_uvd
 from lvs6d.shapes.normalise import cube_similarity
 
 

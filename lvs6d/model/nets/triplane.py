@@ -1,7 +1,7 @@
 """Triplane (TPV) features in UVD space and their encoder.
 
 Three planes of learned cell embeddings: UV (tpv_v x tpv_u), UD (tpv_d x tpv_u) and VD
-(tpv_d x tpv_v), d being the normalised disparity (:mod:`lvs6d.model.uvd`). Each encoder layer
+(tpv_d x tpv_v), d being the normalised disparity (:mod:`lvs6d.model.nets.uvd`). Each encoder layer
 runs
 
 1. **stereo cross-attention**: every cell owns a pillar of reference points along its missing
@@ -13,7 +13,7 @@ runs
 3. a feed-forward block.
 
 The authors' release (the ``paper`` preset) makes both attentions deformable
-(:mod:`lvs6d.model.deformable`): with ``pillar_points_planes`` each plane has its own pillar
+(:mod:`lvs6d.model.nets.deformable`): with ``pillar_points_planes`` each plane has its own pillar
 length (32 / 24 / 32 points for UV / UD / VD) and its own multi-scale deformable attention over
 the feature levels of both views (levels = views x backbone scales, 1 sample per pillar point),
 and with ``self_attention="deformable"`` the cross-plane attention is TPVFormer's cross-view
@@ -29,10 +29,10 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from lvs6d.model.attention import FeedForward, SelfAttentionBlock
-from lvs6d.model.deformable import MSDeformableAttention
-from lvs6d.model.embedding import sine_encoding
-from lvs6d.model.uvd import right_view_u
+from lvs6d.model.nets.attention import FeedForward, SelfAttentionBlock
+from lvs6d.model.nets.deformable import MSDeformableAttention
+from lvs6d.model.nets.embedding import sine_encoding
+from lvs6d.model.nets.uvd import right_view_u
 
 
 def _centres(n: int) -> torch.Tensor:
@@ -219,7 +219,7 @@ class DeformableOptions:
     """The authors' encoder layer (module docstring): pillar points per plane (UV, UD, VD; empty:
     the single-scale stereo sampling), the cross-plane attention ("dense" or "deformable") with
     its anchors and samples, and the (h, w) of the packed feature levels
-    (:func:`lvs6d.model.backbone.pack_levels`; empty: one level)."""
+    (:func:`lvs6d.model.nets.backbone.pack_levels`; empty: one level)."""
 
     pillars_planes: tuple[int, ...] = ()
     self_attention: str = "dense"
@@ -354,7 +354,7 @@ class TriplaneEncoder(nn.Module):
 
     def _plane_refs(self, feat_left, feat_right, K, baseline_m, image_hw):
         """Per plane (B, N_p, L, P_p, 2) pillar projections for each level, and the L level maps."""
-        from lvs6d.model.backbone import unpack_levels
+        from lvs6d.model.nets.backbone import unpack_levels
 
         B = feat_left.shape[0]
         hw = self.level_hw or [tuple(feat_left.shape[-2:])]
@@ -397,7 +397,7 @@ def build_triplane_encoder(cfg) -> TriplaneEncoder:
                         z_min_m=cfg.z_min_m, z_max_m=cfg.z_max_m)
     deformable = DeformableOptions()
     if cfg.pillar_points_planes or cfg.tpv_self_attention != "dense" or len(cfg.backbone_layers) > 1:
-        from lvs6d.model.backbone import feature_level_hw
+        from lvs6d.model.nets.backbone import feature_level_hw
 
         deformable = DeformableOptions(pillars_planes=tuple(cfg.pillar_points_planes),
                                        self_attention=cfg.tpv_self_attention, cross_view_points=cfg.cross_view_points,

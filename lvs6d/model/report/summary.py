@@ -18,11 +18,11 @@ PARTS = ("backbone", "neck", "triplane", "decoder", "heads", "proposals", "dense
 
 
 def part_parameters(cfg: ModelConfig) -> dict[str, dict[str, int]]:
-    """Per part of :func:`~lvs6d.model.unipr.build_unipr`: ``{"trainable": n, "frozen": n}``
+    """Per part of :func:`~lvs6d.model.nets.unipr.build_unipr`: ``{"trainable": n, "frozen": n}``
     parameter counts in detector training."""
     import torch
 
-    from lvs6d.model.unipr import build_unipr
+    from lvs6d.model.nets.unipr import build_unipr
 
     with torch.device("meta"):
         model = build_unipr(cfg)

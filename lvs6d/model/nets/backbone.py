@@ -7,11 +7,11 @@ convolutional stem (``stem="conv"``: 3 x 3 stride-2 and 3 x 3 convolutions, then
 stride-7 projection; the same tokens, with the locality prior that Xiao et al. 2021, "Early
 convolutions help transformers see better", found to make ViTs train faster and more stably). DINOv2 ViT-S/B
 is built from a *local* checkpoint only (no download at run time): by default in the project's own
-ViT code (:class:`lvs6d.model.dinov2.DINOv2ViT`, the official ``dinov2_vit{s,b}14[_reg4]_pretrain.pth`` key layout,
+ViT code (:class:`lvs6d.model.nets.dinov2.DINOv2ViT`, the official ``dinov2_vit{s,b}14[_reg4]_pretrain.pth`` key layout,
 loaded with ``strict=True``, register tokens, layer scale, the 37 x 37 pre-training position
 embedding interpolated bicubically to the input grid), or through ``torch.hub`` with a local
 clone of facebookresearch/dinov2 when ``hub_dir`` is given. EfficientNet-Lite0 with ImageNet
-weights lives in :mod:`lvs6d.model.efficientnet`.
+weights lives in :mod:`lvs6d.model.nets.efficientnet`.
 
 A backbone returns one feature map (B, C, h, w), or, with several ``layers``, a list of them
 (one per feature level, finest first). The neck maps each level to ``dim`` channels; several
@@ -29,7 +29,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from lvs6d.model.attention import SelfAttentionBlock
+from lvs6d.model.nets.attention import SelfAttentionBlock
 
 PATCH = 14
 # ImageNet statistics (DINOv2 was trained with them; the from-scratch ViT uses them too).
@@ -191,12 +191,12 @@ def _base(cfg):
         return ViTBackbone(dim=cfg.vit_dim, depth=cfg.vit_depth, heads=cfg.vit_heads,
                            base_grid_hw=(h // PATCH, w // PATCH), stem=cfg.vit_stem)
     if cfg.backbone == "dinov2":
-        from lvs6d.model.dinov2 import DINOv2Backbone
+        from lvs6d.model.nets.dinov2 import DINOv2Backbone
 
         return DINOv2Backbone(arch=cfg.dinov2_arch, checkpoint=cfg.backbone_checkpoint, hub_dir=cfg.backbone_hub_dir,
                               registers=cfg.dinov2_registers, layers=tuple(cfg.backbone_layers))
     if cfg.backbone == "efficientnet_lite0":
-        from lvs6d.model.efficientnet import build_efficientnet_backbone
+        from lvs6d.model.nets.efficientnet import build_efficientnet_backbone
 
         return build_efficientnet_backbone(cfg)
     raise ValueError(f"detector.backbone must be 'vit', 'dinov2' or 'efficientnet_lite0', got {cfg.backbone!r}")
@@ -231,7 +231,7 @@ def build_neck(cfg, in_dim: int) -> nn.Module:
     if len(cfg.backbone_layers) <= 1:
         return Neck(in_dim=in_dim, dim=cfg.dim)
     if cfg.backbone == "efficientnet_lite0":
-        from lvs6d.model.efficientnet import EFFICIENTNET_LITE0_CHANNELS
+        from lvs6d.model.nets.efficientnet import EFFICIENTNET_LITE0_CHANNELS
 
         in_dims = [EFFICIENTNET_LITE0_CHANNELS[i] for i in cfg.backbone_layers]
     else:

@@ -16,7 +16,7 @@ import numpy as np
 from lvs6d.dataset.bop_io import atomic_write_bytes, save_png
 from lvs6d.eval.boxes import min_volume_box_axes
 from lvs6d.eval.predictions import PredFrame, Predictions, PredObject, save_predictions
-from lvs6d.model.predict import PredictedObject, overlay
+from lvs6d.model.infer.predict import PredictedObject, overlay
 
 
 def obj_text(vertices: np.ndarray, faces: np.ndarray) -> bytes:
@@ -37,7 +37,7 @@ def frame_objects(out_dir: Path, objects: list[PredictedObject], scene_id: int, 
             mesh_path = rel
         # Without a rotation, the box of the reconstruction is its smallest box, not its camera
         # AABB (a rotated object's AABB is up to twice its box; docs/evaluation.md).
-        # A fitted box (lvs6d.model.boxfit) is written as it is, extents and axes.
+        # A fitted box (lvs6d.model.infer.boxfit) is written as it is, extents and axes.
         R_box, size = None, None
         if o.R_cam_from_box is not None:
             R_box = tuple(float(x) for x in np.asarray(o.R_cam_from_box, float).ravel())
