@@ -42,7 +42,7 @@ def main() -> None:
     from lvs6d.eval.boxes import box_from_points, build_box, iou_3d
     from lvs6d.eval.ground_truth import load_ground_truth
     from lvs6d.model.infer.boxfit import BoxFitParams, extent_prior_of, fit_boxes, fit_support_plane
-    from lvs6d.model.infer.predict import PredictedObject
+    from lvs6d.model.infer.detections import PredictedObject
     from lvs6d.model.infer.refine import RefineParams, measured_depth_m
     from lvs6d.stereo_depth import backproject
 

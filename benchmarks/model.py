@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lvs6d.model.infer.postprocess_config import PostprocessConfig
 from lvs6d.model.infer.predict import PredictOptions, StereoPair, predict_pair
 from lvs6d.model.nets.unipr import build_unipr
 from lvs6d.model.presets import build_preset
@@ -30,6 +31,8 @@ from lvs6d.model.train.engine import make_optimizer
 
 FULL_HW = (1200, 1920)
 K_FULL = np.array([[1437.195, 0, 959.5], [0, 1437.195, 599.5], [0, 0, 1.0]])  # the LVS6D camera's fx
+# scene_s times the network and the meshes (and the latent-bank naming): no block matching
+NETWORK_AND_MESHES = PostprocessConfig(refine="off", box_fit="off", box_refine="off")
 
 
 def _sync(device):
@@ -87,7 +90,8 @@ def bench(name, device, repeats, n_objects, train_batch, train_steps):
     left = rng.integers(0, 255, (*FULL_HW, 3), dtype=np.uint8)
     right = np.roll(left, -40, axis=1)
     t_scene = _timed(lambda: predict_pair(model, cfg, StereoPair(left, right, K_FULL, 0.13),
-                                          PredictOptions(score_threshold=0.0, max_objects=n_objects, device=device)),
+                                          PredictOptions(score_threshold=0.0, max_objects=n_objects, device=device,
+                                                         postprocess=NETWORK_AND_MESHES)),
                      repeats, device)
     t_mesh = (t_scene - t_net) / max(n_objects, 1)
     # training

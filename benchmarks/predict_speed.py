@@ -6,8 +6,8 @@
 Per size, a fresh process renders (or takes from ``--dataset``, resized) one pair of the default
 scene (pyrender, seed 20261224), loads the bundled detector and box classifier as ``lvs6d
 predict`` does, predicts once to warm up and then ``--repeat`` times, and reports the median
-wall seconds of each stage of :func:`lvs6d.model.infer.predict.predict_pair` (network, meshes,
-box_refine, depth, refine, naming, box_fit), the whole call, the start-up (imports and
+wall seconds of each stage of :func:`lvs6d.model.infer.predict.predict_pair` (network, then the
+post-processing stages duplicates, meshes, box_refine, depth, refine, naming, box_fit), the whole call, the start-up (imports and
 loading), the objects found and the process's peak resident memory. ``--device cuda`` runs it
 on a GPU where there is one.
 """
@@ -28,7 +28,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-STAGES = ("network", "meshes", "box_refine", "depth", "refine", "naming", "box_fit")
+STAGES = ("network", "duplicates", "meshes", "box_refine", "depth", "refine", "naming", "box_fit")
 
 
 def _pair(size: str, dataset: str | None, tmp: Path):
@@ -60,10 +60,18 @@ def child(a) -> dict:
     import torch
 
     torch.set_num_threads(a.threads)
-    from lvs6d.model.infer.predict import PredictOptions, StereoPair, predict_pair
-    from lvs6d.model.io.bundled import build_bundled, bundled_checkpoint
-    from lvs6d.model.io.checkpoint import load_classifier, load_unipr
-    from lvs6d.model.nets.classifier import ClassifierNamer
+    try:
+        from lvs6d.model.infer.naming import ClassifierNamer
+        from lvs6d.model.infer.postprocess_config import PostprocessConfig
+        from lvs6d.model.infer.predict import PredictOptions, StereoPair, predict_pair
+        from lvs6d.model.io.bundled import build_bundled, bundled_checkpoint
+        from lvs6d.model.io.checkpoint import load_classifier, load_unipr
+    except ModuleNotFoundError:   # an lvs6d before the model package by role (a baseline run)
+        from lvs6d.model.bundled import build_bundled, bundled_checkpoint
+        from lvs6d.model.checkpoint import load_classifier, load_unipr
+        from lvs6d.model.classifier import ClassifierNamer
+        from lvs6d.model.predict import PredictOptions, StereoPair, predict_pair
+        PostprocessConfig = None
 
     with tempfile.TemporaryDirectory() as tmp:
         left, right, K, baseline = _pair(a.size, a.dataset, Path(tmp))
@@ -74,10 +82,14 @@ def child(a) -> dict:
     namer = ClassifierNamer(cls, cls_state["extra"]["category_names"], cls_cfg["input_hw"], device=a.device,
                             extent_prior=cls_state["extra"].get("extent_prior"))
     # what `lvs6d predict` runs by default: stereo refinement, the head's box correction, the box fit
-    wanted = dict(namer=namer, device=a.device, refine="stereo", box_refine=True, box_fit="plane",
-                  stereo_max_width_px=a.stereo_max_width)
-    known = {f.name for f in dataclasses.fields(PredictOptions)}   # an older lvs6d (a baseline run) has fewer
-    options = PredictOptions(**{k: v for k, v in wanted.items() if k in known})
+    if PostprocessConfig is not None:
+        options = PredictOptions(namer=namer, device=a.device,
+                                 postprocess=PostprocessConfig(stereo_max_width_px=a.stereo_max_width))
+    else:
+        wanted = dict(namer=namer, device=a.device, refine="stereo", box_refine=True, box_fit="plane",
+                      stereo_max_width_px=a.stereo_max_width)
+        known = {f.name for f in dataclasses.fields(PredictOptions)}   # an older lvs6d has fewer
+        options = PredictOptions(**{k: v for k, v in wanted.items() if k in known})
     startup = time.perf_counter() - t_load
     pair = StereoPair(left, right, K, baseline)
     predict_pair(model, cfg, pair, options, extra=state["extra"])          # warm-up

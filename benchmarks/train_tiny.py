@@ -71,7 +71,7 @@ def detector_errors(ckpt: Path, dataset: Path, split: str, max_frames: int = 64)
     from scipy.optimize import linear_sum_assignment
 
     from lvs6d.data import StereoSceneDataset, collate_stereo
-    from lvs6d.model.infer.predict import suppress_duplicates
+    from lvs6d.model.infer.detections import suppress_duplicates
     from lvs6d.model.io.checkpoint import load_unipr
     from lvs6d.model.nets.uvd import disparity_range_px
     from lvs6d.model.train.targets import build_target_builder

@@ -161,3 +161,92 @@ def test_the_checker_finds_upward_and_hidden_imports(tmp_path):
         read_layers(table.replace("`mid`", "`low`"))
     with pytest.raises(ValueError, match="no layer table"):
         read_layers("# no table")
+
+
+# -- the model package: by role, no import circles ------------------------------------------------
+
+MODEL = PACKAGE / "model"
+# The roles of lvs6d.model in the order they may import each other (docs/architecture.md, "The
+# model package"): a module imports its own role and the roles before it only. The top level
+# (the package itself, ``config``, ``presets``) is the lowest.
+MODEL_ROLES = ("", "nets", "io", "infer", "train", "report")
+
+
+def module_graph(package: Path, under: Path | None = None) -> dict[str, set[str]]:
+    """Module -> the modules it imports (:func:`imports_of`: anywhere in the file), for every
+    module of ``package`` (the ``lvs6d`` folder) under ``under`` (default: all), edges to those
+    modules only; an import of a package counts as one of its ``__init__``."""
+    mods = {module_name(p, package): p for p in sorted((under or package).rglob("*.py"))}
+    return {m: {t for _, t in imports_of(p, package) if t in mods and t != m} for m, p in mods.items()}
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The import circles of ``graph``: each strongly connected set of two or more modules
+    (Tarjan), sorted, as a sorted list of names."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            scc = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                scc.append(w)
+                if w == v:
+                    break
+            if len(scc) > 1:
+                found.append(sorted(scc))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(found)
+
+
+def role_of(module: str, prefix: str = "lvs6d.model") -> str:
+    """The role of a module of the model package: its first subpackage, "" at the top level."""
+    rest = module[len(prefix):].lstrip(".").split(".")
+    return rest[0] if len(rest) > 1 and rest[0] in MODEL_ROLES else ""
+
+
+def test_the_model_package_has_no_import_circle():
+    cycles = import_cycles(module_graph(PACKAGE, MODEL))
+    assert not cycles, "modules of lvs6d.model that import each other (directly or round a circle):\n" + \
+        "\n".join(" <-> ".join(c) for c in cycles)
+
+
+def test_the_model_roles_import_only_earlier_roles():
+    graph = module_graph(PACKAGE, MODEL)
+    assert {role_of(m) for m in graph} == set(MODEL_ROLES), "a role of MODEL_ROLES has no module, or a module no role"
+    rank = {r: i for i, r in enumerate(MODEL_ROLES)}
+    against = [f"{m} ({role_of(m) or 'top'}) imports {t} ({role_of(t) or 'top'})"
+               for m, targets in sorted(graph.items()) for t in sorted(targets) if rank[role_of(t)] > rank[role_of(m)]]
+    assert not against, f"lvs6d.model's roles import in the order {MODEL_ROLES[1:]} only:\n" + "\n".join(against)
+
+
+def test_the_cycle_finder_sees_circles_through_functions_and_packages(tmp_path):
+    pkg = tmp_path / "lvs6d"
+    for rel, text in {"__init__.py": "", "a.py": "from lvs6d import b\n", "b.py": "def f():\n    import lvs6d.c\n",
+                      "c.py": "from lvs6d.d import x\n", "d/__init__.py": "from .core import x\n",
+                      "d/core.py": "from lvs6d import a\nx = 1\n", "e.py": "from lvs6d import a\n",
+                      "f.py": "import lvs6d.g\n", "g.py": "from lvs6d import f\n"}.items():
+        (pkg / rel).parent.mkdir(parents=True, exist_ok=True)
+        (pkg / rel).write_text(text)
+    graph = module_graph(pkg)
+    assert graph["lvs6d.b"] == {"lvs6d.c"} and graph["lvs6d.c"] == {"lvs6d.d"}
+    assert import_cycles(graph) == [["lvs6d.a", "lvs6d.b", "lvs6d.c", "lvs6d.d", "lvs6d.d.core"],
+                                    ["lvs6d.f", "lvs6d.g"]]
+    assert import_cycles({"x": {"y"}, "y": set()}) == []

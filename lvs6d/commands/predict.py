@@ -1,4 +1,11 @@
-"""``lvs6d predict``: objects, meshes and an overlay from a stereo pair (or a dataset split)."""
+"""``lvs6d predict``: objects, meshes and an overlay from a stereo pair (or a dataset split).
+
+After the network, the detections go through the post-processing pipeline
+(:mod:`lvs6d.model.infer.postprocess`), each stage switched by ``--set postprocess.STAGE=auto|on|off``
+and its parameters set by ``--set postprocess.KEY=VALUE``
+(:class:`~lvs6d.model.infer.postprocess_config.PostprocessConfig`); the older flags map onto the
+same options (:data:`FLAG_OPTIONS`). The stages that run are printed before the prediction.
+"""
 
 from __future__ import annotations
 
@@ -34,27 +41,35 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-frames", type=int, default=None, help="with --dataset: the first N frames")
     p.add_argument("--score-threshold", type=float, default=None, help="minimum confidence (default: the model's)")
     p.add_argument("--max-objects", type=int, default=100)
-    p.add_argument("--mesh-resolution", type=int, default=None, help="marching-cubes cells per axis")
+    p.add_argument("--mesh-resolution", type=int, default=None,
+                   help="marching-cubes cells per axis (postprocess.mesh_resolution; default: the model's)")
     p.add_argument("--clip-checkpoint", default=None, help="local open_clip weights: name objects with CLIP")
     p.add_argument("--clip-model", default="ViT-B-32", help="open_clip architecture of --clip-checkpoint")
     p.add_argument("--classifier", default=None,
                    help="checkpoint of lvs6d train-classifier: name objects with the closed-set box classifier")
-    p.add_argument("--refine", default="stereo", choices=("none", "stereo"),
-                   help="stereo (default): slide each object along its viewing ray onto the pair's "
-                        "block-matched depth (OpenCV SGBM at the images' resolution); none: the network's "
-                        "own placement")
-    p.add_argument("--box-refine", default="head", choices=("none", "head"),
-                   help="head (default): a classifier that regresses box corrections (the bundled one "
-                        "does) moves each object across the image and rescales it before the stereo "
-                        "refinement; none: the detector's spheres")
-    p.add_argument("--box-fit", default="plane", choices=("none", "plane"),
-                   help="plane (default): fit each named object's box on the pair's support plane, its "
-                        "block-matched points and its category's proportions (a classifier with an "
-                        "extent prior, as the bundled one), the mesh mapped onto it; none: the mesh's box")
-    p.add_argument("--stereo-max-width", type=int, default=0, metavar="W",
+    p.add_argument("--refine", default=None, choices=("none", "stereo"),
+                   help="stereo (default; postprocess.refine=on): slide each object along its viewing ray onto "
+                        "the pair's block-matched depth (OpenCV SGBM at the images' resolution); none "
+                        "(postprocess.refine=off): the network's own placement")
+    p.add_argument("--box-refine", default=None, choices=("none", "head"),
+                   help="head (default; postprocess.box_refine=auto): a classifier that regresses box corrections "
+                        "(the bundled one does) moves each object across the image and rescales it before the "
+                        "stereo refinement; none (postprocess.box_refine=off): the detector's spheres")
+    p.add_argument("--box-fit", default=None, choices=("none", "plane"),
+                   help="plane (default; postprocess.box_fit=auto): fit each named object's box on the pair's "
+                        "support plane, its block-matched points and its category's proportions (a classifier "
+                        "with an extent prior, as the bundled one), the mesh mapped onto it; none "
+                        "(postprocess.box_fit=off): the mesh's box")
+    p.add_argument("--stereo-max-width", type=int, default=None, metavar="W",
                    help="block-match a pair wider than W pixels at a fraction of its size no wider than W "
-                        "(0, the default: at its own size). At 1920 x 1200, 960 makes the matching about 8x "
-                        "cheaper and moves the fitted boxes a little (docs/model.md, 'Speed')")
+                        "(postprocess.stereo_max_width_px; 0, the default: at its own size). At 1920 x 1200, 960 "
+                        "makes the matching about 8x cheaper and moves the fitted boxes a little (docs/model.md, "
+                        "'Speed')")
+    p.add_argument("--set", action="append", default=[], metavar="postprocess.KEY=VALUE",
+                   help="a post-processing option (repeatable): postprocess.STAGE=auto|on|off for the stages "
+                        "duplicates, meshes, box_refine, refine, naming, box_fit (auto: run when the checkpoint "
+                        "can; on: an error when it cannot), or a stage's parameter, e.g. "
+                        "postprocess.box_fit_prior_weight=0.3; lvs6d describe lists them all")
     p.add_argument("--device", default="cpu")
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's choice)")
     p.add_argument("--max-image-px", type=int, default=MAX_IMAGE_PX,
@@ -74,6 +89,14 @@ MAX_IMAGE_PX = 4096
 # What predict writes into --out (lvs6d.model.infer.outputs): files, and folders with their file names.
 OUTPUT_FILES = ("predictions.json", "overlay.png")
 OUTPUT_FOLDERS = {"meshes": re.compile(r"\d{6,}_\d{6,}_\d{3,}\.obj"), "overlays": re.compile(r"\d{6,}_\d{6,}\.png")}
+# The flags that set a post-processing option: argparse destination -> (flag, option, {flag value: option value}).
+FLAG_OPTIONS = {
+    "refine": ("--refine", "refine", {"none": "off", "stereo": "on"}),
+    "box_refine": ("--box-refine", "box_refine", {"none": "off", "head": "auto"}),
+    "box_fit": ("--box-fit", "box_fit", {"none": "off", "plane": "auto"}),
+    "stereo_max_width": ("--stereo-max-width", "stereo_max_width_px", None),
+    "mesh_resolution": ("--mesh-resolution", "mesh_resolution", None),
+}
 
 
 def parse_K(text: str) -> np.ndarray:
@@ -155,9 +178,28 @@ def read_pair(left: str, right: str, max_px: int) -> tuple[np.ndarray, np.ndarra
     return imgs[0], imgs[1]
 
 
-def check_stereo(K: np.ndarray, k_text: str, baseline_m: float, hw: tuple[int, int], left: str) -> None:
+def postprocess_options(args: argparse.Namespace):
+    """The :class:`~lvs6d.model.infer.postprocess_config.PostprocessConfig` of the arguments: the
+    flags of :data:`FLAG_OPTIONS`, then ``--set postprocess.KEY=VALUE``; ConfigError naming the
+    dotted key for a bad value, ValueError when a flag and a ``--set`` give the same option."""
+    from lvs6d.model.infer.postprocess_config import SECTION, parse_postprocess_sets, postprocess_config
+
+    sets = parse_postprocess_sets(args.set)
+    values = {}
+    for dest, (flag, key, mapping) in FLAG_OPTIONS.items():
+        v = getattr(args, dest, None)
+        if v is None:
+            continue
+        if key in sets:
+            raise ValueError(f"{flag} {v} and --set {SECTION}.{key}={sets[key]}: give one of them")
+        values[key] = mapping[v] if mapping else v
+    return postprocess_config(sets, postprocess_config(values))
+
+
+def check_stereo(K: np.ndarray, k_text: str, baseline_m: float, hw: tuple[int, int], left: str, rp=None) -> None:
     """K and the baseline against the image (``hw`` pixels): the principal point inside it, and
-    the disparities of the depths block matching searches within its width."""
+    the disparities of the depths block matching searches (``rp``: a
+    :class:`~lvs6d.model.infer.refine.RefineParams`, default its defaults) within its width."""
     from lvs6d.model.infer.refine import RefineParams
     from lvs6d.stereo_depth import SgbmParams, check_disparity_range
 
@@ -166,7 +208,7 @@ def check_stereo(K: np.ndarray, k_text: str, baseline_m: float, hw: tuple[int, i
         if not -0.5 <= c <= n - 0.5:
             raise ValueError(f"--K {k_text!r}: {name} {c:g} lies outside the {n}-px {side} of {left} "
                              f"(-0.5 .. {n - 0.5:g}); is K that of another image size?")
-    rp = RefineParams()
+    rp = rp or RefineParams()
     try:
         check_disparity_range(float(K[0, 0]), baseline_m, W, SgbmParams(z_min_m=rp.z_min_m, z_max_m=rp.z_max_m))
     except ValueError as e:
@@ -184,6 +226,9 @@ def run(args: argparse.Namespace) -> int:
                          "(marching-cubes cells per axis)")
     if args.max_image_px < MIN_IMAGE_PX:
         raise ValueError(f"--max-image-px {args.max_image_px}: must be at least {MIN_IMAGE_PX}")
+    if args.stereo_max_width is not None and args.stereo_max_width < 0:
+        raise ValueError(f"--stereo-max-width {args.stereo_max_width}: must be 0 (the pair's own size) or more pixels")
+    postprocess = postprocess_options(args)
     out = Path(args.out)
     check_out(out, args.overwrite)
     if not args.dataset:   # the pair's arguments, before torch or the checkpoint is loaded
@@ -194,10 +239,12 @@ def run(args: argparse.Namespace) -> int:
         if args.checkpoint is not None and not Path(args.checkpoint).is_file():
             raise FileNotFoundError(f"{args.checkpoint}: no such checkpoint")
         left, right = read_pair(args.left, args.right, args.max_image_px)
-        check_stereo(K, args.K, baseline_m, left.shape[:2], args.left)
+        check_stereo(K, args.K, baseline_m, left.shape[:2], args.left, postprocess.refine_params())
     require_model_extra("lvs6d predict", args.threads)
+    from lvs6d.model.infer.naming import build_namer, clip_namer
     from lvs6d.model.infer.outputs import write_pair_outputs
-    from lvs6d.model.infer.predict import PredictOptions, StereoPair, clip_namer, predict_pair
+    from lvs6d.model.infer.postprocess import build_postprocess
+    from lvs6d.model.infer.predict import PredictOptions, StereoPair, predict_pair
     from lvs6d.model.io.bundled import build_bundled, bundled_checkpoint
     from lvs6d.model.io.checkpoint import load_unipr
 
@@ -215,16 +262,17 @@ def run(args: argparse.Namespace) -> int:
         names = sorted(set((state["extra"].get("category_names") or {}).values()))
         namer = clip_namer(args.clip_checkpoint, args.clip_model, names)
     if args.classifier:
+        from lvs6d.model.infer.naming import ClassifierNamer
         from lvs6d.model.io.checkpoint import load_classifier
-        from lvs6d.model.nets.classifier import ClassifierNamer
 
         cls, cls_cfg, cls_state = load_classifier(args.classifier)
         namer = ClassifierNamer(cls, cls_state["extra"]["category_names"], cls_cfg["input_hw"], device=args.device,
                                 extent_prior=cls_state["extra"].get("extent_prior"))
-    options = PredictOptions(score_threshold=args.score_threshold, max_objects=args.max_objects,
-                             mesh_resolution=args.mesh_resolution, namer=namer, device=args.device,
-                             refine=args.refine, box_refine=args.box_refine == "head", box_fit=args.box_fit,
-                             stereo_max_width_px=args.stereo_max_width)
+    namer = build_namer(namer, state["extra"])
+    plan = build_postprocess(postprocess).plan(namer)   # a stage switched on that cannot run: refused here
+    print("post-processing: " + ", ".join(str(s) for s in plan))
+    options = PredictOptions(score_threshold=args.score_threshold, max_objects=args.max_objects, namer=namer,
+                             device=args.device, postprocess=postprocess)
     if args.dataset:
         from lvs6d.model.infer.dataset_predict import predict_dataset
 

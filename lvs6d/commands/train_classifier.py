@@ -50,8 +50,13 @@ def run(args: argparse.Namespace) -> int:
     if not (root / args.split).is_dir():
         raise FileNotFoundError(f"{root / args.split}: no such split folder")
     require_model_extra("lvs6d train-classifier", args.threads)
-    from lvs6d.model.nets.classifier import save_box_classifier
-    from lvs6d.model.train.classifier_train import DEFAULT_ARCH, ROI_ARCH, ClassifierTraining, train_box_classifier
+    from lvs6d.model.train.classifier_train import (
+        DEFAULT_ARCH,
+        ROI_ARCH,
+        ClassifierTraining,
+        save_box_classifier,
+        train_box_classifier,
+    )
 
     training = ClassifierTraining(epochs=args.epochs, seed=args.seed, copies=args.copies, input_hw=input_hw)
     res = train_box_classifier(root, train_split=args.split, test_split=args.test_split, training=training,

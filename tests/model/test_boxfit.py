@@ -12,7 +12,6 @@ from lvs6d.model.infer.boxfit import (
     BoxFitParams,
     SupportPlane,
     build_box_fitter,
-    check_extent_prior,
     extent_prior_of,
     fit_box,
     fit_boxes,
@@ -20,7 +19,8 @@ from lvs6d.model.infer.boxfit import (
     mesh_onto_box,
     plane_supports,
 )
-from lvs6d.model.infer.predict import PredictedObject
+from lvs6d.model.infer.detections import PredictedObject
+from lvs6d.model.nets.classifier import check_extent_prior
 
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:

@@ -160,7 +160,7 @@ def test_plain_numpy_arrays_of_older_checkpoints_load_but_object_arrays_do_not(t
 ])
 def test_a_checkpoint_config_out_of_range_names_the_file_and_key_before_building(tmp_path, test_cfg, monkeypatch,
                                                                                  key, value, message):
-    import lvs6d.model.nets.unipr as unipr
+    import lvs6d.model.io.checkpoint as checkpoint
 
     path = save_checkpoint(tmp_path / "c.pt", kind="unipr", cfg=test_cfg, model=build_unipr(test_cfg), step=1)
     state = torch.load(path, weights_only=True)
@@ -173,7 +173,7 @@ def test_a_checkpoint_config_out_of_range_names_the_file_and_key_before_building
 
     def no_build(*a, **kw):
         raise AssertionError("the model was built from an unchecked config")
-    monkeypatch.setattr(unipr, "build_unipr", no_build)
+    monkeypatch.setattr(checkpoint, "build_unipr", no_build)
     from lvs6d.config import ConfigError
     with pytest.raises(ConfigError, match=f"^{tmp_path / 'bad.pt'}: model config: {message}$"):
         load_unipr(tmp_path / "bad.pt")

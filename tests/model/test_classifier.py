@@ -79,8 +79,7 @@ def test_crops_are_the_box_context_resized():
 
 @pytest.fixture(scope="module")
 def trained_classifier(tiny_dataset, tmp_path_factory):
-    from lvs6d.model.nets.classifier import save_box_classifier
-    from lvs6d.model.train.classifier_train import ClassifierTraining, train_box_classifier
+    from lvs6d.model.train.classifier_train import ClassifierTraining, save_box_classifier, train_box_classifier
 
     torch.set_num_threads(1)
     res = train_box_classifier(tiny_dataset, train_split="train", test_split="test",
@@ -102,8 +101,8 @@ def _first_frame(root):
 
 
 def test_checkpoint_round_trip_gives_the_same_logits(trained_classifier):
+    from lvs6d.model.infer.naming import ClassifierNamer
     from lvs6d.model.io.checkpoint import load_checkpoint, load_classifier
-    from lvs6d.model.nets.classifier import ClassifierNamer
 
     root, res, path = trained_classifier
     model, cfg, state = load_classifier(path)
@@ -205,7 +204,7 @@ def test_trained_classifier_beats_chance_on_its_training_objects(trained_classif
 
 
 def test_namer_chooses_only_named_categories(trained_classifier):
-    from lvs6d.model.nets.classifier import ClassifierNamer
+    from lvs6d.model.infer.naming import ClassifierNamer
 
     root, res, _ = trained_classifier
     rgb, K, c, s, _ = _first_frame(root)
@@ -223,7 +222,7 @@ def test_namer_chooses_only_named_categories(trained_classifier):
 def test_refined_spheres_move_misplaced_objects_back(trained_classifier):
     """On its training frames, spheres misplaced the way a detector misplaces them (a fresh
     jitter) come back closer to the objects' true ones, at their own depth."""
-    from lvs6d.model.nets.classifier import ClassifierNamer
+    from lvs6d.model.infer.naming import ClassifierNamer
     from lvs6d.model.train.classifier_train import jitter_boxes
 
     root, res, _ = trained_classifier
@@ -247,9 +246,10 @@ def test_refined_spheres_move_misplaced_objects_back(trained_classifier):
 
 def test_checkpoint_written_before_crop_mode_reads_as_roi(tiny_dataset, tmp_path):
     """A config without the crop-mode keys (an older checkpoint) loads as the RoI classifier it was."""
+    from lvs6d.model.infer.naming import ClassifierNamer
     from lvs6d.model.io.checkpoint import load_checkpoint, load_classifier
-    from lvs6d.model.nets.classifier import OPTIONAL_KEYS, ClassifierNamer, save_box_classifier
-    from lvs6d.model.train.classifier_train import ROI_ARCH, ClassifierTraining, train_box_classifier
+    from lvs6d.model.nets.classifier import OPTIONAL_KEYS
+    from lvs6d.model.train.classifier_train import ROI_ARCH, ClassifierTraining, save_box_classifier, train_box_classifier
 
     torch.set_num_threads(1)
     res = train_box_classifier(tiny_dataset, test_split=None, arch=ROI_ARCH,

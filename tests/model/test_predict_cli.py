@@ -110,7 +110,7 @@ def test_predict_bad_input(trained, tmp_path):
 
 
 def test_duplicates_are_suppressed_by_the_larger_radius():
-    from lvs6d.model.infer.predict import suppress_duplicates
+    from lvs6d.model.infer.detections import suppress_duplicates
 
     # a large object (r 10 cm) found twice with small radii, 4 cm apart; a small object 12 cm away
     centres = np.array([[0.0, 0.0, 1.0], [0.04, 0.0, 1.0], [0.12, 0.0, 1.0], [0.0, 0.0, 1.0]])

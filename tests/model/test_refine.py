@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lvs6d.model.infer.predict import PredictedObject
+from lvs6d.model.infer.detections import PredictedObject
 from lvs6d.model.infer.refine import RefineParams, build_refiner, depth_shift_m, measured_depth_m, mesh_depth, refine_objects
 
 K = np.array([[200.0, 0, 80], [0, 200.0, 60], [0, 0, 1]])

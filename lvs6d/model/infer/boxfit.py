@@ -34,7 +34,6 @@ per pair (``seed``): the same pair gives the same boxes in any process.
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -161,25 +160,6 @@ def extent_prior_of(root: str | Path, split: str = "train") -> dict[str, tuple[f
     return {c: tuple(float(x) for x in np.exp(np.mean(v, axis=0))) for c, v in sorted(logs.items())}
 
 
-def check_extent_prior(data, where: str) -> dict[str, np.ndarray]:
-    """A checkpoint's ``extent_prior`` (untrusted) checked: {category: three numbers in (0, 2.01],
-    largest first}; ValueError naming ``where`` and the entry otherwise."""
-    if not isinstance(data, dict):
-        raise ValueError(f"{where}: extent_prior must be a {{category: [3 numbers]}} mapping, "
-                         f"got {type(data).__name__}")
-    out = {}
-    for cat, v in data.items():
-        ok = (isinstance(cat, str) and isinstance(v, (list, tuple)) and len(v) == 3
-              and all(not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
-                      and 0 < x <= 2.01 for x in v)
-              and list(v) == sorted(v, reverse=True))
-        if not ok:
-            raise ValueError(f"{where}: extent_prior[{cat!r}] must be three numbers in (0, 2.01], largest first "
-                             f"(extents in bounding-sphere radii), got {v!r}")
-        out[cat] = np.asarray(v, float)
-    return out
-
-
 def fit_box(points_m: np.ndarray, plane: SupportPlane, center_m: np.ndarray, radius_m: float,
             prior: np.ndarray, params: BoxFitParams = BoxFitParams()) -> Box3D | None:
     """The box of one object from its points above the plane (:mod:`module docstring <lvs6d.model.infer.boxfit>`).
@@ -234,7 +214,7 @@ def mesh_onto_box(vertices_m: np.ndarray, box: Box3D) -> np.ndarray:
 
 def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[str, np.ndarray],
               params: BoxFitParams = BoxFitParams()) -> list:
-    """``objects`` (:class:`~lvs6d.model.infer.predict.PredictedObject`, named, left camera frame) with
+    """``objects`` (:class:`~lvs6d.model.infer.detections.PredictedObject`, named, left camera frame) with
     the boxes fitted on ``measured_m`` (H, W) depth of the left view (metres, NaN unknown; images
     of ``K``): ``R_cam_from_box``, ``size_m``, the centre on the plane and the mesh mapped onto
     the box. Objects without a category prior or enough points, and every object of a frame

@@ -7,8 +7,9 @@ from pathlib import Path
 from lvs6d.dataset.bop_io import save_png
 from lvs6d.dataset.reader import iter_frames, load_dataset_meta
 from lvs6d.eval.predictions import PredFrame, Predictions, save_predictions
+from lvs6d.model.infer.detections import StereoPair
 from lvs6d.model.infer.outputs import frame_objects
-from lvs6d.model.infer.predict import PredictOptions, StereoPair, overlay, predict_pair
+from lvs6d.model.infer.predict import PredictOptions, overlay, predict_pair
 
 # Overlays written for the first frames only (they are for looking at, not for eval).
 N_OVERLAYS = 8

@@ -16,7 +16,8 @@ import numpy as np
 from lvs6d.dataset.bop_io import atomic_write_bytes, save_png
 from lvs6d.eval.boxes import min_volume_box_axes
 from lvs6d.eval.predictions import PredFrame, Predictions, PredObject, save_predictions
-from lvs6d.model.infer.predict import PredictedObject, overlay
+from lvs6d.model.infer.detections import PredictedObject
+from lvs6d.model.infer.predict import overlay
 
 
 def obj_text(vertices: np.ndarray, faces: np.ndarray) -> bytes:

@@ -96,7 +96,7 @@ def measured_depth_m(left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.ndarray,
 
 
 def refine_objects(objects: list, measured: np.ndarray, K: np.ndarray, p: RefineParams = RefineParams()) -> list:
-    """``objects`` (:class:`~lvs6d.model.infer.predict.PredictedObject`, left camera frame) moved along
+    """``objects`` (:class:`~lvs6d.model.infer.detections.PredictedObject`, left camera frame) moved along
     their viewing rays onto ``measured`` (H, W) depth of the left view (:func:`measured_depth_m`,
     images of ``K``); objects without a mesh or without enough agreeing pixels are returned
     unchanged."""

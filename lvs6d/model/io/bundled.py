@@ -14,6 +14,8 @@ import hashlib
 import json
 from pathlib import Path
 
+from lvs6d.dataset.bop_io import atomic_write_bytes
+
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"   # lvs6d/model/weights
 MANIFEST = "manifest.json"
 # role -> file name in WEIGHTS_DIR
@@ -64,8 +66,6 @@ def bundled_checkpoint(role: str, weights_dir: Path | None = None) -> Path | Non
 
 def write_manifest(weights_dir: Path, info: dict | None = None) -> Path:
     """Record the sha256 of every FILES entry present in ``weights_dir`` (and ``info``)."""
-    from lvs6d.dataset.bop_io import atomic_write_bytes
-
     files = {n: _sha256(weights_dir / n) for n in sorted(FILES.values()) if (weights_dir / n).is_file()}
     out = weights_dir / MANIFEST
     atomic_write_bytes(out, (json.dumps({"files": files, **(info or {})}, indent=2) + "\n").encode())

@@ -16,6 +16,7 @@ plain containers only, so a crafted checkpoint is refused with a message, not ex
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import pickle
 from pathlib import Path
@@ -25,6 +26,16 @@ import torch
 
 from lvs6d.config import ConfigError
 from lvs6d.model.config import ModelConfig, config_from_dict, config_to_dict
+from lvs6d.model.nets.classifier import (
+    arch_of,
+    build_box_classifier,
+    category_names_of,
+    check_extent_prior,
+    classifier_config,
+)
+from lvs6d.model.nets.pretrained import without_pretrained_weights
+from lvs6d.model.nets.unipr import build_unipr
+from lvs6d.model.nets.vae import build_shape_vae
 
 FORMAT = "lvs6d-unipr-checkpoint"
 KINDS = ("vae", "unipr", "classifier")
@@ -68,8 +79,6 @@ def load_checkpoint(path: str | Path, *, kind: str | None = None, map_location="
     """Read a checkpoint; ValueError naming the file if it is not one (of ``kind``)."""
     state = _read_state(Path(path), kind, map_location)
     if state["kind"] == "classifier":
-        from lvs6d.model.nets.classifier import classifier_config
-
         state["config"] = classifier_config(state["config"], str(path))
     else:
         state["config"] = checked_config(state["config"], path)
@@ -135,8 +144,6 @@ PACKAGE_BACKBONE_PREFIX = "backbone."
 
 def state_digest(weights: dict) -> str:
     """sha256 over the names, shapes, dtypes and bytes of a state dict's tensors, in name order."""
-    import hashlib
-
     h = hashlib.sha256()
     for k in sorted(weights):
         t = weights[k].detach().cpu().contiguous().reshape(-1)
@@ -154,8 +161,6 @@ def _omitted(state: dict) -> dict | None:
 def _weights_source(state: dict):
     """Build context of a checkpoint's model: no weights file read when the file holds every
     weight; the package's pretrained backbone read when it was left out (packed)."""
-    from lvs6d.model.nets.pretrained import without_pretrained_weights
-
     return contextlib.nullcontext() if _omitted(state) else without_pretrained_weights()
 
 
@@ -192,8 +197,6 @@ def pack_checkpoint(src: str | Path, dst: str | Path) -> Path:
     raw = _read_state(Path(src))
     raw["optimizer"] = raw["scheduler"] = None
     if raw["kind"] == "classifier":
-        from lvs6d.model.nets.classifier import classifier_config
-
         classifier_config(raw["config"], str(src))      # a bad config fails before anything is written
         det = None
     else:
@@ -213,8 +216,6 @@ def pack_checkpoint(src: str | Path, dst: str | Path) -> Path:
 
 def load_vae(path: str | Path, map_location="cpu"):
     """(VAE in eval mode, its ModelConfig, the checkpoint dict) from a VAE or UniPR checkpoint."""
-    from lvs6d.model.nets.vae import build_shape_vae
-
     state = load_checkpoint(path, map_location=map_location)
     if state["kind"] == "classifier":
         raise ValueError(f"{path}: a classifier checkpoint, expected a vae or unipr one")
@@ -229,8 +230,6 @@ def load_vae(path: str | Path, map_location="cpu"):
 
 def load_unipr(path: str | Path, map_location="cpu"):
     """(UniPR in eval mode, its ModelConfig, the checkpoint dict) from a UniPR checkpoint."""
-    from lvs6d.model.nets.unipr import build_unipr
-
     state = load_checkpoint(path, kind="unipr", map_location=map_location)
     with _weights_source(state):  # every weight is in the file, or all but the package's frozen backbone
         model = build_unipr(state["config"])
@@ -242,14 +241,10 @@ def load_unipr(path: str | Path, map_location="cpu"):
 def load_classifier(path: str | Path, map_location="cpu"):
     """(BoxClassifier in eval mode, its config dict, the checkpoint dict) from a classifier
     checkpoint; ValueError naming the file when its weights do not fit its config."""
-    from lvs6d.model.nets.classifier import arch_of, build_box_classifier, category_names_of
-
     state = load_checkpoint(path, kind="classifier", map_location=map_location)
     cfg = state["config"]
     state["extra"]["category_names"] = category_names_of(state["extra"], cfg["n_classes"], str(path))
     if state["extra"].get("extent_prior") is not None:
-        from lvs6d.model.infer.boxfit import check_extent_prior
-
         state["extra"]["extent_prior"] = check_extent_prior(state["extra"]["extent_prior"],
                                                             f"{path}: extra")
     with _weights_source(state):

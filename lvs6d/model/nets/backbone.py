@@ -30,11 +30,9 @@ import torch.nn.functional as F
 from torch import nn
 
 from lvs6d.model.nets.attention import SelfAttentionBlock
-
-PATCH = 14
-# ImageNet statistics (DINOv2 was trained with them; the from-scratch ViT uses them too).
-MEAN = (0.485, 0.456, 0.406)
-STD = (0.229, 0.224, 0.225)
+from lvs6d.model.nets.constants import MEAN, PATCH, STD
+from lvs6d.model.nets.dinov2 import DINOv2Backbone
+from lvs6d.model.nets.efficientnet import EFFICIENTNET_LITE0_CHANNELS, build_efficientnet_backbone
 
 
 class ChannelNorm(nn.Module):
@@ -191,13 +189,9 @@ def _base(cfg):
         return ViTBackbone(dim=cfg.vit_dim, depth=cfg.vit_depth, heads=cfg.vit_heads,
                            base_grid_hw=(h // PATCH, w // PATCH), stem=cfg.vit_stem)
     if cfg.backbone == "dinov2":
-        from lvs6d.model.nets.dinov2 import DINOv2Backbone
-
         return DINOv2Backbone(arch=cfg.dinov2_arch, checkpoint=cfg.backbone_checkpoint, hub_dir=cfg.backbone_hub_dir,
                               registers=cfg.dinov2_registers, layers=tuple(cfg.backbone_layers))
     if cfg.backbone == "efficientnet_lite0":
-        from lvs6d.model.nets.efficientnet import build_efficientnet_backbone
-
         return build_efficientnet_backbone(cfg)
     raise ValueError(f"detector.backbone must be 'vit', 'dinov2' or 'efficientnet_lite0', got {cfg.backbone!r}")
 
@@ -231,8 +225,6 @@ def build_neck(cfg, in_dim: int) -> nn.Module:
     if len(cfg.backbone_layers) <= 1:
         return Neck(in_dim=in_dim, dim=cfg.dim)
     if cfg.backbone == "efficientnet_lite0":
-        from lvs6d.model.nets.efficientnet import EFFICIENTNET_LITE0_CHANNELS
-
         in_dims = [EFFICIENTNET_LITE0_CHANNELS[i] for i in cfg.backbone_layers]
     else:
         in_dims = [in_dim] * len(cfg.backbone_layers)

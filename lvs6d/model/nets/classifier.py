@@ -15,22 +15,31 @@ box (:data:`MODES`), both with the frozen EfficientNet-Lite0 (:mod:`lvs6d.model.
 
 A small MLP maps the features to the dataset's categories and, with ``box_deltas``, to the
 correction that moves the box onto the object's true sphere box (:func:`box_deltas`: R-CNN's
-box regression, centre offset in half-sizes and log scale). Training is in
-:mod:`lvs6d.model.train.classifier_train`. :func:`save_box_classifier` writes a ``kind =
-"classifier"`` checkpoint (:mod:`lvs6d.model.io.checkpoint`: the whole module, frozen backbone
-included, its :data:`CONFIG_KEYS` config and the category names); :class:`ClassifierNamer` names
-(and moves) the objects of ``lvs6d predict --classifier``.
+box regression, centre offset in half-sizes and log scale). Training (and
+``save_box_classifier``, the ``kind = "classifier"`` checkpoint) is in
+:mod:`lvs6d.model.train.classifier_train`; naming and moving the objects of ``lvs6d predict
+--classifier`` is :class:`lvs6d.model.infer.naming.ClassifierNamer`'s. The checks of a classifier
+checkpoint's config and extras (:func:`classifier_config`, :func:`category_names_of`,
+:func:`check_extent_prior`) live here, beside the module they describe, so that
+:mod:`lvs6d.model.io.checkpoint` reads them without this module importing it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields
-from pathlib import Path
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+from lvs6d.model.nets.backbone import FrozenBackbone
+from lvs6d.model.nets.efficientnet import (
+    EFFICIENTNET_LITE0_CHANNELS,
+    EFFICIENTNET_LITE0_STRIDES,
+    EfficientNetLite0Backbone,
+)
 
 
 def sphere_box_xyxy(center_m: torch.Tensor, scale_m: torch.Tensor, K: torch.Tensor) -> torch.Tensor:
@@ -132,9 +141,6 @@ class BoxClassifier(nn.Module):
             raise ValueError(f"classifier mode must be one of {MODES}, got {arch.mode!r}")
         layer, pool, hidden, dropout = arch.layer, arch.pool, arch.hidden, arch.dropout
         self.arch = {"n_classes": int(n_classes), **asdict(arch)}
-        from lvs6d.model.nets.backbone import FrozenBackbone
-        from lvs6d.model.nets.efficientnet import EFFICIENTNET_LITE0_STRIDES, EfficientNetLite0Backbone
-
         self.backbone = FrozenBackbone(EfficientNetLite0Backbone(layers=(layer,), checkpoint=checkpoint))
         self.stride = float(EFFICIENTNET_LITE0_STRIDES[layer])
         self.pool, self.mode, self.crop_px, self.context = pool, arch.mode, int(arch.crop_px), float(arch.context)
@@ -193,21 +199,6 @@ CONFIG_KEYS = ("n_classes", "layer", "pool", "hidden", "dropout", "input_hw", "m
 OPTIONAL_KEYS = {k: getattr(ClassifierArch(), k) for k in ("mode", "crop_px", "context", "box_deltas")}
 
 
-def save_box_classifier(path, result) -> Path:
-    """Write ``result``'s classifier (a :class:`~lvs6d.model.train.classifier_train.ClassifierResult`) as
-    a ``kind = "classifier"`` checkpoint (atomically); its path."""
-    from lvs6d.model.io.checkpoint import save_checkpoint
-
-    cfg = dict(result.model.arch, input_hw=list(result.input_hw), min_visible_px=200)
-    extra = {"category_names": {int(k): str(v) for k, v in result.category_names.items()},
-             "accuracy": result.accuracy, "majority": result.majority, "n_train": int(result.n_train),
-             "n_test": int(result.n_test), "accuracy_jittered": result.accuracy_jittered,
-             "centre_error_before": result.centre_error_before, "centre_error_after": result.centre_error_after}
-    if result.extent_prior:
-        extra["extent_prior"] = {str(c): [float(x) for x in e] for c, e in result.extent_prior.items()}
-    return save_checkpoint(path, kind="classifier", cfg=cfg, model=result.model, step=result.epochs, extra=extra)
-
-
 def _int_in(cfg: dict, key: str, lo: int, hi: int, where: str) -> int:
     v = cfg[key]
     if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
@@ -226,8 +217,6 @@ def classifier_config(data, where: str) -> dict:
     """A classifier checkpoint's config (untrusted) checked: :data:`CONFIG_KEYS` and no key outside
     them and :data:`OPTIONAL_KEYS` (missing optional ones take their defaults), types and ranges;
     ValueError naming ``where`` (the file) and the key otherwise."""
-    from lvs6d.model.nets.efficientnet import EFFICIENTNET_LITE0_CHANNELS
-
     if (not isinstance(data, dict) or not set(CONFIG_KEYS) <= set(data)
             or not set(data) <= set(CONFIG_KEYS) | set(OPTIONAL_KEYS)):
         got = sorted(map(str, data)) if isinstance(data, dict) else type(data).__name__
@@ -266,84 +255,23 @@ def category_names_of(extra, n_classes: int, where: str) -> dict[int, str]:
     return {int(k): str(v) for k, v in names.items()}
 
 
-class ClassifierNamer:
-    """Names the objects of one image by a :class:`BoxClassifier`: ``f(rgb, K, center_m, scale_m)``
-    with rgb (H, W, 3) uint8, K (3, 3) its intrinsics (pixels), centres (N, 3) metres in that
-    camera's frame and bounding-sphere radii (N,) metres -> N category names, each one of
-    ``category_names`` (ids without a name are never chosen). ``mirror_average`` (crop mode):
-    names and box corrections from each crop and its mirror image averaged
-    (:meth:`BoxClassifier.outputs`; measured on two development splits: APE 0.08-0.10 cm lower,
-    AP25 the same or higher). ``extent_prior``: category -> its sorted extents in bounding-sphere
-    radii (:func:`lvs6d.model.infer.boxfit.extent_prior_of`, the checkpoint's ``extra.extent_prior``)
-    for the box fit; None: no box fit."""
-
-    def __init__(self, model: BoxClassifier, category_names: dict[int, str], input_hw: tuple[int, int],
-                 device: str = "cpu", mirror_average: bool = True, extent_prior: dict | None = None) -> None:
-        self.model = model.eval().to(device)
-        self.extent_prior = {str(c): np.asarray(e, float) for c, e in (extent_prior or {}).items()}
-        self.names = dict(category_names)
-        self.mirror_average = bool(mirror_average)
-        self.input_hw = (int(input_hw[0]), int(input_hw[1]))
-        self.device = device
-        n = model.arch["n_classes"]
-        self.allowed = torch.full((n,), float("-inf"), device=device)
-        self.allowed[torch.as_tensor(sorted(self.names), dtype=torch.long)] = 0.0
-
-    def _inputs(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray, scale_m: np.ndarray):
-        """(image (1, 3, h, w), K of that image (3, 3), sphere boxes (N, 4) in it): the image
-        resized (with K) as in training."""
-        from lvs6d.data.resize import resize_image, resize_K
-
-        H, W = rgb.shape[:2]
-        h, w = self.input_hw
-        img = torch.from_numpy(resize_image(rgb, (h, w))).permute(2, 0, 1).float().div(255.0)[None].to(self.device)
-        Kr = torch.as_tensor(resize_K(np.asarray(K, np.float64), (H, W), (h, w)), dtype=torch.float32,
-                             device=self.device)
-        c = torch.as_tensor(np.asarray(center_m, np.float64).reshape(-1, 3), dtype=torch.float32, device=self.device)
-        s = torch.as_tensor(np.asarray(scale_m, np.float64).reshape(-1), dtype=torch.float32, device=self.device)
-        return img, Kr, sphere_box_xyxy(c, s, Kr)
-
-    @torch.no_grad()
-    def logits(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray, scale_m: np.ndarray) -> torch.Tensor:
-        """(N, n_classes) logits of the sphere boxes, the image resized (with K) as in training."""
-        img, _, boxes = self._inputs(rgb, K, center_m, scale_m)
-        return self.model.outputs(img, boxes, self.mirror_average)[0]
-
-    @property
-    def has_box_deltas(self) -> bool:
-        """Whether the head regresses box corrections (:meth:`refined_spheres` moves objects)."""
-        return self.model.has_box_deltas
-
-    @torch.no_grad()
-    def refined_spheres(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray,
-                        scale_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The spheres (centres (N, 3) m, radii (N,) m, camera frame of ``K``) moved by the head's
-        box deltas at their own depth: the centre's projection and the projected radius as the
-        head reads them from the image; the depth is the detector's (the stereo refinement's
-        business). Unchanged without box deltas."""
-        c = np.asarray(center_m, np.float64).reshape(-1, 3)
-        s = np.asarray(scale_m, np.float64).reshape(-1)
-        if not self.has_box_deltas or not len(s):
-            return c, s
-        img, Kr, boxes = self._inputs(rgb, K, c, s)
-        deltas = self.model.outputs(img, boxes, self.mirror_average)[1]
-        uvr = box_uvr(apply_box_deltas(boxes, deltas)).double().cpu().numpy()
-        k = Kr.double().cpu().numpy()
-        z = c[:, 2]
-        x, y = (uvr[:, 0] - k[0, 2]) * z / k[0, 0], (uvr[:, 1] - k[1, 2]) * z / k[1, 1]
-        return np.stack([x, y, z], axis=-1), uvr[:, 2] * z / ((k[0, 0] + k[1, 1]) / 2)
-
-    def __call__(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray, scale_m: np.ndarray) -> list[str]:
-        return [name for name, _ in self.named(rgb, K, center_m, scale_m)]
-
-    def named(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray,
-              scale_m: np.ndarray) -> list[tuple[str, float]]:
-        """(category, its probability) per object: the most likely named category."""
-        if len(np.asarray(scale_m).reshape(-1)) == 0:
-            return []
-        prob = torch.softmax(self.logits(rgb, K, center_m, scale_m) + self.allowed, dim=-1)
-        p, ids = prob.max(-1)
-        return [(self.names[int(i)], float(q)) for i, q in zip(ids.cpu().tolist(), p.cpu().tolist())]
+def check_extent_prior(data, where: str) -> dict[str, np.ndarray]:
+    """A checkpoint's ``extent_prior`` (untrusted) checked: {category: three numbers in (0, 2.01],
+    largest first}; ValueError naming ``where`` and the entry otherwise."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: extent_prior must be a {{category: [3 numbers]}} mapping, "
+                         f"got {type(data).__name__}")
+    out = {}
+    for cat, v in data.items():
+        ok = (isinstance(cat, str) and isinstance(v, (list, tuple)) and len(v) == 3
+              and all(not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x)
+                      and 0 < x <= 2.01 for x in v)
+              and list(v) == sorted(v, reverse=True))
+        if not ok:
+            raise ValueError(f"{where}: extent_prior[{cat!r}] must be three numbers in (0, 2.01], largest first "
+                             f"(extents in bounding-sphere radii), got {v!r}")
+        out[cat] = np.asarray(v, float)
+    return out
 
 
 def arch_of(cfg: dict) -> ClassifierArch:

@@ -13,7 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from lvs6d.model.nets.backbone import MEAN, PATCH, STD
+from lvs6d.model.nets.constants import MEAN, PATCH, STD
 from lvs6d.model.nets.pretrained import building_without_weights, load_state_file
 
 DINOV2_ARCHS = {"vits14": (384, 12, 6), "vitb14": (768, 12, 12)}

@@ -19,13 +19,13 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from lvs6d.model.nets.constants import MEAN, STD
+from lvs6d.model.nets.pretrained import building_without_weights, load_state_file
 from lvs6d.optional import optional_import
 
 # Output channels and total stride of the 16 MBConv blocks of EfficientNet-Lite0.
 EFFICIENTNET_LITE0_CHANNELS = (16, 24, 24, 40, 40, 80, 80, 80, 112, 112, 112, 192, 192, 192, 192, 320)
 EFFICIENTNET_LITE0_STRIDES = (2, 4, 4, 8, 8, 16, 16, 16, 16, 16, 16, 32, 32, 32, 32, 32)
-MEAN = (0.485, 0.456, 0.406)
-STD = (0.229, 0.224, 0.225)
 
 
 def _lib():
@@ -52,8 +52,6 @@ class EfficientNetLite0Backbone(nn.Module):
         if bad:
             raise ValueError(f"detector.backbone_layers: {bad} outside EfficientNet-Lite0's {n} blocks (0 .. {n - 1})")
         self.net = _lib().EfficientNet.from_name("efficientnet-lite0")
-        from lvs6d.model.nets.pretrained import building_without_weights
-
         if not building_without_weights():  # a shape-only build, or one a checkpoint fills, reads no weights
             self.load(checkpoint or bundled_weights_path())
         self.level_dims = [EFFICIENTNET_LITE0_CHANNELS[i] for i in self.layers]
@@ -67,8 +65,6 @@ class EfficientNetLite0Backbone(nn.Module):
     def load(self, path: str) -> None:
         """The state dict at ``path`` (lukemelas' key layout), ``strict=True``; ValueError naming
         the file and the keys that do not fit."""
-        from lvs6d.model.nets.pretrained import load_state_file
-
         state = load_state_file(path, "efficientnet-lite0")
         own = self.net.state_dict()
         missing = [k for k in own if k not in state]

@@ -30,6 +30,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from lvs6d.model.nets.attention import FeedForward, SelfAttentionBlock
+from lvs6d.model.nets.backbone import feature_level_hw, unpack_levels
 from lvs6d.model.nets.deformable import MSDeformableAttention
 from lvs6d.model.nets.embedding import sine_encoding
 from lvs6d.model.nets.uvd import right_view_u
@@ -354,8 +355,6 @@ class TriplaneEncoder(nn.Module):
 
     def _plane_refs(self, feat_left, feat_right, K, baseline_m, image_hw):
         """Per plane (B, N_p, L, P_p, 2) pillar projections for each level, and the L level maps."""
-        from lvs6d.model.nets.backbone import unpack_levels
-
         B = feat_left.shape[0]
         hw = self.level_hw or [tuple(feat_left.shape[-2:])]
         views = [unpack_levels(feat_left, hw)]
@@ -397,8 +396,6 @@ def build_triplane_encoder(cfg) -> TriplaneEncoder:
                         z_min_m=cfg.z_min_m, z_max_m=cfg.z_max_m)
     deformable = DeformableOptions()
     if cfg.pillar_points_planes or cfg.tpv_self_attention != "dense" or len(cfg.backbone_layers) > 1:
-        from lvs6d.model.nets.backbone import feature_level_hw
-
         deformable = DeformableOptions(pillars_planes=tuple(cfg.pillar_points_planes),
                                        self_attention=cfg.tpv_self_attention, cross_view_points=cfg.cross_view_points,
                                        cross_view_samples=cfg.cross_view_samples,

@@ -28,8 +28,10 @@ from lvs6d.model.nets.vae import ShapeVAE, build_shape_vae
 
 
 @dataclass(frozen=True)
-class Detections:
-    """Postprocessed predictions of one batch, all queries, sorted by nothing (query order).
+class QueryDetections:
+    """The network's predictions of one batch in metres, all queries, sorted by nothing (query
+    order); what :mod:`lvs6d.model.infer.predict` turns into the post-processing pipeline's
+    :class:`~lvs6d.model.infer.detections.Detections`.
 
     scores (B, Q) in [0, 1]; center_m (B, Q, 3) metres, left camera frame; scale_m (B, Q)
     bounding-sphere radius, metres; latent (B, Q, C_kl) latent means; R_cam_from_obj
@@ -131,11 +133,11 @@ class UniPR(nn.Module):
         return out
 
     @torch.no_grad()
-    def postprocess(self, pred: dict, K: torch.Tensor, baseline_m: torch.Tensor) -> Detections:
-        """The last layer's dict -> :class:`Detections` in metres (K, baseline of the input images)."""
+    def postprocess(self, pred: dict, K: torch.Tensor, baseline_m: torch.Tensor) -> QueryDetections:
+        """The last layer's dict -> :class:`QueryDetections` in metres (K, baseline of the input images)."""
         center = uvd_to_camera(pred["uvd"], K, baseline_m, self.input_hw, *self.z_range_m)
         R = rotation_from_6d(pred["rot6d"]) if "rot6d" in pred else None
-        return Detections(scores=pred["logits"].sigmoid(), center_m=center,
+        return QueryDetections(scores=pred["logits"].sigmoid(), center_m=center,
                           scale_m=pred["log_scale"].exp() * SCALE_REF_M, latent=pred["latent_mean"],
                           R_cam_from_obj=R, uvd=pred["uvd"])
 

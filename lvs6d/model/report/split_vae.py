@@ -28,6 +28,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lvs6d.model.config import ShapeVAEConfig
+from lvs6d.model.infer.mesh import fallback_level, occupancy_grid
+from lvs6d.model.io.bundled import bundled_checkpoint
+from lvs6d.model.io.checkpoint import load_vae
+from lvs6d.model.nets.vae import build_shape_vae
+from lvs6d.model.report.vae_report import ISO_LEVELS
+from lvs6d.optional import optional_import
 from lvs6d.splits.complexity import measure_rng
 from lvs6d.splits.reconstruction import ItemError, ShapeItem, items_to_score
 
@@ -60,8 +67,6 @@ def one_thread() -> Iterator[None]:
 
 def split_vae_config(**overrides):
     """The :class:`~lvs6d.model.config.ShapeVAEConfig` of the in-process VAE (:data:`SPLIT_VAE`)."""
-    from lvs6d.model.config import ShapeVAEConfig
-
     return ShapeVAEConfig(**{**SPLIT_VAE, **overrides})
 
 
@@ -88,7 +93,6 @@ def train_split_vae(items: Sequence[ShapeItem], *, seed: int, steps: int = VAE_S
     of their surface points and ``n_query`` queries (half uniform, half near the surface) from
     ``numpy.random.default_rng([seed, step])``.
     """
-    from lvs6d.model.nets.vae import build_shape_vae
     from lvs6d.shapes.sampling import sample_rotation
 
     cfg = cfg or split_vae_config()
@@ -159,8 +163,6 @@ def item_ious(vae, cfg, item: ShapeItem, *, seed: int, n_poses: int, levels: Seq
 def choose_iso_logit(vae, cfg, items: Sequence[ShapeItem], *, seed: int, n_poses: int = N_POSES) -> float:
     """The level of ``ISO_LEVELS`` with the best mean IoU over ``items`` (ties: nearer 0), the
     rule of :func:`lvs6d.model.report.vae_report.evaluate_vae`."""
-    from lvs6d.model.report.vae_report import ISO_LEVELS
-
     if not items:
         raise ValueError("no shapes to choose the iso-level on")
     with one_thread():
@@ -185,9 +187,6 @@ def surface_mesh(vae, latent: torch.Tensor, resolution: int, iso_logit: float):
     decoded, so nothing thinner than a coarse cell is skipped), at ``iso_logit`` lowered by
     :func:`lvs6d.model.infer.mesh.fallback_level` for a nearly empty field; None when the field has no
     crossing at all."""
-    from lvs6d.model.infer.mesh import fallback_level, occupancy_grid
-    from lvs6d.optional import optional_import
-
     grid = occupancy_grid(vae, latent, resolution)
     level = fallback_level(grid, iso_logit)
     if grid.max() <= level or grid.min() >= level:
@@ -260,12 +259,8 @@ def load_split_vae(path: str | Path):
     """(VAE in eval mode, its ShapeVAEConfig, its iso-level, a JSON-ready description) from a
     ``vae`` or ``unipr`` checkpoint (the safe loader: tensors and plain data only), or the
     packaged model's for ``"bundled"``."""
-    from lvs6d.model.io.checkpoint import load_vae
-
     name = str(path)
     if name == BUNDLED:
-        from lvs6d.model.io.bundled import bundled_checkpoint
-
         found = bundled_checkpoint("detector")
         if found is None:
             raise FileNotFoundError("--vae bundled: this install ships no bundled model")

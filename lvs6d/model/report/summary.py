@@ -4,14 +4,22 @@ setting that decides training (input size, matcher costs, loss weights, optimise
 The model is built on the ``meta`` device (shapes only: no memory, no weights read, so the
 ``paper`` preset's DINOv2 ViT-B/14 needs no checkpoint file here). A part is *frozen* when its
 parameters get no gradient in detector training: the VAE (always), and the backbone with
-``detector.backbone_frozen``. ``lvs6d describe`` prints this as a table and as JSON.
+``detector.backbone_frozen``. The report also lists prediction's post-processing pipeline, its
+stages in the order they run with their mode (``auto`` / ``on`` / ``off``), what ``auto`` waits
+for and their parameters (:func:`lvs6d.model.infer.postprocess.describe_postprocess`). ``lvs6d
+describe`` prints this as tables and as JSON.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+import torch
+
 from lvs6d.model.config import ModelConfig, config_to_dict
+from lvs6d.model.infer.postprocess import describe_postprocess
+from lvs6d.model.infer.postprocess_config import PostprocessConfig
+from lvs6d.model.nets.unipr import build_unipr
 
 # The top-level parts of UniPR, in build order (absent optional parts are left out).
 PARTS = ("backbone", "neck", "triplane", "decoder", "heads", "proposals", "dense_disparity", "vae")
@@ -20,10 +28,6 @@ PARTS = ("backbone", "neck", "triplane", "decoder", "heads", "proposals", "dense
 def part_parameters(cfg: ModelConfig) -> dict[str, dict[str, int]]:
     """Per part of :func:`~lvs6d.model.nets.unipr.build_unipr`: ``{"trainable": n, "frozen": n}``
     parameter counts in detector training."""
-    import torch
-
-    from lvs6d.model.nets.unipr import build_unipr
-
     with torch.device("meta"):
         model = build_unipr(cfg)
     out = {}
@@ -41,9 +45,11 @@ def part_parameters(cfg: ModelConfig) -> dict[str, dict[str, int]]:
     return out
 
 
-def describe_config(cfg: ModelConfig, *, parameters: bool = True) -> dict[str, Any]:
-    """A flat, JSON-ready summary of ``cfg`` (see the module docstring); ``parameters`` False
-    skips building the model (no torch needed)."""
+def describe_config(cfg: ModelConfig, *, parameters: bool = True,
+                    postprocess: PostprocessConfig = PostprocessConfig()) -> dict[str, Any]:
+    """A flat, JSON-ready summary of ``cfg`` (see the module docstring) and, under
+    ``"postprocess"``, the stages of the pipeline ``postprocess`` builds, in order; ``parameters``
+    False skips building the model."""
     d, L, tr = cfg.detector, cfg.loss, cfg.train
     out: dict[str, Any] = {
         "preset": cfg.name,
@@ -82,6 +88,7 @@ def describe_config(cfg: ModelConfig, *, parameters: bool = True) -> dict[str, A
                       if k in ("steps", "batch_size", "lr", "weight_decay", "grad_clip")},
         "mesh_resolution": cfg.mesh_resolution, "mesh_iso_logit": cfg.mesh_iso_logit,
         "score_threshold": cfg.score_threshold,
+        "postprocess": describe_postprocess(postprocess),
     }
     if parameters:
         parts = part_parameters(cfg)

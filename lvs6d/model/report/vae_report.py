@@ -22,12 +22,16 @@ per-item generators.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 import torch
+
+from lvs6d.dataset.bop_io import atomic_write_bytes
+from lvs6d.model.io.checkpoint import load_vae, update_checkpoint
 
 THIN_FRACTION = 0.10
 ISO_LEVELS = (-4.0, -3.0, -2.5, -2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0)
@@ -158,11 +162,6 @@ def report_and_choose_iso(dataset_dir: str | Path, checkpoint: str | Path,
     """Measure the VAE of ``checkpoint`` (:func:`evaluate_vae`), write ``vae_report.json`` beside
     it and store the iso-level chosen from the seen shapes in its config (``mesh_iso_logit``,
     and ``extra["iso_logit_from_data"]``, which ``lvs6d train`` carries into the detector)."""
-    import json
-
-    from lvs6d.dataset.bop_io import atomic_write_bytes
-    from lvs6d.model.io.checkpoint import load_vae, update_checkpoint
-
     vae, cfg, _ = load_vae(checkpoint)
     report = evaluate_vae(vae, cfg.vae, dataset_dir, unseen_dir=unseen_dir)
     atomic_write_bytes(Path(checkpoint).with_name("vae_report.json"),

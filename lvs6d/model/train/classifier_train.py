@@ -24,6 +24,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from lvs6d.data import ItemContents, StereoSceneDataset
+from lvs6d.model.infer.boxfit import extent_prior_of
+from lvs6d.model.io.checkpoint import save_checkpoint
 from lvs6d.model.nets.classifier import BoxClassifier, ClassifierArch, apply_box_deltas, box_deltas, sphere_box_xyxy
 
 JITTER_CENTRE = 0.25
@@ -150,9 +153,6 @@ def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split:
     ``test_split``'s (None, or a split folder the dataset lacks: no evaluation). ``arch``: the
     classifier's shape (default :data:`DEFAULT_ARCH`: crops, block 10, 4 x 4, box deltas).
     ``progress``: ``f(str)`` or None."""
-    from lvs6d.data import ItemContents, StereoSceneDataset
-    from lvs6d.model.infer.boxfit import extent_prior_of
-
     epochs, lr, seed, copies, input_hw = (training.epochs, training.lr, training.seed, training.copies,
                                           training.input_hw)
     if epochs < 1:
@@ -197,6 +197,19 @@ def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split:
                             centre_error_before=m.get("centre_error_before"),
                             centre_error_after=m.get("centre_error_after"),
                             extent_prior=extent_prior_of(dataset_dir, "train"))
+
+
+def save_box_classifier(path, result) -> Path:
+    """Write ``result``'s classifier (a :class:`ClassifierResult`) as
+    a ``kind = "classifier"`` checkpoint (atomically); its path."""
+    cfg = dict(result.model.arch, input_hw=list(result.input_hw), min_visible_px=200)
+    extra = {"category_names": {int(k): str(v) for k, v in result.category_names.items()},
+             "accuracy": result.accuracy, "majority": result.majority, "n_train": int(result.n_train),
+             "n_test": int(result.n_test), "accuracy_jittered": result.accuracy_jittered,
+             "centre_error_before": result.centre_error_before, "centre_error_after": result.centre_error_after}
+    if result.extent_prior:
+        extra["extent_prior"] = {str(c): [float(x) for x in e] for c, e in result.extent_prior.items()}
+    return save_checkpoint(path, kind="classifier", cfg=cfg, model=result.model, step=result.epochs, extra=extra)
 
 
 # What train-classifier builds unless told otherwise (docs/model.md, "Naming the objects").

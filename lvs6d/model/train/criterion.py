@@ -25,7 +25,7 @@ from lvs6d.model.nets.dense_disparity import dense_disparity_loss, dense_dispari
 from lvs6d.model.nets.heads import rotation_from_6d
 from lvs6d.model.nets.proposals import proposal_losses, proposal_targets
 from lvs6d.model.nets.vae import ShapeVAE, gaussian_kl
-from lvs6d.model.train.matcher import HungarianMatcher, box_scales
+from lvs6d.model.train.matcher import HungarianMatcher, box_scales, build_matcher
 
 # The terms every decoder layer has (the auxiliary layers' copies carry a suffix "_i"), and the
 # LossConfig weight of each term.
@@ -147,8 +147,6 @@ class SetCriterion(nn.Module):
 
 def build_criterion(cfg, vae: ShapeVAE) -> SetCriterion:
     """Factory from a :class:`~lvs6d.model.config.ModelConfig` and the frozen VAE."""
-    from lvs6d.model.train.matcher import build_matcher
-
     return SetCriterion(matcher=build_matcher(cfg.loss, cfg.detector), vae=vae,
                         weight_dict=loss_weights(cfg.loss, cfg.detector.decoder_layers), loss=cfg.loss,
                         detector=cfg.detector)

@@ -18,15 +18,21 @@ import math
 import os
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 import torch
 
+from lvs6d.data import ItemContents, StereoSceneDataset, collate_stereo
 from lvs6d.model.config import ModelConfig, TrainConfig
 from lvs6d.model.io.checkpoint import load_checkpoint, load_vae, save_checkpoint
+from lvs6d.model.nets.unipr import build_unipr
+from lvs6d.model.nets.vae import build_shape_vae
+from lvs6d.model.train.criterion import build_criterion
+from lvs6d.model.train.targets import LatentCache, ShapeQueryBank, build_target_builder
+from lvs6d.shapes.dataset import ShapeSampleDataset, shape_sample_paths
 
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.csv"
@@ -200,9 +206,6 @@ def train_vae(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfig, *,
     """Train the shape VAE on ``DATASET/shapes``: the shapes of the seen instances (``objects``
     "train", the default), the unseen ones ("test") or all; ``paths``: explicit npz files instead.
     ``run``: resume, device and progress (:class:`TrainRun`)."""
-    from lvs6d.model.nets.vae import build_shape_vae
-    from lvs6d.shapes.dataset import ShapeSampleDataset, shape_sample_paths
-
     tc, v, device = cfg.train_vae, cfg.vae, run.device
     torch.manual_seed(tc.seed)
     kw = dict(seed=tc.seed, n_surface=v.n_surface, n_query=v.n_query, pose_aware=v.pose_aware,
@@ -232,13 +235,6 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
     The model's VAE section comes from the VAE checkpoint (it must match what it was trained with),
     and so does ``mesh_iso_logit`` when ``lvs6d train-vae`` chose one from the data.
     """
-    from dataclasses import replace
-
-    from lvs6d.data import ItemContents, StereoSceneDataset, collate_stereo
-    from lvs6d.model.nets.unipr import build_unipr
-    from lvs6d.model.train.criterion import build_criterion
-    from lvs6d.model.train.targets import LatentCache, ShapeQueryBank, build_target_builder
-
     vae, vae_cfg, vae_state = load_vae(vae_checkpoint)
     cfg = replace(cfg, vae=vae_cfg.vae)
     if "iso_logit_from_data" in vae_state["extra"]:  # the level `lvs6d train-vae` chose for this VAE

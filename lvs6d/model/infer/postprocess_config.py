@@ -1,0 +1,156 @@
+"""The options of prediction's post-processing pipeline (:mod:`lvs6d.model.infer.postprocess`):
+one frozen :class:`PostprocessConfig`, one mode field per stage and the stage's parameters.
+
+Torch-free, so that ``lvs6d predict`` checks ``--set postprocess.KEY=VALUE`` before torch or a
+checkpoint is loaded. Fields are :mod:`lvs6d.config` fields (``_f``: doc and range or choices in
+``metadata``), checked by :func:`lvs6d.config.coerce_field`: a bad value raises
+:class:`~lvs6d.config.ConfigError` naming the dotted key, e.g. ``postprocess.box_fit: 'plane' is
+not one of auto, on, off``.
+
+Every stage has a mode (:data:`MODES`): ``off`` never runs it; ``on`` runs it and is an error
+(naming the option) when the checkpoint or namer lacks what it needs; ``auto`` (the default of
+every stage) runs it when they have it and skips it otherwise. Only two stages need anything:
+the box correction (a classifier whose head regresses box deltas) and the box fit (a classifier
+that carries its categories' proportions, ``extent_prior``); for the others ``auto`` is ``on``.
+The defaults are what ``lvs6d predict`` does without options.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from lvs6d.config import SEED_MAX, ConfigError, _f, coerce_field
+from lvs6d.model.config import MAX_MESH_RESOLUTION
+from lvs6d.model.infer.boxfit import BoxFitParams
+from lvs6d.model.infer.detections import DUPLICATE_CENTRE_FRACTION
+from lvs6d.model.infer.refine import RefineParams
+
+# Prefix of every key: ``--set postprocess.KEY=VALUE``, and the errors name ``postprocess.KEY``.
+SECTION = "postprocess"
+MODES = ("auto", "on", "off")
+# The stages in the order they run; each is also the name of its mode field.
+STAGES = ("duplicates", "meshes", "box_refine", "refine", "naming", "box_fit")
+
+_BF, _RP = BoxFitParams(), RefineParams()
+
+
+@dataclass(frozen=True)
+class PostprocessConfig:
+    """Which post-processing stages run (``auto`` / ``on`` / ``off``) and with what parameters."""
+
+    duplicates: str = _f("auto", "duplicate suppression: drop a detection whose centre lies within duplicate_fraction "
+                                 "x the larger radius of a higher-scoring one", choices=MODES)
+    duplicate_fraction: float = _f(DUPLICATE_CENTRE_FRACTION, "duplicate distance, in the larger of the two radii",
+                                   0.0, 10.0)
+    meshes: str = _f("auto", "mesh extraction: each object's latent decoded by the frozen VAE, marching cubes, placed "
+                             "at its centre and scale (off: empty meshes, the radius from the scale)", choices=MODES)
+    mesh_resolution: int = _f(0, "marching-cubes cells per axis (0: the checkpoint's mesh_resolution)",
+                              0, MAX_MESH_RESOLUTION)
+    box_refine: str = _f("auto", "box correction: a classifier head's box deltas move each object across the image and "
+                                 "rescale it at its depth, duplicates then dropped again (needs a classifier with "
+                                 "box deltas)", choices=MODES)
+    refine: str = _f("auto", "stereo refinement: each object slid along its viewing ray onto the pair's block-matched "
+                             "depth", choices=MODES)
+    refine_min_pixels: int = _f(_RP.min_pixels, "agreeing pixels an object needs to move", 1, 10**8)
+    refine_max_shift_radii: float = _f(_RP.max_shift_radii, "depth differences beyond this many radii do not count",
+                                       0.0, 100.0)
+    refine_scale_with_depth: bool = _f(_RP.scale_with_depth, "scale each object with its new depth (its projection "
+                                                             "stays as predicted)")
+    naming: str = _f("auto", "naming: each object's category from the namer (the latent bank, CLIP or the classifier; "
+                             "off: 'object')", choices=MODES)
+    class_scores: bool = _f(True, "with a namer that gives probabilities (the classifier): the score is objectness x "
+                                  "the category's probability (false: objectness alone)")
+    box_fit: str = _f("auto", "support-plane box fit: each named object's box from the support plane, its "
+                              "block-matched points and its category's proportions, the mesh mapped onto it (needs a "
+                              "classifier with an extent prior)", choices=MODES)
+    box_fit_plane_inlier_m: float = _f(_BF.plane_inlier_m, "RANSAC inlier distance of the support plane, metres",
+                                       1e-5, 1.0)
+    box_fit_plane_iterations: int = _f(_BF.plane_iterations, "RANSAC draws per plane", 1, 100000)
+    box_fit_plane_samples: int = _f(_BF.plane_samples, "block-matched points the plane is drawn from", 3, 10**8)
+    box_fit_plane_attempts: int = _f(_BF.plane_attempts, "planes tried before the frame keeps the network's boxes",
+                                     1, 100)
+    box_fit_max_normal_down: float = _f(_BF.max_normal_down, "largest image-down component of a support plane's "
+                                                             "normal", -1.0, 1.0)
+    box_fit_min_height_m: float = _f(_BF.min_height_m, "points closer to the plane are the plane's, metres", 0.0, 1.0)
+    box_fit_min_points: int = _f(_BF.min_points, "points an object needs for its box", 3, 10**8)
+    box_fit_prior_weight: float = _f(_BF.prior_weight, "share of the category's proportions in the geometric blend "
+                                                       "with the measured extents", 0.0, 1.0)
+    box_fit_max_lift_radii: float = _f(_BF.max_lift_radii, "largest move onto the plane, in radii", 0.0, 100.0)
+    box_fit_seed: int = _f(_BF.seed, "seed of the RANSAC draws (per pair)", 0, SEED_MAX)
+    stereo_max_width_px: int = _f(_RP.max_width_px, "block-match a pair wider than this at an integer fraction of its "
+                                                    "size no wider than it (0: at its own size)", 0, 100000)
+    stereo_z_min_m: float = _f(_RP.z_min_m, "nearest depth block matching searches, metres", 0.001, 1000.0)
+    stereo_z_max_m: float = _f(_RP.z_max_m, "farthest depth block matching searches, metres", 0.001, 1000.0)
+
+    def mode(self, stage: str) -> str:
+        """The mode of ``stage`` (one of :data:`STAGES`)."""
+        if stage not in STAGES:
+            raise KeyError(f"no post-processing stage {stage!r} (one of {', '.join(STAGES)})")
+        return getattr(self, stage)
+
+    def refine_params(self) -> RefineParams:
+        """The stereo refinement's and the block matching's parameters."""
+        return RefineParams(min_pixels=self.refine_min_pixels, max_shift_radii=self.refine_max_shift_radii,
+                            scale_with_depth=self.refine_scale_with_depth, z_min_m=self.stereo_z_min_m,
+                            z_max_m=self.stereo_z_max_m, max_width_px=self.stereo_max_width_px)
+
+    def box_fit_params(self) -> BoxFitParams:
+        """The box fit's parameters."""
+        return BoxFitParams(plane_inlier_m=self.box_fit_plane_inlier_m, plane_iterations=self.box_fit_plane_iterations,
+                            plane_samples=self.box_fit_plane_samples, min_height_m=self.box_fit_min_height_m,
+                            min_points=self.box_fit_min_points, prior_weight=self.box_fit_prior_weight,
+                            max_lift_radii=self.box_fit_max_lift_radii, seed=self.box_fit_seed,
+                            max_normal_down=self.box_fit_max_normal_down, plane_attempts=self.box_fit_plane_attempts)
+
+
+def _check_cross_fields(cfg: PostprocessConfig) -> None:
+    if cfg.mesh_resolution == 1:
+        raise ConfigError(f"{SECTION}.mesh_resolution: 1 cell per axis holds no surface; give 2 to "
+                          f"{MAX_MESH_RESOLUTION}, or 0 for the checkpoint's")
+    if not cfg.stereo_z_min_m < cfg.stereo_z_max_m:
+        raise ConfigError(f"{SECTION}.stereo_z_min_m: {cfg.stereo_z_min_m} must be below "
+                          f"{SECTION}.stereo_z_max_m {cfg.stereo_z_max_m}")
+
+
+def postprocess_config(values: Mapping[str, Any], base: PostprocessConfig = PostprocessConfig()) -> PostprocessConfig:
+    """``base`` with ``values`` (keys without the ``postprocess.`` prefix; strings as given on a
+    command line, or typed values) converted and checked: :class:`~lvs6d.config.ConfigError`
+    naming ``postprocess.KEY`` for an unknown key, a wrong type or a value out of range."""
+    if not isinstance(values, Mapping):
+        raise ConfigError(f"{SECTION}: expected a mapping of options, got {type(values).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(PostprocessConfig)}
+    hints = typing.get_type_hints(PostprocessConfig)
+    kw = {}
+    for k, v in values.items():
+        key = f"{SECTION}.{k}"
+        if k not in fields:
+            raise ConfigError(f"{key}: unknown post-processing option (known: {', '.join(fields)})")
+        kw[k] = coerce_field(key, fields[k], hints[k], v)
+    cfg = dataclasses.replace(base, **kw)
+    _check_cross_fields(cfg)
+    return cfg
+
+
+def parse_postprocess_sets(items: Sequence[str], flag: str = "--set") -> dict[str, str]:
+    """``["postprocess.KEY=VALUE", ...]`` -> ``{KEY: VALUE}`` (values stay strings, converted by
+    :func:`postprocess_config`); ConfigError naming the item when it is not of that form."""
+    out: dict[str, str] = {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        if not eq or not key.startswith(f"{SECTION}."):
+            raise ConfigError(f"{flag} {item!r}: expected {SECTION}.KEY=VALUE (the post-processing options: "
+                              f"{', '.join(f.name for f in dataclasses.fields(PostprocessConfig))})")
+        out[key[len(SECTION) + 1:]] = value.strip()
+    return out
+
+
+def build_postprocess_config(sets: Sequence[str] = (), values: Mapping[str, Any] | None = None,
+                             base: PostprocessConfig = PostprocessConfig()) -> PostprocessConfig:
+    """Factory: ``base`` with ``values`` and then the ``--set postprocess.KEY=VALUE`` items applied."""
+    cfg = postprocess_config(values or {}, base)
+    return postprocess_config(parse_postprocess_sets(sets), cfg) if sets else cfg
