@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import operator
+import re
 import typing
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import field
@@ -25,6 +26,24 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+
+class _Yaml12Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2's booleans: only true / false (any case) are booleans;
+    on, off, yes, no, y, n stay strings, so ``--set postprocess.meshes=off`` is the choice "off"
+    (a boolean field still takes "yes" / "no", :func:`coerce_field`)."""
+
+
+_Yaml12Loader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:bool"]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.copy().items()}
+_Yaml12Loader.add_implicit_resolver("tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
+                                    list("tTfF"))
+
+
+def load_yaml(text: str) -> Any:
+    """``text`` parsed as YAML (safe; YAML 1.2 booleans, see :class:`_Yaml12Loader`)."""
+    return yaml.load(text, Loader=_Yaml12Loader)
 
 
 class ConfigError(ValueError):
@@ -289,7 +308,7 @@ def parse_overrides(items: Iterable[str], flag: str = "--set") -> dict[str, Any]
         if not all(parts):
             raise ConfigError(f"{flag} {item}: {dotted!r} is not a dotted key")
         try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
+            value = load_yaml(raw) if raw.strip() else ""
         except yaml.YAMLError as e:
             raise ConfigError(f"{flag} {item}: the value is not valid YAML ({yaml_error_line(e)})") from None
         node = out
@@ -330,7 +349,7 @@ def read_yaml_mapping(path: str | Path) -> dict[str, Any]:
     except OSError as e:
         raise ConfigError(f"{path}: cannot read config ({e.strerror})") from None
     try:
-        data = yaml.safe_load(text) or {}
+        data = load_yaml(text) or {}
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: not valid YAML ({yaml_error_line(e)})") from None
     if not isinstance(data, Mapping):

@@ -9,11 +9,10 @@ import pytest
 
 from lvs6d.boxes3d import Box3D, box_from_points, build_box
 from lvs6d.eval.boxes import iou_3d
-from lvs6d.model.boxfit import (
+from lvs6d.model.infer.boxfit import (
     BoxFitParams,
     SupportPlane,
     build_box_fitter,
-    check_extent_prior,
     extent_prior_of,
     fit_box,
     fit_boxes,
@@ -21,7 +20,8 @@ from lvs6d.model.boxfit import (
     mesh_onto_box,
     plane_supports,
 )
-from lvs6d.model.predict import PredictedObject
+from lvs6d.model.infer.detections import PredictedObject
+from lvs6d.model.nets.classifier import check_extent_prior
 
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -181,7 +181,7 @@ def test_block_matching_gives_blobs_the_boxes_of_their_objects(tiny_dataset):
 
     from lvs6d.dataset.reader import iter_frames, load_dataset_meta
     from lvs6d.eval.ground_truth import load_ground_truth
-    from lvs6d.model.refine import measured_depth_m
+    from lvs6d.model.infer.refine import measured_depth_m
 
     meta = load_dataset_meta(tiny_dataset)
     gt = load_ground_truth(tiny_dataset, "train", min_visible_px=400)
@@ -218,7 +218,7 @@ def test_a_fitted_box_is_what_the_predictions_file_says(tmp_path):
 
     from lvs6d.dataset.predictions import PredFrame, Predictions, load_predictions, save_predictions
     from lvs6d.eval.reconstruction import prediction_box, prediction_points_m
-    from lvs6d.model.outputs import frame_objects
+    from lvs6d.model.infer.outputs import frame_objects
 
     ball = trimesh.creation.icosphere(subdivisions=1, radius=0.05)
     R = _rotation([0, 0, 1], 0.3)
