@@ -155,13 +155,15 @@ def test_crafted_checkpoint_is_refused_and_not_run(trained_classifier, tmp_path)
 
 
 @pytest.mark.parametrize("key, value, match", [
-    ("layer", 99, "config layer must be an integer"),
-    ("input_hw", [0, 10], "config input_hw"),
+    ("layer", 99, "classifier config: layer: 99 is above the maximum 15"),
+    ("input_hw", [0, 10], "classifier config: input_hw: 0 is below the minimum 16"),
     ("n_classes", 1, "category_names"),           # names an id >= n_classes
-    ("mode", "pixels", "config mode must be one of"),
-    ("box_deltas", "yes", "config box_deltas must be true or false"),
-    ("context", 10.0, r"config context must be a number in \[0.5, 4\)"),
-    ("crop_px", 4, "config crop_px must be an integer"),
+    ("mode", "pixels", "classifier config: mode: 'pixels' is not one of roi, crop"),
+    ("box_deltas", 2, "classifier config: box_deltas: expected bool, got 2"),
+    ("context", 10.0, r"classifier config: context: 10.0 is above the maximum 4.0"),
+    ("crop_px", 4, "classifier config: crop_px: 4 is below the minimum 16"),
+    ("pool", 2.5, "classifier config: pool: expected int, got 2.5"),
+    ("colour", 1, "classifier config: colour: unknown key"),
 ])
 def test_bad_classifier_config_names_file_and_key(trained_classifier, tmp_path, key, value, match):
     from lvs6d.model.io.checkpoint import load_checkpoint, load_classifier

@@ -34,6 +34,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from lvs6d.config.fields import ConfigError, build, option
 from lvs6d.model.nets.backbone import FrozenBackbone
 from lvs6d.model.nets.efficientnet import (
     EFFICIENTNET_LITE0_CHANNELS,
@@ -199,46 +200,38 @@ CONFIG_KEYS = ("n_classes", "layer", "pool", "hidden", "dropout", "input_hw", "m
 OPTIONAL_KEYS = {k: getattr(ClassifierArch(), k) for k in ("mode", "crop_px", "context", "box_deltas")}
 
 
-def _int_in(cfg: dict, key: str, lo: int, hi: int, where: str) -> int:
-    v = cfg[key]
-    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-        raise ValueError(f"{where}: config {key} must be an integer in [{lo}, {hi}], got {v!r}")
-    return v
+@dataclass(frozen=True)
+class ClassifierConfig:
+    """A classifier checkpoint's config: the module's arguments and how its images are prepared
+    (fields of the one config mechanism, :mod:`lvs6d.config.fields`)."""
 
-
-def _number_in(cfg: dict, key: str, lo: float, hi: float, where: str, rule: str) -> float:
-    v = cfg[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo <= v < hi):
-        raise ValueError(f"{where}: config {key} must be a number in {rule}, got {v!r}")
-    return float(v)
+    n_classes: int = option(1, "categories the head names", 1, 100_000)
+    layer: int = option(10, "EfficientNet-Lite0 block the features come from", 0, len(EFFICIENTNET_LITE0_CHANNELS) - 1)
+    pool: int = option(4, "RoI pooling cells a side", 1, 32)
+    hidden: int = option(256, "MLP hidden units", 1, 65_536)
+    dropout: float = option(0.2, "MLP dropout", 0.0, 0.99)
+    input_hw: tuple[int, int] = option((300, 480), "image size the classifier sees, (height, width) pixels", 16, 8192)
+    min_visible_px: int = option(0, "training objects with fewer visible pixels were left out", 0, 10**9)
+    mode: str = option("roi", "how a box's features are read", choices=MODES)
+    crop_px: int = option(112, "crop mode: the crop's side, pixels", 16, 1024)
+    context: float = option(1.3, "crop mode: crop half-side / box half-size", 0.5, 4.0)
+    box_deltas: bool = option(False, "whether the head regresses box deltas")
 
 
 def classifier_config(data, where: str) -> dict:
-    """A classifier checkpoint's config (untrusted) checked: :data:`CONFIG_KEYS` and no key outside
-    them and :data:`OPTIONAL_KEYS` (missing optional ones take their defaults), types and ranges;
-    ValueError naming ``where`` (the file) and the key otherwise."""
-    if (not isinstance(data, dict) or not set(CONFIG_KEYS) <= set(data)
-            or not set(data) <= set(CONFIG_KEYS) | set(OPTIONAL_KEYS)):
+    """A classifier checkpoint's config (untrusted) checked: :data:`CONFIG_KEYS` present, no key
+    outside them and :data:`OPTIONAL_KEYS` (missing optional ones take their defaults), types and
+    ranges by :func:`lvs6d.config.fields.build`; a :class:`~lvs6d.config.ConfigError` naming
+    ``where`` (the file) and the key otherwise."""
+    if not isinstance(data, dict) or not set(CONFIG_KEYS) <= set(data):
         got = sorted(map(str, data)) if isinstance(data, dict) else type(data).__name__
-        raise ValueError(f"{where}: a classifier config needs the keys {list(CONFIG_KEYS)} (and may have "
-                         f"{list(OPTIONAL_KEYS)}), got {got}")
-    data = {**OPTIONAL_KEYS, **data}
-    cfg = {"n_classes": _int_in(data, "n_classes", 1, 100_000, where),
-           "layer": _int_in(data, "layer", 0, len(EFFICIENTNET_LITE0_CHANNELS) - 1, where),
-           "pool": _int_in(data, "pool", 1, 32, where), "hidden": _int_in(data, "hidden", 1, 65_536, where),
-           "min_visible_px": _int_in(data, "min_visible_px", 0, 10**9, where),
-           "crop_px": _int_in(data, "crop_px", 16, 1024, where),
-           "dropout": _number_in(data, "dropout", 0.0, 1.0, where, "[0, 1)"),
-           "context": _number_in(data, "context", 0.5, 4.0, where, "[0.5, 4)")}
-    if data["mode"] not in MODES:
-        raise ValueError(f"{where}: config mode must be one of {list(MODES)}, got {data['mode']!r}")
-    if not isinstance(data["box_deltas"], bool):
-        raise ValueError(f"{where}: config box_deltas must be true or false, got {data['box_deltas']!r}")
-    hw = data["input_hw"]
-    if (not isinstance(hw, (list, tuple)) or len(hw) != 2
-            or any(isinstance(x, bool) or not isinstance(x, int) or not 16 <= x <= 8192 for x in hw)):
-        raise ValueError(f"{where}: config input_hw must be [height_px, width_px], integers in [16, 8192], got {hw!r}")
-    return dict(cfg, mode=data["mode"], box_deltas=data["box_deltas"], input_hw=(hw[0], hw[1]))
+        raise ConfigError(f"{where}: a classifier config needs the keys {list(CONFIG_KEYS)} (and may have "
+                          f"{list(OPTIONAL_KEYS)}), got {got}")
+    try:
+        cfg = build(ClassifierConfig, data)
+    except ConfigError as e:
+        raise ConfigError(f"{where}: classifier config: {e}") from None
+    return asdict(cfg)
 
 
 def category_names_of(extra, n_classes: int, where: str) -> dict[int, str]:
