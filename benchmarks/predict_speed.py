@@ -36,8 +36,8 @@ def _pair(size: str, dataset: str | None, tmp: Path):
     import numpy as np
 
     from lvs6d.cli import main
-    from lvs6d.data.resize import resize_image, resize_K
     from lvs6d.dataset import files as F
+    from lvs6d.loaders.resize import resize_image, resize_K
 
     w, h = (int(v) for v in size.split("x"))
     if dataset is None:

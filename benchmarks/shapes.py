@@ -168,7 +168,7 @@ def bench_mesh(name, mesh, truth, intact_shapes) -> list[dict]:
 
 def bench_pool(n_models: int = 16) -> list[dict]:
     """Models per second of write_shapes with 1 and 2 workers (20k-face sphere copies)."""
-    from lvs6d.shapes.folder import write_shapes
+    from lvs6d.shapes.dataset_shapes import write_shapes
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

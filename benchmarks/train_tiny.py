@@ -70,7 +70,7 @@ def vae_report(ckpt: Path, dataset: Path, test_data: Path) -> dict:
 def detector_errors(ckpt: Path, dataset: Path, split: str, max_frames: int = 64) -> dict:
     from scipy.optimize import linear_sum_assignment
 
-    from lvs6d.data import StereoSceneDataset, collate_stereo
+    from lvs6d.loaders import StereoSceneDataset, collate_stereo
     from lvs6d.model.infer.detections import suppress_duplicates
     from lvs6d.model.io.checkpoint import load_unipr
     from lvs6d.model.nets.uvd import disparity_range_px

@@ -131,7 +131,7 @@ def _render_scene(root: Path, cfg, seed: int, scene_index: int, catalogue: Catal
 def write_scene_shapes(root: Path, cfg, scene_index: int) -> None:
     """Shape samples of the objects of a finished scene that have none yet."""
     from lvs6d.dataset.files import load_scene_gt
-    from lvs6d.shapes.folder import write_shapes
+    from lvs6d.shapes.dataset_shapes import write_shapes
 
     gt = load_scene_gt(L.scene_dir(root, cfg.output.split, scene_index), "left")
     obj_ids = sorted({g.obj_id for recs in gt.values() for g in recs})

@@ -89,7 +89,7 @@ def _sets() -> list[str]:
 
 def _torch_dataset(root: Path) -> dict[str, dict]:
     """Fingerprints of every item of the torch ``Dataset`` ("ITEM/KEY")."""
-    from lvs6d.data import ItemContents, build_stereo_dataset
+    from lvs6d.loaders import ItemContents, build_stereo_dataset
 
     out = {}
     ds = build_stereo_dataset(root, split="train", contents=ItemContents(with_masks=True, with_depth=True),

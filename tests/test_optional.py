@@ -50,8 +50,8 @@ def test_availability_is_checked_without_importing():
 
 
 def test_call_sites_keep_their_messages(monkeypatch):
-    from lvs6d.data.optional_torch import require_torch
     from lvs6d.export.rle import mask_utils
+    from lvs6d.loaders.optional_torch import require_torch
 
     monkeypatch.setitem(sys.modules, "pycocotools.mask", None)
     with pytest.raises(ImportError, match=r"COCO and UniPR exports needs pycocotools.*pip install 'lvs6d\[export\]'"

@@ -176,7 +176,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from lvs6d.dataset.bop_io import save_png
-    from lvs6d.splits.folder import done_scenes
+    from lvs6d.splits.dataset_splits import done_scenes
 
     root = Path(args.dir)
     if args.tile_width < 16:

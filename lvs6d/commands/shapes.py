@@ -41,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _preview(args: argparse.Namespace) -> int:
     from lvs6d.dataset.files import model_path
     from lvs6d.dataset.shape_samples import load_shape_samples, shape_path, shapes_dir
-    from lvs6d.shapes.folder import ShapeSampleError, load_model_m
+    from lvs6d.shapes.dataset_shapes import ShapeSampleError, load_model_m
     from lvs6d.shapes.generate import prepare_shape
     from lvs6d.shapes.preview import save_preview
 
@@ -60,7 +60,7 @@ def _preview(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from lvs6d.config import check_seed
-    from lvs6d.shapes.folder import ShapeSampleError, ShapeSampling, write_shapes
+    from lvs6d.shapes.dataset_shapes import ShapeSampleError, ShapeSampling, write_shapes
 
     check_seed(args.seed)
     if args.workers < 1:

@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from lvs6d.config import ConfigError, check_seed
-    from lvs6d.splits.folder import compute_splits, resolve_splits_config, write_splits
+    from lvs6d.splits.dataset_splits import compute_splits, resolve_splits_config, write_splits
 
     check_seed(args.seed)
     root = Path(args.dir)

@@ -55,7 +55,7 @@ def collect_stats(root: str | Path) -> DatasetStats:
     """Read the counts of a dataset folder (see the module docstring)."""
     from lvs6d.dataset import files as F
     from lvs6d.dataset import layout as L
-    from lvs6d.splits.folder import done_scenes
+    from lvs6d.splits.dataset_splits import done_scenes
 
     root = Path(root)
     cats = {c.name: CategoryStats(c.name, c.subset) for c in F.load_categories(root)}

@@ -3,7 +3,7 @@
 A dataset folder may come from elsewhere (a download, a colleague's copy, a hand-made folder):
 a NaN or all-zero ``cam_K``, a NaN or singular pose, an image of another size than
 ``camera.json`` says must be refused naming the file, not served to training (the torch
-``Dataset``, :mod:`lvs6d.data.stereo_dataset`) or passed as OK (``lvs6d validate``,
+``Dataset``, :mod:`lvs6d.loaders.stereo_dataset`) or passed as OK (``lvs6d validate``,
 :mod:`lvs6d.dataset.validate`). Each function returns what is wrong in words, or None.
 """
 

@@ -153,7 +153,7 @@ def sample_shape(mesh_m, rng: np.random.Generator, *, n_surface: int = 2048,
         The model, metres, model frame; not modified. It is centred at its AABB centre and
         divided by its bounding-sphere radius (largest referenced-vertex distance from it).
     rng : numpy.random.Generator
-        Source of randomness (per model: see :func:`lvs6d.shapes.folder.model_rng`).
+        Source of randomness (per model: see :func:`lvs6d.shapes.dataset_shapes.model_rng`).
     n_surface : int
         Surface points, at least 2048.
     n_uniform : int

@@ -105,7 +105,7 @@ class FastWindingOccupancy:
     Notes
     -----
     libigl threads its loop with ``IGL_NUM_THREADS`` (read once, at its first parallel call);
-    the process pool of :mod:`lvs6d.shapes.folder` sets it to 1 per worker.
+    the process pool of :mod:`lvs6d.shapes.dataset_shapes` sets it to 1 per worker.
     """
 
     method = "winding"

@@ -136,7 +136,7 @@ def test_report_counts_the_frames_left_out(tiny_dataset, tmp_path):
 
 def test_the_converter_keeps_what_stereo_dataset_keeps_with_visible_in_both(tiny_dataset, unipr_dir):
     pytest.importorskip("torch")
-    from lvs6d.data import ItemContents, StereoSceneDataset
+    from lvs6d.loaders import ItemContents, StereoSceneDataset
 
     left_doc, right_doc = load_docs(unipr_dir / "lvs6d_train")
     converted = convert_split(left_doc, right_doc)

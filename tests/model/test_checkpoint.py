@@ -7,10 +7,10 @@ import csv
 import pytest
 import torch
 
+from lvs6d.loaders.shape_dataset import shape_sample_paths
 from lvs6d.model.io.checkpoint import load_checkpoint, load_unipr, load_vae, save_checkpoint
 from lvs6d.model.nets.unipr import build_unipr
 from lvs6d.model.train.engine import TrainRun, train_vae, warmup_cosine
-from lvs6d.shapes.dataset import shape_sample_paths
 
 
 def test_unipr_round_trip(tmp_path, test_cfg):

@@ -91,7 +91,7 @@ def trained_classifier(tiny_dataset, tmp_path_factory):
 def _first_frame(root):
     """(left rgb (H, W, 3) uint8, K (3, 3), centres (N, 3) m, radii (N,) m, category ids (N,))
     of the first training frame, from the dataset's torch reader at its full size."""
-    from lvs6d.data import ItemContents, StereoSceneDataset
+    from lvs6d.loaders import ItemContents, StereoSceneDataset
 
     ds = StereoSceneDataset(root, split="train", min_visible_px=200, contents=ItemContents(with_shape_points=False))
     item = ds[0]
@@ -189,7 +189,7 @@ def test_a_detector_checkpoint_is_not_a_classifier(trained_classifier, tmp_path)
 
 
 def test_trained_classifier_beats_chance_on_its_training_objects(trained_classifier):
-    from lvs6d.data import ItemContents, StereoSceneDataset
+    from lvs6d.loaders import ItemContents, StereoSceneDataset
     from lvs6d.model.train.classifier_train import object_features
 
     root, res, _ = trained_classifier

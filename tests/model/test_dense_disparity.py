@@ -55,7 +55,7 @@ def test_loss_is_zero_at_the_target_and_trains_the_plane():
 def test_real_frame_targets_and_the_model_output(tiny_dataset, test_cfg):
     """On a rendered frame: most cells have a valid target in [0, 1], not all the same; the
     model's head gives a map of the plane's size that the criterion trains."""
-    from lvs6d.data import ItemContents, StereoSceneDataset, collate_stereo
+    from lvs6d.loaders import ItemContents, StereoSceneDataset, collate_stereo
     from lvs6d.model.nets.unipr import build_unipr
     from lvs6d.model.nets.vae import build_shape_vae
     from lvs6d.model.train.criterion import build_criterion

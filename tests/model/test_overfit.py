@@ -23,7 +23,7 @@ def test_vae_overfits_one_shape(tiny_dataset, test_cfg):
 
     pytest.importorskip("mcubes")  # the model extra's marching cubes
 
-    from lvs6d.shapes.dataset import build_shape_dataset
+    from lvs6d.loaders.shape_dataset import build_shape_dataset
 
     torch.manual_seed(0)
     ds = build_shape_dataset(tiny_dataset, seed=0, n_query=2048)  # pose-aware: a rotated item
@@ -55,7 +55,7 @@ def test_vae_overfits_one_shape(tiny_dataset, test_cfg):
 
 
 def test_detector_overfits_one_scene(tiny_dataset, test_cfg):
-    from lvs6d.data import ItemContents, StereoSceneDataset, collate_stereo
+    from lvs6d.loaders import ItemContents, StereoSceneDataset, collate_stereo
 
     torch.manual_seed(0)
     cfg = replace(test_cfg, train=replace(test_cfg.train, steps=500, lr=2e-3, warmup_steps=10, min_lr_ratio=0.01))

@@ -13,7 +13,7 @@ from lvs6d.model.train.targets import ShapeQueryBank, TargetSpec, build_targets
 
 @pytest.mark.parametrize("pose_aware,normalisation", [(True, "sphere"), (False, "sphere"), (True, "cube"), (False, "cube")])
 def test_shape_frame_maps_back_to_the_camera(tiny_dataset, test_cfg, pose_aware, normalisation, monkeypatch):
-    from lvs6d.data import StereoSceneDataset, collate_stereo
+    from lvs6d.loaders import StereoSceneDataset, collate_stereo
 
     hw = tuple(test_cfg.detector.input_hw)
     ds = StereoSceneDataset(tiny_dataset, resize=hw, n_shape_points=256)
@@ -52,7 +52,7 @@ def test_shape_frame_maps_back_to_the_camera(tiny_dataset, test_cfg, pose_aware,
 def test_latent_cache_gives_what_the_encoder_gives(tiny_dataset, test_cfg, monkeypatch):
     """One batched encoder call equals encoding each image alone; the second epoch's targets come
     from the cache (no encoder call) and equal the first's."""
-    from lvs6d.data import StereoSceneDataset, collate_stereo
+    from lvs6d.loaders import StereoSceneDataset, collate_stereo
     from lvs6d.model.train.targets import LatentCache
 
     hw = tuple(test_cfg.detector.input_hw)

@@ -21,7 +21,7 @@ from types import MappingProxyType
 import numpy as np
 import torch
 
-from lvs6d.data.resize import resize_image, resize_K
+from lvs6d.loaders.resize import resize_image, resize_K
 from lvs6d.model.infer.detections import UNNAMED, PredictedObject, crop_box
 from lvs6d.model.nets.classifier import BoxClassifier, apply_box_deltas, box_uvr, sphere_box_xyxy
 from lvs6d.optional import optional_import

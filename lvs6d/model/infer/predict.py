@@ -1,7 +1,7 @@
 """Prediction with a trained UniPR checkpoint: objects, meshes in the left camera, an overlay.
 
 A stereo pair of any size (e.g. a 1920 x 1200 JPEG pair) is resized to the model's input size
-with its K (:mod:`lvs6d.data.resize`, consistent pixel centres); the network's detections above
+with its K (:mod:`lvs6d.loaders.resize`, consistent pixel centres); the network's detections above
 the score threshold, in metres in the left camera frame, then go through the post-processing
 pipeline (:mod:`lvs6d.model.infer.postprocess`: duplicate suppression, meshes, box correction,
 stereo refinement, naming, support-plane box fit), each stage switched by
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lvs6d.data.resize import resize_image, resize_K
+from lvs6d.loaders.resize import resize_image, resize_K
 from lvs6d.model.infer.detections import UNNAMED, Detections, PredictedObject, StereoPair, project
 from lvs6d.model.infer.naming import Namer, build_namer
 from lvs6d.model.infer.postprocess import PostprocessContext, build_postprocess, stage_timer

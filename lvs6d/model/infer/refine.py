@@ -82,7 +82,7 @@ def measured_depth_m(left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.ndarray,
     H, W = left_rgb.shape[:2]
     k = max(1, -(-W // int(p.max_width_px))) if p.max_width_px > 0 else 1   # ceil(W / max_width)
     if k > 1:
-        from lvs6d.data.resize import resize_image, resize_K, resize_nearest
+        from lvs6d.loaders.resize import resize_image, resize_K, resize_nearest
 
         h, w = max(H // k, 1), max(W // k, 1)
         left_rgb, right_rgb = resize_image(left_rgb, (h, w)), resize_image(right_rgb, (h, w))

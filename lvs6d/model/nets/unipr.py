@@ -112,7 +112,7 @@ class UniPR(nn.Module):
         B, _, H, W = image_left.shape
         if (H, W) != self.input_hw:
             raise ValueError(f"images are {H}x{W}; this model takes {self.input_hw[0]}x{self.input_hw[1]} "
-                             "(resize them and K first: lvs6d.data.resize)")
+                             "(resize them and K first: lvs6d.loaders.resize)")
         if self.monocular:
             feat_l, feat_r = self.neck(self.backbone(image_left)), None                 # (B, C, h, w)
         else:

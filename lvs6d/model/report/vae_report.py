@@ -100,7 +100,7 @@ class VAEReport:
 def shape_logits(vae, cfg_vae, paths: Sequence[Path], *, seed: int, samples_per_model: int = 2):
     """Per item: (logits (N_UNIFORM,) float32, labels (N_UNIFORM,) bool, obj_id) of ``paths`` in
     fresh poses (``seed``), ``samples_per_model`` poses each."""
-    from lvs6d.shapes.dataset import ShapeSampleDataset
+    from lvs6d.loaders.shape_dataset import ShapeSampleDataset
 
     ds = ShapeSampleDataset(paths, seed=seed, n_surface=cfg_vae.n_surface, n_query=2 * N_UNIFORM,
                             pose_aware=cfg_vae.pose_aware, normalisation=cfg_vae.normalisation,
@@ -125,7 +125,7 @@ def evaluate_vae(vae, cfg_vae, dataset_dir: str | Path, *, seed: int = 123, leve
     dataset folder instead, e.g. a test split rendered apart); the iso-level is chosen on the
     seen ones only."""
     from lvs6d.dataset.files import load_objects
-    from lvs6d.shapes.dataset import shape_sample_paths
+    from lvs6d.loaders.shape_dataset import shape_sample_paths
 
     objects = load_objects(dataset_dir)
     items = {}

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from lvs6d.data import ItemContents, StereoSceneDataset
+from lvs6d.loaders import ItemContents, StereoSceneDataset
 from lvs6d.model.infer.boxfit import extent_prior_of
 from lvs6d.model.io.checkpoint import save_checkpoint
 from lvs6d.model.nets.classifier import BoxClassifier, ClassifierArch, apply_box_deltas, box_deltas, sphere_box_xyxy

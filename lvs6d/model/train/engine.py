@@ -25,14 +25,14 @@ from typing import Callable
 import numpy as np
 import torch
 
-from lvs6d.data import ItemContents, StereoSceneDataset, collate_stereo
+from lvs6d.loaders import ItemContents, StereoSceneDataset, collate_stereo
+from lvs6d.loaders.shape_dataset import ShapeSampleDataset, shape_sample_paths
 from lvs6d.model.config import ModelConfig, TrainConfig
 from lvs6d.model.io.checkpoint import load_checkpoint, load_vae, save_checkpoint
 from lvs6d.model.nets.unipr import build_unipr
 from lvs6d.model.nets.vae import build_shape_vae
 from lvs6d.model.train.criterion import build_criterion
 from lvs6d.model.train.targets import LatentCache, ShapeQueryBank, build_target_builder
-from lvs6d.shapes.dataset import ShapeSampleDataset, shape_sample_paths
 
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.csv"

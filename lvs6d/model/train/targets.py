@@ -1,4 +1,4 @@
-"""Per-object training targets of the detector, from a :func:`lvs6d.data.collate_stereo` batch.
+"""Per-object training targets of the detector, from a :func:`lvs6d.loaders.collate_stereo` batch.
 
 For each object: normalised (u, v, d) of its centre and its log scale (what the matcher and the
 L1 losses compare), the ground-truth latent Gaussian (the frozen VAE encoder on its surface

@@ -23,14 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.data.collate import collate_stereo  # noqa: F401  (re-exported: the dataset's collate_fn)
-from lvs6d.data.optional_torch import require_torch
-from lvs6d.data.resize import resize_image, resize_K, resize_nearest, scale_boxes_xyxy
 from lvs6d.dataset.checks import finite_problem, intrinsics_problem, pose_problem, size_problem
 from lvs6d.dataset.files import camera_effects_path, dataset_file, load_camera, scene_json_path
 from lvs6d.dataset.layout import scene_dir
 from lvs6d.dataset.reader import FrameRef, SceneRecords, bop_to_xyxy, list_frames, load_dataset_meta, load_scene_records
 from lvs6d.dataset.shape_samples import load_shape_arrays, shape_path, shapes_dir
+from lvs6d.loaders.collate import collate_stereo  # noqa: F401  (re-exported: the dataset's collate_fn)
+from lvs6d.loaders.optional_torch import require_torch
+from lvs6d.loaders.resize import resize_image, resize_K, resize_nearest, scale_boxes_xyxy
 
 # Scenes whose JSON a worker keeps in memory (frames of a scene are usually read together).
 SCENE_CACHE_SIZE = 8

@@ -1,4 +1,4 @@
-"""Batching :class:`~lvs6d.data.stereo_dataset.StereoSceneDataset` items with varying object counts.
+"""Batching :class:`~lvs6d.loaders.stereo_dataset.StereoSceneDataset` items with varying object counts.
 
 Frame-level tensors (images, K, baseline, depth) are stacked along a new batch axis. Per-object
 fields are *not* padded: ``batch["objects"]`` is a list with one dict per frame, each holding
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from lvs6d.data.optional_torch import require_torch
+from lvs6d.loaders.optional_torch import require_torch
 
 # Frame-level keys stacked along the batch axis, when present in the items.
 STACKED_KEYS = ("image_left", "image_right", "K", "baseline_m", "scene_id", "im_id",
@@ -24,7 +24,7 @@ def collate_stereo(batch: Sequence[dict]) -> dict:
     Parameters
     ----------
     batch : sequence of dict
-        Items of :class:`~lvs6d.data.stereo_dataset.StereoSceneDataset` (same image size).
+        Items of :class:`~lvs6d.loaders.stereo_dataset.StereoSceneDataset` (same image size).
 
     Returns
     -------

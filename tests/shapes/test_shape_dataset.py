@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from lvs6d.shapes.dataset import ShapeSampleDataset, build_shape_dataset
-from lvs6d.shapes.folder import ShapeSampling, load_model_m, write_shapes
+from lvs6d.loaders.shape_dataset import ShapeSampleDataset, build_shape_dataset
+from lvs6d.shapes.dataset_shapes import ShapeSampling, load_model_m, write_shapes
 from lvs6d.shapes.generate import prepare_shape
 from lvs6d.shapes.occupancy import build_occupancy
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lvs6d.dataset.shape_samples import load_shape_samples
-from lvs6d.shapes.folder import ShapeSampleError, ShapeSampling, list_models, model_rng, write_shapes
+from lvs6d.shapes.dataset_shapes import ShapeSampleError, ShapeSampling, list_models, model_rng, write_shapes
 
 pytest.importorskip("open3d")
 pytest.importorskip("igl")

@@ -11,9 +11,9 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-# after the importorskip on purpose: lvs6d.data imports torch
-from lvs6d.data import ItemContents, StereoSceneDataset, build_stereo_dataset, collate_stereo  # noqa: E402
+# after the importorskip on purpose: lvs6d.loaders imports torch
 from lvs6d.dataset.bop_io import load_json, load_ply  # noqa: E402
+from lvs6d.loaders import ItemContents, StereoSceneDataset, build_stereo_dataset, collate_stereo  # noqa: E402
 
 NO_POINTS = ItemContents(with_shape_points=False)
 
@@ -214,7 +214,7 @@ def test_import_is_light_and_missing_torch_names_the_extra(tiny_dataset, monkeyp
     import subprocess
     import sys
 
-    code = ("import sys, lvs6d.data, lvs6d.export, lvs6d.commands.export; "
+    code = ("import sys, lvs6d.loaders, lvs6d.export, lvs6d.commands.export; "
             "assert 'torch' not in sys.modules and 'pycocotools' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True)
     monkeypatch.setitem(sys.modules, "torch", None)  # import torch now raises ImportError

@@ -12,7 +12,7 @@ pytest.importorskip("torch")
 from reliability_cases import dataset  # the one-scene 160 x 100 dataset, rendered once
 from reliability_cases import edit_json as _edit
 
-from lvs6d.data import ItemContents, StereoSceneDataset
+from lvs6d.loaders import ItemContents, StereoSceneDataset
 
 NO_POINTS = ItemContents(with_shape_points=False)
 
