@@ -15,9 +15,13 @@ from typing import Callable
 from lvs6d.catalogue.base import Catalogue
 from lvs6d.config import Config
 from lvs6d.dataset import layout as L
+from lvs6d.dataset.files import load_scene_gt
+from lvs6d.dataset.runlock import build_run_lock
 from lvs6d.dataset.writer import SceneWriter, clear_stale_temp_dirs, write_dataset_files
-from lvs6d.executors import Executor
+from lvs6d.executors import Executor, InlineExecutor, report_pair
+from lvs6d.hdri.library import known_hdri_problems
 from lvs6d.render.base import Renderer
+from lvs6d.shapes.dataset_shapes import write_shapes
 
 
 @dataclass
@@ -130,8 +134,6 @@ def _render_scene(root: Path, cfg, seed: int, scene_index: int, catalogue: Catal
 
 def write_scene_shapes(root: Path, cfg, scene_index: int) -> None:
     """Shape samples of the objects of a finished scene that have none yet."""
-    from lvs6d.dataset.files import load_scene_gt
-    from lvs6d.shapes.dataset_shapes import write_shapes
 
     gt = load_scene_gt(L.scene_dir(root, cfg.output.split, scene_index), "left")
     obj_ids = sorted({g.obj_id for recs in gt.values() for g in recs})
@@ -180,7 +182,6 @@ def _close_worker_state() -> None:
 
 def render_scene_job(job: SceneJob, scene_index: int) -> dict:
     """Render one scene in a worker process (see :mod:`lvs6d.executors`); its timings (s)."""
-    from lvs6d.executors import report_pair
     st = _worker_state(job)
     return render_scene(job.root, job.cfg, job.seed, scene_index, st["catalogue"], st["renderer"],
                         st["gt_pass"].frame, report_pair)
@@ -189,7 +190,6 @@ def render_scene_job(job: SceneJob, scene_index: int) -> dict:
 def _problems(catalogue: Catalogue) -> list[str]:
     """The bad assets and HDRIs this process met, for the end-of-run summary."""
     from lvs6d.catalogue import catalogue_problems
-    from lvs6d.hdri.library import known_hdri_problems
     return ([str(p) for p in catalogue_problems(catalogue)]
             + [f"{path}: {reason} (skipped)" for path, reason in sorted(known_hdri_problems().items())])
 
@@ -232,7 +232,6 @@ def render_dataset(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[in
     and holds the claim until it returns: while another live run holds any of them, it raises
     :class:`~lvs6d.dataset.runlock.RunLockedError` having written nothing.
     """
-    from lvs6d.dataset.runlock import build_run_lock
     with build_run_lock(Path(root), cfg.output.split, shard_indices(n_scenes, shard), shard=shard):
         return _render_claimed(root, cfg, seed, n_scenes, shard=shard, shapes=shapes, progress=progress,
                                parts=parts)
@@ -242,7 +241,6 @@ def _render_claimed(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[i
                     progress: Callable[[int, int], None] | None, parts: RunParts) -> RunReport:
     """:func:`render_dataset`, once this process holds the run lock on the shard's scenes."""
     from lvs6d.catalogue import build_catalogue
-    from lvs6d.executors import InlineExecutor, report_pair
     from lvs6d.render import build_renderer
     from lvs6d.render.groundtruth import build_groundtruth_pass
 

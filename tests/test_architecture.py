@@ -302,3 +302,94 @@ def test_the_cycle_finder_sees_circles_through_functions_and_packages(tmp_path):
     assert import_cycles(graph) == [["lvs6d.a", "lvs6d.b", "lvs6d.c", "lvs6d.d", "lvs6d.d.core"],
                                     ["lvs6d.f", "lvs6d.g"]]
     assert import_cycles({"x": {"y"}, "y": set()}) == []
+
+
+# Imports at module top (issue 34): an lvs6d module imported inside a function must be one whose
+# import pulls in an optional or heavy library (torch, Blender, OpenGL, the mesh and image
+# stacks, ...), directly or through the lvs6d modules it imports at its top; everything else is
+# imported at the top of the module, where a reader sees a module's dependencies at once.
+HEAVY_LIBRARIES = {
+    "torch", "torchvision", "bpy", "pyrender", "OpenGL", "ray", "coacd", "vhacdx", "pycocotools", "mcubes",
+    "open_clip", "matplotlib", "rerun", "mujoco", "trimesh", "scipy", "cv2", "manifold3d", "PIL", "rich",
+    "imageio", "OpenEXR", "open3d", "igl", "webdataset", "datasets"}
+
+
+def _top_level_imports(path: Path) -> tuple[set[str], set[str]]:
+    """(lvs6d modules, other top-level packages) a module imports at its top level."""
+    ours, others = set(), set()
+    tree = ast.parse(path.read_text(), filename=str(path))
+    for node in tree.body:
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        else:
+            continue
+        for n in names:
+            if n == "lvs6d" or n.startswith("lvs6d."):
+                ours.add(n if _is_module(n, PACKAGE) else n.rpartition(".")[0])
+            else:
+                others.add(n.split(".")[0])
+    return ours, others
+
+
+def heavy_libraries_of() -> dict[str, set[str]]:
+    """lvs6d module -> the heavy libraries importing it loads (through its top-level imports,
+    its packages' ``__init__`` and theirs)."""
+    paths = {module_name(p, PACKAGE): p for p in PACKAGE.rglob("*.py")}
+    direct = {m: _top_level_imports(p) for m, p in paths.items()}
+    out: dict[str, set[str]] = {}
+    for start in paths:
+        seen, todo, libs = set(), [start], set()
+        while todo:
+            m = todo.pop()
+            if m in seen or m not in direct:
+                continue
+            seen.add(m)
+            ours, others = direct[m]
+            libs |= others & HEAVY_LIBRARIES
+            parts = m.split(".")
+            todo += [*ours, *(".".join(parts[:i]) for i in range(1, len(parts)))]
+        out[start] = libs
+    return out
+
+
+def test_imports_are_at_module_top_unless_they_load_a_heavy_library():
+    heavy = heavy_libraries_of()
+    bad = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        here = module_name(path, PACKAGE)
+        tree = ast.parse(path.read_text(), filename=str(path))
+        top_nodes = set(map(id, tree.body))
+        for node in ast.walk(tree):
+            if not isinstance(node, (ast.Import, ast.ImportFrom)) or id(node) in top_nodes:
+                continue
+            if isinstance(node, ast.ImportFrom) and (node.level or not (node.module or "").startswith("lvs6d")):
+                continue
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module] + [f"{node.module}.{a.name}" for a in node.names])
+            mods = {n if _is_module(n, PACKAGE) else n.rpartition(".")[0] for n in names
+                    if n == "lvs6d" or n.startswith("lvs6d.")}
+            mods.discard(here)
+            if mods and not any(heavy.get(m) for m in mods):
+                bad.append(f"lvs6d/{path.relative_to(PACKAGE)}:{node.lineno}: {', '.join(sorted(mods))}")
+    assert not bad, ("imports inside functions of modules that load no heavy or optional library; import them "
+                     "at the module's top:\n  " + "\n  ".join(bad))
+
+
+def test_the_heavy_import_rule_sees_through_lvs6d_modules():
+    heavy = heavy_libraries_of()
+    assert "torch" in heavy["lvs6d.model.nets.unipr"]            # imports torch itself
+    assert "trimesh" in heavy["lvs6d.catalogue.scanned"]          # through lvs6d.catalogue.prepare
+    assert not heavy["lvs6d.dataset.layout"] and not heavy["lvs6d.config.fields"]
+
+
+def test_every_registered_implementation_resolves():
+    from lvs6d.config.evaluators import EVALUATORS
+    from lvs6d.config.exporters import EXPORTERS
+    from lvs6d.config.renderers import RENDERERS
+    from lvs6d.config.sources import SOURCES
+
+    for reg in (RENDERERS, SOURCES, EXPORTERS, EVALUATORS):
+        for entry in reg.entries():
+            assert callable(entry.load()), f"{reg.kind} {entry.name}: {entry.target} is not callable"

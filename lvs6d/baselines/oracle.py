@@ -18,6 +18,7 @@ import numpy as np
 from lvs6d.baselines.frames import Frame
 from lvs6d.dataset.files import load_model_m
 from lvs6d.dataset.predictions import PredObject, floats, point_rows
+from lvs6d.eval.ground_truth import DEFAULT_N_POINTS, DEFAULT_SEED, ModelPoints
 
 
 def posed_model_m(model_vertices_mm: np.ndarray, R_cam_from_obj: np.ndarray,
@@ -80,7 +81,6 @@ class OracleBaseline:
 
     def _surface_samples_m(self, root: Path, obj_id: int) -> np.ndarray:
         """(N, 3) float64, metres, model frame: the evaluator's default samples of a model."""
-        from lvs6d.eval.ground_truth import DEFAULT_N_POINTS, DEFAULT_SEED, ModelPoints
 
         key = Path(root)
         if key not in self._samples:

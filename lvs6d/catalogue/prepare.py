@@ -40,6 +40,8 @@ import numpy as np
 
 from lvs6d.catalogue.obj_integrity import obj_problem
 from lvs6d.numeric import centre_on_grid
+from lvs6d.shapes.mesh_check import check_mesh
+from lvs6d.shapes.normalise import geometry_only
 
 log = logging.getLogger("lvs6d.catalogue")
 
@@ -317,8 +319,6 @@ def decimate_textured(mesh, max_faces: int):
 
 def is_closed_solid(vertices: np.ndarray, faces: np.ndarray) -> bool:
     """Whether the surface, coincident vertices merged, is closed with positive volume."""
-    from lvs6d.shapes.mesh_check import check_mesh
-    from lvs6d.shapes.normalise import geometry_only
 
     g = geometry_only(vertices, faces)
     c = check_mesh(np.asarray(g.vertices), np.asarray(g.faces))

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from lvs6d.baselines.runner import BaselineOptions, method_name, run_baseline
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("baseline", help="write predictions of a baseline (oracle, sgbm)",
@@ -30,7 +32,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lvs6d.baselines.runner import BaselineOptions, method_name, run_baseline
 
     out = args.out or str(Path(args.dir) / "predictions"
                           / f"{method_name(args.method, args.category_from_gt)}_{args.split}.json")

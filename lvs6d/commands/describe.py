@@ -12,6 +12,9 @@ from __future__ import annotations
 import argparse
 import json
 
+from lvs6d.commands.train_vae import model_config, require_model_extra
+from lvs6d.model.infer.postprocess_config import SECTION, build_postprocess_config
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("describe", help="parameters and settings of a model preset (needs the model extra)",
@@ -67,8 +70,6 @@ def print_tables(rep: dict, console=None) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lvs6d.commands.train_vae import model_config, require_model_extra
-    from lvs6d.model.infer.postprocess_config import SECTION, build_postprocess_config
 
     pp_sets = [s for s in args.set if s.strip().startswith(f"{SECTION}.")]
     args.set = [s for s in args.set if s not in pp_sets]

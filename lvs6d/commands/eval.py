@@ -9,10 +9,12 @@ from pathlib import Path
 
 from lvs6d.config.evaluators import EVALUATORS
 from lvs6d.config.fields import ConfigError, build, parse_overrides
+from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, load_ground_truth
+from lvs6d.eval.summary import build_evaluator, evaluate_predictions
+from lvs6d.eval.tables import gt_rows, table_rows, to_markdown
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS
 
     p = sub.add_parser("eval", help="score a predictions file against a dataset split",
                        description="Detection AP at 3D IoU 0.25/0.5/0.75, APE, Chamfer distance, "
@@ -49,7 +51,6 @@ def print_tables(summaries: list, per_category: bool = False) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from lvs6d.eval.tables import gt_rows, table_rows
 
     # Wide enough for the 13 metric columns even when stdout is not a terminal (80 columns).
     console = Console()
@@ -82,9 +83,6 @@ def protocol_options(protocol: str, overrides: list[str]):
 
 
 def run(args: argparse.Namespace) -> int:
-    from lvs6d.eval.ground_truth import load_ground_truth
-    from lvs6d.eval.summary import build_evaluator, evaluate_predictions
-    from lvs6d.eval.tables import to_markdown
 
     options = protocol_options(args.protocol, args.overrides)
     gt = load_ground_truth(args.dir, args.split, args.min_visible_px)

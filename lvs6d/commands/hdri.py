@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from lvs6d.config import SplitsConfig, check_seed
+from lvs6d.hdri.fetch import LOCK_NAME, fetch_manifest
+from lvs6d.hdri.library import HdriLibrary
+from lvs6d.hdri.manifest import load_manifest
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("hdri", help="fetch HDRIs of a manifest, or check a folder of HDRIs",
@@ -26,8 +31,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_fetch(args: argparse.Namespace) -> int:
-    from lvs6d.hdri.fetch import LOCK_NAME, fetch_manifest
-    from lvs6d.hdri.manifest import load_manifest
 
     manifest = load_manifest(args.manifest)
     names = tuple(args.only)
@@ -44,8 +47,6 @@ def run_fetch(args: argparse.Namespace) -> int:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    from lvs6d.config import SplitsConfig, check_seed
-    from lvs6d.hdri.library import HdriLibrary
 
     if args.seed is not None:
         check_seed(args.seed)

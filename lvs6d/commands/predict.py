@@ -16,6 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from lvs6d.commands.train_vae import require_model_extra
+from lvs6d.image_files import read_rgb
+from lvs6d.model.config import MAX_MESH_RESOLUTION
+from lvs6d.model.infer.postprocess_config import SECTION, parse_postprocess_sets, postprocess_config
+from lvs6d.model.infer.refine import RefineParams
+from lvs6d.model.io.bundled import build_bundled, bundled_checkpoint
+from lvs6d.stereo_depth import SgbmParams, check_disparity_range
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -165,7 +171,6 @@ def check_out(out: Path, overwrite: bool) -> None:
 def read_pair(left: str, right: str, max_px: int) -> tuple[np.ndarray, np.ndarray]:
     """The two images of ``--left`` and ``--right``, each checked (:mod:`lvs6d.image_files`:
     size from the header, truncation), of one size and not the same picture."""
-    from lvs6d.image_files import read_rgb
 
     imgs = [read_rgb(p, min_px=MIN_IMAGE_PX, max_px=max_px, max_flag="--max-image-px") for p in (left, right)]
     (hl, wl), (hr, wr) = imgs[0].shape[:2], imgs[1].shape[:2]
@@ -182,7 +187,6 @@ def postprocess_options(args: argparse.Namespace):
     """The :class:`~lvs6d.model.infer.postprocess_config.PostprocessConfig` of the arguments: the
     flags of :data:`FLAG_OPTIONS`, then ``--set postprocess.KEY=VALUE``; ConfigError naming the
     dotted key for a bad value, ValueError when a flag and a ``--set`` give the same option."""
-    from lvs6d.model.infer.postprocess_config import SECTION, parse_postprocess_sets, postprocess_config
 
     sets = parse_postprocess_sets(args.set)
     values = {}
@@ -200,8 +204,6 @@ def check_stereo(K: np.ndarray, k_text: str, baseline_m: float, hw: tuple[int, i
     """K and the baseline against the image (``hw`` pixels): the principal point inside it, and
     the disparities of the depths block matching searches (``rp``: a
     :class:`~lvs6d.model.infer.refine.RefineParams`, default its defaults) within its width."""
-    from lvs6d.model.infer.refine import RefineParams
-    from lvs6d.stereo_depth import SgbmParams, check_disparity_range
 
     H, W = hw
     for name, c, n, side in (("cx", K[0, 2], W, "width"), ("cy", K[1, 2], H, "height")):
@@ -217,7 +219,6 @@ def check_stereo(K: np.ndarray, k_text: str, baseline_m: float, hw: tuple[int, i
 
 
 def run(args: argparse.Namespace) -> int:
-    from lvs6d.model.config import MAX_MESH_RESOLUTION
 
     if args.classifier and args.clip_checkpoint:
         raise ValueError("give one of --classifier and --clip-checkpoint: both name the objects")
@@ -245,7 +246,6 @@ def run(args: argparse.Namespace) -> int:
     from lvs6d.model.infer.outputs import write_pair_outputs
     from lvs6d.model.infer.postprocess import build_postprocess
     from lvs6d.model.infer.predict import PredictOptions, StereoPair, predict_pair
-    from lvs6d.model.io.bundled import build_bundled, bundled_checkpoint
     from lvs6d.model.io.checkpoint import load_unipr
 
     bundled = args.checkpoint is None

@@ -18,6 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
+from lvs6d.dataset import files as F
+from lvs6d.dataset import layout as L
+from lvs6d.dataset.bop_io import save_png
+
 TILES = ("left", "right", "masks", "boxes", "depth")
 TILE_WIDTH = 480
 # The 12 edges of a box whose corner k has the offsets (bit 0 -> x, bit 1 -> y, bit 2 -> z).
@@ -92,8 +96,6 @@ def frame_tiles(root: Path, split: str, scene_id: int, im_id: int, *, tile_width
     """
     import cv2
 
-    from lvs6d.dataset import files as F
-    from lvs6d.dataset import layout as L
 
     sdir = L.scene_dir(root, split, scene_id)
     cam, gts = scene["camera"][int(im_id)], scene["gt"][int(im_id)]
@@ -142,8 +144,6 @@ def frame_tiles(root: Path, split: str, scene_id: int, im_id: int, *, tile_width
 def contact_sheet(root: str | Path, split: str, scene_id: int, *, tile_width: int = TILE_WIDTH,
                   max_frames: int | None = None) -> np.ndarray:
     """(n_frames x th, 5 x tile_width, 3) uint8 RGB contact sheet of one scene."""
-    from lvs6d.dataset import files as F
-    from lvs6d.dataset import layout as L
 
     root = Path(root)
     sdir = L.scene_dir(root, split, scene_id)
@@ -175,7 +175,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lvs6d.dataset.bop_io import save_png
     from lvs6d.splits.dataset_splits import done_scenes
 
     root = Path(args.dir)

@@ -7,7 +7,11 @@ import re
 from pathlib import Path
 
 from lvs6d.commands.config_args import add_config_args, config_from_args, parse_size
+from lvs6d.config import check_seed
 from lvs6d.config.renderers import RENDERERS
+from lvs6d.dataset import layout as L
+from lvs6d.dataset.runlock import live_holders
+from lvs6d.executors import build_executor, default_workers
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -71,8 +75,6 @@ def remove_if_unwritten(root: Path) -> bool:
     leaves nothing behind. True when it was removed."""
     import shutil
 
-    from lvs6d.dataset import layout as L
-    from lvs6d.dataset.runlock import live_holders
 
     if not root.is_dir():
         return False
@@ -90,7 +92,6 @@ def remove_if_unwritten(root: Path) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lvs6d.config import check_seed
     from lvs6d.pipeline import RunParts, render_dataset
 
     check_seed(args.seed)   # before anything is written: dataset_info.json records it
@@ -110,7 +111,6 @@ def run(args: argparse.Namespace) -> int:
     if args.scenes < 1:
         raise ValueError(f"--scenes: must be at least 1, got {args.scenes}")
     shard = parse_shard(args.shard)
-    from lvs6d.executors import build_executor, default_workers
     if args.workers is not None and args.workers < 0:
         raise ValueError(f"--workers: must be 0 (one per core) or more, got {args.workers}")
     if args.workers is None:

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from lvs6d.commands.config_args import add_config_args, config_from_args
+from lvs6d.config import check_seed
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -22,7 +23,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from lvs6d.catalogue import build_catalogue
-    from lvs6d.config import check_seed
     from lvs6d.scene.io import save_scene
     from lvs6d.scene.sampler import sample_scene, split_keys
 

@@ -7,6 +7,13 @@ import os
 import sys
 from pathlib import Path
 
+from lvs6d.config import check_seed
+from lvs6d.dataset.files import model_path
+from lvs6d.dataset.shape_samples import load_shape_samples, shape_path, shapes_dir
+from lvs6d.shapes.dataset_shapes import ShapeSampleError, ShapeSampling, load_model_m, write_shapes
+from lvs6d.shapes.generate import prepare_shape
+from lvs6d.shapes.preview import save_preview
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("shapes", help="write the shape samples of every model (shapes/obj_OBJID.npz)",
@@ -39,11 +46,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _preview(args: argparse.Namespace) -> int:
-    from lvs6d.dataset.files import model_path
-    from lvs6d.dataset.shape_samples import load_shape_samples, shape_path, shapes_dir
-    from lvs6d.shapes.dataset_shapes import ShapeSampleError, load_model_m
-    from lvs6d.shapes.generate import prepare_shape
-    from lvs6d.shapes.preview import save_preview
 
     obj_id = int(args.preview)
     model = model_path(args.dir, obj_id)
@@ -59,8 +61,6 @@ def _preview(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lvs6d.config import check_seed
-    from lvs6d.shapes.dataset_shapes import ShapeSampleError, ShapeSampling, write_shapes
 
     check_seed(args.seed)
     if args.workers < 1:

@@ -12,11 +12,18 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from lvs6d.config import check_seed
+from lvs6d.dataset.bop_io import save_png
+from lvs6d.sim.collision import METHODS, CollisionOptions
+from lvs6d.sim.collision_cache import build_piece_cache
+from lvs6d.sim.export import CLEARANCE_M, FORMATS, export_scene
+from lvs6d.sim.predicted import load_predicted_scene
+from lvs6d.sim.scene import load_gt_scene, parse_scene_ref
+from lvs6d.sim.settle import DURATION_S, MAX_ROTATION_DEG, MAX_TRANSLATION_MM, settle
+from lvs6d.sim.snapshot import choose_gl_backend, render_snapshot
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from lvs6d.sim.collision import METHODS, CollisionOptions
-    from lvs6d.sim.export import CLEARANCE_M, FORMATS
-    from lvs6d.sim.settle import DURATION_S, MAX_ROTATION_DEG, MAX_TRANSLATION_MM
 
     p = sub.add_parser("sim-export", help="export a scene (ground truth or predicted) to MJCF or URDF",
                        description="Write the table and every object of a frame as simulator bodies: "
@@ -59,20 +66,14 @@ def _stderr_line(line: str) -> None:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from lvs6d.config import check_seed
-    from lvs6d.sim.collision import CollisionOptions
-    from lvs6d.sim.collision_cache import build_piece_cache
-    from lvs6d.sim.export import export_scene
 
     check_seed(args.seed)
     collision = CollisionOptions(method=args.collision, timeout_s=args.collision_timeout_s,
                                  max_faces=args.collision_max_faces, seed=args.seed)
     src = str(args.source)
     if src.endswith(".json"):
-        from lvs6d.sim.predicted import load_predicted_scene
         scene = load_predicted_scene(src, args.dataset, args.scene, args.im)
     else:
-        from lvs6d.sim.scene import load_gt_scene, parse_scene_ref
         root, split, scene_id, im_id = parse_scene_ref(src)
         scene = load_gt_scene(root, split, scene_id, im_id)
     res = export_scene(scene, args.out, fmt=args.format, collision=collision,
@@ -88,10 +89,8 @@ def run_export(args: argparse.Namespace) -> int:
 
 def run_check(args: argparse.Namespace) -> int:
     if args.snapshot:
-        from lvs6d.sim.snapshot import choose_gl_backend
         choose_gl_backend()   # before MuJoCo's first import: the GL backend is fixed then
     from lvs6d.sim.mjcf import SCENE_FILE
-    from lvs6d.sim.settle import settle
 
     xml = Path(args.dir) / SCENE_FILE
     if not xml.is_file():
@@ -104,8 +103,6 @@ def run_check(args: argparse.Namespace) -> int:
     print(f"{'settled' if rep.ok else 'NOT settled'} after {rep.duration_s:g} s "
           f"(limits {rep.max_translation_mm:g} mm, {rep.max_rotation_deg:g} deg)")
     if args.snapshot:
-        from lvs6d.dataset.bop_io import save_png
-        from lvs6d.sim.snapshot import render_snapshot
         save_png(args.snapshot, render_snapshot(xml, settle_s=rep.duration_s))
         print(f"snapshot: {args.snapshot}")
     return 0 if rep.ok else 1

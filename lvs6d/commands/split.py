@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from lvs6d.config import ConfigError, check_seed
+from lvs6d.dataset.files import dataset_file
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("split", help="score categories (Easy/Medium/Hard), split instances and HDRIs",
@@ -76,12 +79,10 @@ def print_table(result, console=None) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from lvs6d.config import ConfigError, check_seed
     from lvs6d.splits.dataset_splits import compute_splits, resolve_splits_config, write_splits
 
     check_seed(args.seed)
     root = Path(args.dir)
-    from lvs6d.dataset.files import dataset_file
     if not dataset_file(root, "objects").is_file():
         raise FileNotFoundError(f"{dataset_file(root, 'objects')}: missing (is {root} a dataset folder?)")
     overrides = {k: v for k, v in (("subset_method", args.method), ("easy_max_score", args.easy_max_score),

@@ -16,6 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from lvs6d.dataset import files as F
+from lvs6d.dataset import layout as L
+from lvs6d.dataset.bop_io import save_png
+from lvs6d.dataset.files import dataset_file
+
 VISIB_BINS = np.linspace(0.0, 1.0, 11)    # visib_fract histogram edges (the last bin holds 1.0)
 MIN_VISIBLE_PX = 200                      # the LVS6D authors drop objects below this many pixels
 SUBSET_RGB = {"easy": (70, 170, 90), "medium": (230, 170, 40), "hard": (210, 60, 60), None: (130, 130, 130)}
@@ -53,8 +58,6 @@ class DatasetStats:
 
 def collect_stats(root: str | Path) -> DatasetStats:
     """Read the counts of a dataset folder (see the module docstring)."""
-    from lvs6d.dataset import files as F
-    from lvs6d.dataset import layout as L
     from lvs6d.splits.dataset_splits import done_scenes
 
     root = Path(root)
@@ -206,10 +209,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lvs6d.dataset.bop_io import save_png
 
     root = Path(args.dir)
-    from lvs6d.dataset.files import dataset_file
     if not dataset_file(root, "objects").is_file():
         raise FileNotFoundError(f"{dataset_file(root, 'objects')}: missing (is {root} a dataset folder?)")
     st = collect_stats(root)

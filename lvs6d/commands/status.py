@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from lvs6d.dataset.progress import dataset_progress
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("status", help="scenes done, in progress and missing; pairs/s; ETA",
@@ -29,7 +31,6 @@ def _duration(s: float | None) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lvs6d.dataset.progress import dataset_progress
 
     if args.scenes is not None and args.scenes < 0:
         raise ValueError(f"--scenes: must be 0 or more, got {args.scenes}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from lvs6d.config.fields import ConfigError, parse_overrides
+from lvs6d.model.presets import build_preset
 from lvs6d.optional import optional_import
 
 
@@ -35,7 +36,6 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
 
 def model_config(args, section: str):
     """The ModelConfig the arguments describe (``section``: "train_vae" or "train")."""
-    from lvs6d.model.presets import build_preset
 
     # --set is parsed as the run config's is (lvs6d.config.fields): dotted keys, YAML values.
     over = parse_overrides(args.set)

@@ -19,7 +19,7 @@ from typing import Mapping
 
 import numpy as np
 
-from lvs6d.dataset import bop_io
+from lvs6d.dataset import bop_io, disparity_io
 from lvs6d.dataset import layout as L
 from lvs6d.dataset.records import (
     CameraEntry,
@@ -395,13 +395,11 @@ def occlusion_path(scene_dir: Path, im_id: int, view: str = "left") -> Path:
 
 def load_disparity(scene_dir: Path, im_id: int, disparity_scale: float, view: str = "left") -> np.ndarray:
     """(H, W) float32 disparity of one view, pixels (0 = no ground truth)."""
-    from lvs6d.dataset import disparity_io
     return disparity_io.load_disparity(disparity_path(scene_dir, im_id, view), disparity_scale)
 
 
 def save_disparity(scene_dir: Path, im_id: int, disparity_px: np.ndarray, disparity_scale: float,
                    view: str = "left", compression: int = 1) -> Path:
-    from lvs6d.dataset import disparity_io
     path = disparity_path(scene_dir, im_id, view)
     disparity_io.save_disparity(path, disparity_px, disparity_scale, compression)
     return path
@@ -409,13 +407,11 @@ def save_disparity(scene_dir: Path, im_id: int, disparity_px: np.ndarray, dispar
 
 def load_occlusion(scene_dir: Path, im_id: int, view: str = "left") -> np.ndarray:
     """(H, W) bool: pixels of ``view`` whose point the other view does not see."""
-    from lvs6d.dataset import disparity_io
     return disparity_io.load_occlusion(occlusion_path(scene_dir, im_id, view))
 
 
 def save_occlusion(scene_dir: Path, im_id: int, occluded: np.ndarray, view: str = "left",
                    compression: int = 1) -> Path:
-    from lvs6d.dataset import disparity_io
     path = occlusion_path(scene_dir, im_id, view)
     disparity_io.save_occlusion(path, occluded, compression)
     return path

@@ -50,6 +50,7 @@ from lvs6d.dataset.records import (
     SceneInfo,
     StereoInfo,
 )
+from lvs6d.dataset.runlock import holds
 from lvs6d.numeric import POSITION_DECIMALS_MM, rounded, rounded_scalar, vertex_normals
 
 
@@ -381,7 +382,6 @@ def clear_stale_temp_dirs(root: Path, split: str, scene_ids) -> int:
 
     One listing of the split folder, whatever the number of scenes.
     """
-    from lvs6d.dataset.runlock import holds
     scene_ids = list(scene_ids)
     if not holds(root, split, scene_ids):
         raise RuntimeError(f"{Path(root) / split}: clear_stale_temp_dirs needs the run lock on those scenes")

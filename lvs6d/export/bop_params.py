@@ -34,6 +34,7 @@ from lvs6d.atomic import atomic_write_bytes
 from lvs6d.dataset import layout
 from lvs6d.dataset.files import complete_scenes, load_models_info, load_scene_gt
 from lvs6d.dataset.reader import load_dataset_meta
+from lvs6d.eval.symmetry import build_symmetry_table
 from lvs6d.export.report import ExportReport
 from lvs6d.untrusted import check_name
 
@@ -170,7 +171,6 @@ def split_params(root: str | Path, split: str) -> BopSplitParams:
 
 def bop_params(root: str | Path, name: str = "lvs6d") -> BopParams:
     """Read the entry's values from a dataset folder (module docstring)."""
-    from lvs6d.eval.symmetry import build_symmetry_table
 
     root = Path(root)
     check_name(name, "bop-params: dataset name")

@@ -28,6 +28,7 @@ import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
+from lvs6d.dataset.bop_io import load_json, save_json
 from lvs6d.hdri.io import HdriError, read_hdri
 from lvs6d.hdri.manifest import Manifest, ManifestItem
 
@@ -58,7 +59,6 @@ def file_sha256(path: Path) -> str:
 
 
 def load_lock(out_dir: Path) -> dict:
-    from lvs6d.dataset.bop_io import load_json
     p = Path(out_dir) / LOCK_NAME
     if not p.is_file():
         return {}
@@ -70,7 +70,6 @@ def load_lock(out_dir: Path) -> dict:
 
 
 def save_lock(out_dir: Path, items: dict) -> None:
-    from lvs6d.dataset.bop_io import save_json
     save_json(Path(out_dir) / LOCK_NAME, {"format_version": 1, "items": items})
 
 

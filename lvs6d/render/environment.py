@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lvs6d.hdri.io import directions_to_uv, yaw_matrix
+from lvs6d.hdri.library import lighting_of, load_map
 from lvs6d.render.color import linear_to_srgb_uint8, srgb_to_linear
 from lvs6d.scene.data import Environment, Intrinsics
 
@@ -58,7 +60,6 @@ def hdri_map_for(path: str, max_width_px: int | None = None) -> np.ndarray:
     downsampled map is kept (a run uses one image size)."""
     import cv2
 
-    from lvs6d.hdri.library import load_map
     img = load_map(str(path))
     if max_width_px is None or img.shape[1] <= max_width_px:
         return img
@@ -84,7 +85,6 @@ def _hdri_pixel_maps(env: Environment, R_world_from_cam: np.ndarray, K: Intrinsi
                      w_map: int, h_map: int) -> tuple[np.ndarray, np.ndarray]:
     """(H, W) float32 map column and row (``cv2.remap`` coordinates: texel i at i) seen by
     each pixel centre of a camera: ray (x, y, 1) -> map frame -> (u, v) -> texels."""
-    from lvs6d.hdri.io import yaw_matrix
     R = (yaw_matrix(env.yaw_deg).T @ R_world_from_cam).astype(np.float32)     # map <- camera
     x = ((np.arange(K.width_px) - K.cx) / K.fx).astype(np.float32)[None, :]   # (1, W)
     y = ((np.arange(K.height_px) - K.cy) / K.fy).astype(np.float32)[:, None]  # (H, 1)
@@ -117,7 +117,6 @@ def _hdri_radiance(env: Environment, d_world: np.ndarray, max_width_px: int | No
     """(..., 3) float32 linear radiance of an HDRI environment along (..., 3) world directions."""
     import cv2
 
-    from lvs6d.hdri.io import directions_to_uv, yaw_matrix
     img = hdri_map_for(env.hdri_path, max_width_px)
     h, w = img.shape[:2]
     d = np.asarray(d_world, dtype=np.float64)
@@ -329,6 +328,5 @@ def ambient_rgb(env: Environment, n_directions: int = 1024) -> np.ndarray:
     """
     _check_kind(env)
     if env.kind == "hdri":
-        from lvs6d.hdri.library import lighting_of
         return np.asarray(lighting_of(str(env.hdri_path)).ambient_rgb, dtype=np.float64) * env.strength
     return radiance(env, _fibonacci_sphere(n_directions), sun=False).mean(axis=0).astype(np.float64)

@@ -11,6 +11,8 @@ import colorsys
 
 import numpy as np
 
+from lvs6d.color import linear_to_srgb
+from lvs6d.hdri.io import yaw_matrix
 from lvs6d.scene.data import Environment, Light, Table
 
 # Base hue (0..1), saturation and value ranges per table material.
@@ -105,8 +107,6 @@ def sample_hdri_environment(rng: np.random.Generator, library, split: str,
     summary: band colours (zenith = upper band, ...) and ``sun_direction`` / ``sun_rgb`` =
     the key light's direction (world, after the yaw) and colour, all sRGB at this strength.
     """
-    from lvs6d.color import linear_to_srgb
-    from lvs6d.hdri.io import yaw_matrix
 
     names = list(library.names_for(split))
     while names:

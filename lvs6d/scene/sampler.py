@@ -20,6 +20,8 @@ from typing import Sequence
 import numpy as np
 
 from lvs6d.catalogue.base import Catalogue, ObjectKey
+from lvs6d.config import check_seed
+from lvs6d.hdri.library import build_hdri_library, lighting_of
 from lvs6d.numeric import snap_transform, snap_tree
 from lvs6d.scene.appearance import sample_environment, sample_lights, sample_table
 from lvs6d.scene.data import PlacedObject, Scene, StereoRig
@@ -36,7 +38,6 @@ def scene_entropy(run_seed: int, scene_index: int, split: str = "train") -> list
     """The SeedSequence entropy of a scene: [run seed, scene index], plus the split name's crc32
     for a split other than "train", so test scene i shares no table, light or camera draw with
     train scene i. ``scene_info.json`` records it as ``seed_sequence``."""
-    from lvs6d.config import check_seed
 
     entropy = [check_seed(run_seed, "run seed"), int(scene_index)]
     if split != "train":
@@ -125,7 +126,6 @@ def sample_scene(cfg, catalogue: Catalogue, run_seed: int, scene_index: int,
     t2 = time.perf_counter()
 
     if getattr(cfg.render, "environment", "procedural") == "hdri":
-        from lvs6d.hdri.library import build_hdri_library, lighting_of
         from lvs6d.scene.appearance import hdri_lights, sample_hdri_environment
         library = build_hdri_library(cfg.render, cfg.splits)
         environment = sample_hdri_environment(rngs["environment"], library, cfg.output.split,

@@ -32,6 +32,7 @@ import numpy as np
 from lvs6d.shapes.capped import build_capped_occupancy
 from lvs6d.shapes.mesh_check import MeshCheck, check_mesh
 from lvs6d.shapes.rays import build_ray_occupancy, has_open3d
+from lvs6d.shapes.sampling import perturb, sample_surface
 from lvs6d.shapes.winding import build_winding_occupancy, has_igl
 
 METHODS = ("auto", "rays", "capped", "winding", "exact")
@@ -94,7 +95,6 @@ def cross_check(field: "OccupancyField", reference: "OccupancyField", vertices: 
     float
         Disagreeing fraction in [0, 1].
     """
-    from lvs6d.shapes.sampling import perturb, sample_surface
 
     rng = np.random.default_rng(CROSS_CHECK_SEED)
     v = np.asarray(vertices, dtype=np.float64)

@@ -44,6 +44,10 @@ from pathlib import Path
 
 import numpy as np
 
+import lvs6d
+from lvs6d.shapes.normalise import geometry_only
+from lvs6d.sim.collision_cache import pieces_key
+
 log = logging.getLogger("lvs6d.sim")
 
 METHODS = ("auto", "coacd", "hull")
@@ -193,8 +197,6 @@ def run_vhacdx_child(vertices: np.ndarray, faces: np.ndarray, params: dict, time
 
 def _run_child(backend: str, vertices: np.ndarray, faces: np.ndarray, params: dict, timeout_s: float,
                timeout_error: type) -> list:
-    import lvs6d
-
     env = dict(os.environ)
     package_root = str(Path(lvs6d.__file__).resolve().parent.parent)   # the child imports lvs6d too
     env["PYTHONPATH"] = os.pathsep.join(p for p in (package_root, env.get("PYTHONPATH", "")) if p)
@@ -250,8 +252,6 @@ def decompose(mesh, options: CollisionOptions = CollisionOptions(), cache=None, 
     cache : a :class:`~lvs6d.sim.collision_cache.PieceCache`, or None (nothing kept).
     name : the object, for the warning when coacd is replaced (by vhacdx or the hull).
     """
-    from lvs6d.shapes.normalise import geometry_only
-    from lvs6d.sim.collision_cache import pieces_key
 
     t0 = time.perf_counter()
     method = options.method

@@ -20,6 +20,12 @@ from typing import Callable
 
 import numpy as np
 
+from lvs6d.dataset import files as F
+from lvs6d.dataset.bop_io import save_json
+from lvs6d.sim.assets import write_body_assets
+from lvs6d.sim.collision import CollisionOptions, coacd_available, coverage, decompose
+from lvs6d.sim.scene import lift_objects
+
 FORMATS = ("mjcf", "urdf")
 CLEARANCE_M = 0.0005     # 0.5 mm: objects start this far above the table (no initial penetration)
 MANIFEST_FILE = "sim_manifest.json"
@@ -50,11 +56,7 @@ def export_scene(scene, out_dir: str | Path, fmt: str = "mjcf", collision=None,
     cache : a :class:`~lvs6d.sim.collision_cache.PieceCache` of decompositions; None: none.
     progress : called with one line per object (its decomposition and time); None: silent.
     """
-    from lvs6d.dataset.bop_io import save_json
-    from lvs6d.sim.assets import write_body_assets
-    from lvs6d.sim.collision import CollisionOptions, coacd_available, coverage, decompose
     from lvs6d.sim.materials import build_friction
-    from lvs6d.sim.scene import lift_objects
 
     if fmt not in FORMATS:
         raise ValueError(f"format must be one of {FORMATS}, got {fmt!r}")
@@ -128,7 +130,6 @@ def metadata_text(source_path: str | Path | None) -> str:
 def model_hints(scene) -> dict[int, tuple[str, str]]:
     """obj_id -> (model name, metadata text) of a ground-truth scene's objects, from the
     ``objects.json`` of its dataset (``instance``, ``source_path``); empty for another scene."""
-    from lvs6d.dataset import files as F
 
     src = scene.source
     if src.get("kind") != "gt" or not src.get("dataset"):

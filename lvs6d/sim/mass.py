@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lvs6d.shapes.normalise import geometry_only
 from lvs6d.sim.materials import BULK_CATEGORIES, HOLLOW_CATEGORIES, MaterialChoice, density_kg_m3, material_of, shell_of
 
 MIN_VOLUME_RATIO = 1e-6   # |volume| / AABB volume below this: no usable volume (a flat closed sheet)
@@ -78,7 +79,6 @@ class MassProperties:
 def closed_solid(mesh):
     """The merged geometry of ``mesh`` (trimesh.Trimesh, any unit), wound outward, when it
     encloses a volume; else None. ``mesh`` is not modified."""
-    from lvs6d.shapes.normalise import geometry_only
 
     g = geometry_only(mesh.vertices, mesh.faces)
     if len(g.faces) == 0 or not (g.is_watertight and g.is_winding_consistent):

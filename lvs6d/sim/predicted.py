@@ -14,7 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from lvs6d.dataset import files as F
+from lvs6d.dataset import layout as L
+from lvs6d.dataset.predictions import load_predictions
 from lvs6d.sim.scene import SimObject, SimScene, SimTable, T_world_from_cam, table_from_info
+from lvs6d.sim.table_plane import estimate_T_world_from_cam
 from lvs6d.untrusted import check_name, path_under
 
 
@@ -46,9 +50,6 @@ def load_predicted_scene(pred_path: str | Path, dataset_root: str | Path, scene_
     """The predicted objects of one frame (default: the first frame of the file)."""
     import trimesh
 
-    from lvs6d.dataset import files as F
-    from lvs6d.dataset import layout as L
-    from lvs6d.dataset.predictions import load_predictions
 
     preds = load_predictions(pred_path)
     frames = [f for f in preds.frames if (scene_id is None or f.scene_id == scene_id)
@@ -62,7 +63,6 @@ def load_predicted_scene(pred_path: str | Path, dataset_root: str | Path, scene_
     for k, o, _ in kept:  # the category names files and MJCF / URDF elements
         check_name(o.category, f"{pred_path}: frame object {k} category")
     if dataset_root is None:
-        from lvs6d.sim.table_plane import estimate_T_world_from_cam
         T_wc = estimate_T_world_from_cam([np.asarray(m.vertices, np.float64) for _, _, m in kept])
         table, pose = SimTable(), "estimated from the predicted meshes"
     else:

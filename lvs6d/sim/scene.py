@@ -12,6 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from lvs6d.dataset import files as F
+from lvs6d.dataset import layout as L
+from lvs6d.dataset.records import CameraEntry
 from lvs6d.untrusted import check_name
 
 
@@ -79,7 +82,6 @@ def T_world_from_cam(cam) -> np.ndarray:
     """(4, 4) float64, metres: the camera-to-world pose of one ``scene_camera.json`` entry
     (a :class:`lvs6d.dataset.records.CameraEntry`, or its JSON dict)."""
     if isinstance(cam, dict):
-        from lvs6d.dataset.records import CameraEntry
         cam = CameraEntry.from_json(cam, "scene_camera entry")
     R = cam.R_w2c
     t = cam.t_w2c_mm / 1000.0  # mm -> m
@@ -94,8 +96,6 @@ def load_gt_scene(root: str | Path, split: str, scene_id: int, im_id: int | None
     Poses come from ``scene_gt.json`` and ``scene_camera.json`` of ``im_id`` (default: the
     first image), composed into the world frame; the table from ``scene_info.json``.
     """
-    from lvs6d.dataset import files as F
-    from lvs6d.dataset import layout as L
 
     root = Path(root)
     sdir = L.scene_dir(root, split, scene_id)

@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lvs6d.optional import optional_import
+from lvs6d.shapes.sampling import sample_surface
 
 INSTANCE_MEASURES = ("concavity", "irregularity", "thinness", "part_diversity")
 MEASURES = INSTANCE_MEASURES + ("spread",)
@@ -160,7 +161,6 @@ def measure_shape(mesh, rng: np.random.Generator, *, n_samples: int = N_SAMPLES,
     import trimesh
     from scipy.spatial import ConvexHull
 
-    from lvs6d.shapes.sampling import sample_surface
 
     if n_samples < 16:
         raise ValueError(f"n_samples must be >= 16, got {n_samples}")

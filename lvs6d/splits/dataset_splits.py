@@ -21,7 +21,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from lvs6d import __version__
 from lvs6d.catalogue.base import ObjectKey
+from lvs6d.config import config_from_dict
 from lvs6d.dataset import files as F
 from lvs6d.dataset import layout as L
 from lvs6d.dataset.bop_io import save_json
@@ -73,7 +75,6 @@ def done_scenes(root: str | Path) -> list[tuple[str, int]]:
 
 def dataset_splits_config(root: str | Path):
     """The :class:`lvs6d.config.SplitsConfig` of a dataset (defaults for missing keys)."""
-    from lvs6d.config import config_from_dict
 
     info = F.load_dataset_info(root)
     section = (info.config or {}).get("splits") or {}
@@ -192,7 +193,6 @@ def compute_splits(root: str | Path, *, splits_cfg, seed: int = 0, n_samples: in
 
 def categories_record(result: DatasetSplits) -> dict:
     """The content of ``splits/categories.json``."""
-    from lvs6d import __version__
 
     if result.settings.get("score") == "reconstruction":
         how = (f"the shape VAE's mean {result.settings.get('reconstruction_metric')} error on the "
@@ -223,7 +223,6 @@ def resolve_splits_config(root: str | Path, overrides: Mapping[str, object] | No
     ``{"subset_method": "thresholds"}``) applied, validated like ``--set splits.KEY=VALUE``."""
     import dataclasses
 
-    from lvs6d.config import config_from_dict
 
     cfg = dataset_splits_config(root)
     if overrides:

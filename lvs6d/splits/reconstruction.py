@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lvs6d.dataset.shape_samples import ShapeSamples
+from lvs6d.shapes.generate import prepare_shape, sample_prepared
 from lvs6d.splits.complexity import CategoryComplexity, measure_rng, rank_normalise
 
 METRICS = ("chamfer", "iou")
@@ -84,7 +85,6 @@ def shape_item(name: str, category: str, seen: bool, mesh_m, *, seed: int) -> Sh
     """The shape samples of one mesh (metres, model frame) for the VAE, from
     ``measure_rng(seed, "recon/" + name)``: :data:`N_SURFACE` surface points, :data:`N_UNIFORM`
     uniform queries, 2 x :data:`N_NEAR_PER_LEVEL` near-surface ones (``lvs6d.shapes``)."""
-    from lvs6d.shapes.generate import prepare_shape, sample_prepared
 
     try:
         prepared = prepare_shape(mesh_m)

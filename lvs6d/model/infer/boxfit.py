@@ -40,6 +40,8 @@ from pathlib import Path
 import numpy as np
 
 from lvs6d.boxes3d import Box3D, box_from_points, min_volume_box_axes
+from lvs6d.dataset.files import load_objects
+from lvs6d.stereo_depth import backproject
 
 
 @dataclass(frozen=True)
@@ -146,7 +148,6 @@ def extent_prior_of(root: str | Path, split: str = "train") -> dict[str, tuple[f
     """Category -> its proportions: the geometric mean, over the dataset's ``split`` instances
     (``objects.json``; all instances when none is marked so), of the model extents sorted
     largest first, divided by the bounding-sphere radius (dimensionless, each in (0, 2])."""
-    from lvs6d.dataset.files import load_objects
 
     objects = load_objects(root)
     chosen = [o for o in objects.values() if o.split == split] or list(objects.values())
@@ -219,7 +220,6 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
     of ``K``): ``R_cam_from_box``, ``size_m``, the centre on the plane and the mesh mapped onto
     the box. Objects without a category prior or enough points, and every object of a frame
     without a supporting plane, are returned unchanged."""
-    from lvs6d.stereo_depth import backproject
 
     if not objects:
         return []

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lvs6d.scene.transforms import project
+from lvs6d.stereo_depth import SgbmParams, depth_from_disparity, sgbm_disparity
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,6 @@ def measured_depth_m(left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.ndarray,
                      p: RefineParams = RefineParams()) -> np.ndarray:
     """(H, W) float64 block-matched depth of the left view of a rectified pair (images of ``K``,
     ``baseline_m`` metres), metres, NaN where unknown (searched over ``p.z_min_m`` .. ``p.z_max_m``)."""
-    from lvs6d.stereo_depth import SgbmParams, depth_from_disparity, sgbm_disparity
 
     H, W = left_rgb.shape[:2]
     k = max(1, -(-W // int(p.max_width_px))) if p.max_width_px > 0 else 1   # ceil(W / max_width)

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lvs6d.eval.shape import directed_distances_m
 from lvs6d.model.config import ShapeVAEConfig
 from lvs6d.model.infer.mesh import fallback_level, occupancy_grid
 from lvs6d.model.io.bundled import bundled_checkpoint
@@ -35,6 +36,7 @@ from lvs6d.model.io.checkpoint import load_vae
 from lvs6d.model.nets.vae import build_shape_vae
 from lvs6d.model.report.vae_report import ISO_LEVELS
 from lvs6d.optional import optional_import
+from lvs6d.shapes.sampling import sample_rotation, sample_surface
 from lvs6d.splits.complexity import measure_rng
 from lvs6d.splits.reconstruction import ItemError, ShapeItem, items_to_score
 
@@ -72,7 +74,6 @@ def split_vae_config(**overrides):
 
 def _rotations(cfg, name: str, seed: int, n: int) -> np.ndarray:
     """(n, 3, 3) float64: the poses a shape is scored in (identity for a canonical VAE)."""
-    from lvs6d.shapes.sampling import sample_rotation
 
     rng = measure_rng(seed, f"pose/{name}")
     return np.stack([sample_rotation(rng) if cfg.pose_aware else np.eye(3) for _ in range(n)])
@@ -93,7 +94,6 @@ def train_split_vae(items: Sequence[ShapeItem], *, seed: int, steps: int = VAE_S
     of their surface points and ``n_query`` queries (half uniform, half near the surface) from
     ``numpy.random.default_rng([seed, step])``.
     """
-    from lvs6d.shapes.sampling import sample_rotation
 
     cfg = cfg or split_vae_config()
     train = [it for it in items if it.seen] or list(items)
@@ -198,8 +198,6 @@ def surface_mesh(vae, latent: torch.Tensor, resolution: int, iso_logit: float):
 
 
 def _item_errors(vae, cfg, items, *, seed, iso_logit, n_poses, resolution) -> list[ItemError]:
-    from lvs6d.eval.shape import directed_distances_m
-    from lvs6d.shapes.sampling import sample_surface
 
     out = []
     for it in items:

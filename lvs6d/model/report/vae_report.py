@@ -31,6 +31,7 @@ import numpy as np
 import torch
 
 from lvs6d.atomic import atomic_write_bytes
+from lvs6d.dataset.files import load_objects
 from lvs6d.model.io.checkpoint import load_vae, update_checkpoint
 
 THIN_FRACTION = 0.10
@@ -124,7 +125,6 @@ def evaluate_vae(vae, cfg_vae, dataset_dir: str | Path, *, seed: int = 123, leve
     samples exist, unseen instances; ``unseen_dir``: take the unseen instances' shapes from that
     dataset folder instead, e.g. a test split rendered apart); the iso-level is chosen on the
     seen ones only."""
-    from lvs6d.dataset.files import load_objects
     from lvs6d.loaders.shape_dataset import shape_sample_paths
 
     objects = load_objects(dataset_dir)

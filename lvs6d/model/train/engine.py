@@ -25,6 +25,7 @@ from typing import Callable
 import numpy as np
 import torch
 
+from lvs6d.dataset.runlock import try_flock
 from lvs6d.loaders import ItemContents, StereoSceneDataset, collate_stereo
 from lvs6d.loaders.shape_dataset import ShapeSampleDataset, shape_sample_paths
 from lvs6d.model.config import ModelConfig, TrainConfig
@@ -139,7 +140,6 @@ def _forever(loader, set_epoch: Callable[[int], None] | None):
 def training_lock(out_dir: Path):
     """Hold the exclusive lock of the run folder ``out_dir`` (module doc); RuntimeError naming the
     folder when another live run holds it."""
-    from lvs6d.dataset.runlock import try_flock
 
     path = out_dir / LOCK
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
