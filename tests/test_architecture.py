@@ -393,3 +393,20 @@ def test_every_registered_implementation_resolves():
     for reg in (RENDERERS, SOURCES, EXPORTERS, EVALUATORS):
         for entry in reg.entries():
             assert callable(entry.load()), f"{reg.kind} {entry.name}: {entry.target} is not callable"
+
+
+def test_every_factory_is_used():
+    """A ``build_*`` factory nothing calls is dead weight (issue 34 found 24): each one is named
+    somewhere outside its own definition, in lvs6d, the tests, benchmarks, scripts or docs."""
+    corpus = [p.read_text() for d in ("lvs6d", "tests", "benchmarks", "scripts", "docs")
+              for p in (ROOT / d).rglob("*") if p.suffix in (".py", ".md", ".sh") and p.is_file()]
+    corpus.append((ROOT / "README.md").read_text())
+    text = "\n".join(corpus)
+    unused = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.FunctionDef) and node.name.startswith("build_"):
+                uses = len(re.findall(rf"\b{node.name}\b", text))
+                if uses <= 1:                                   # its own definition only
+                    unused.append(f"lvs6d/{path.relative_to(PACKAGE)}: {node.name}")
+    assert not unused, "factories nothing uses:\n  " + "\n  ".join(unused)

@@ -341,8 +341,3 @@ def with_overrides(cfg: ModelConfig, overrides: Mapping[str, Any]) -> ModelConfi
     """``cfg`` with overrides applied: dotted (``{"train.steps": 10, "mesh_resolution": 32}``) or
     nested, as ``--set`` gives them."""
     return config_from_dict(merge(config_to_dict(cfg), nested(overrides)))
-
-
-def build_model_config(data: Mapping[str, Any]) -> ModelConfig:
-    """Factory: a :class:`ModelConfig` from a (checkpoint's) dict."""
-    return config_from_dict(data)

@@ -38,8 +38,3 @@ def predict_dataset(model, cfg, root: str | Path, split: str, out_dir: str | Pat
     path = out_dir / "predictions.json"
     save_predictions(path, Predictions(method="unipr", dataset=str(root), split=split, frames=tuple(frames)))
     return path, len(frames), n_obj
-
-
-def build_dataset_predictor(model, cfg):
-    """Factory: ``f(root, split, out_dir, **kw)`` over a loaded model."""
-    return lambda root, split, out_dir, **kw: predict_dataset(model, cfg, root, split, out_dir, **kw)

@@ -65,8 +65,3 @@ def write_pair_outputs(out_dir: str | Path, objects: list[PredictedObject], left
                                        frames=(PredFrame(scene_id=scene_id, im_id=im_id, objects=tuple(recs)),)))
     save_png(out_dir / "overlay.png", overlay(left_rgb, objects, K))
     return path
-
-
-def build_output_writer(out_dir: str | Path):
-    """Factory: ``f(objects, left_rgb, K, **kw) -> predictions path`` writing into ``out_dir``."""
-    return lambda objects, left, K, **kw: write_pair_outputs(out_dir, objects, left, K, **kw)

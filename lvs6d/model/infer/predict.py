@@ -14,8 +14,7 @@ closed-set box classifier.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -25,7 +24,6 @@ from lvs6d.model.infer.detections import UNNAMED, Detections, PredictedObject, S
 from lvs6d.model.infer.naming import Namer, build_namer
 from lvs6d.model.infer.postprocess import PostprocessContext, build_postprocess, stage_timer
 from lvs6d.model.infer.postprocess_config import PostprocessConfig
-from lvs6d.model.io.checkpoint import load_unipr
 
 
 @dataclass(frozen=True)
@@ -123,12 +121,3 @@ def overlay(left_rgb: np.ndarray, objects: list[PredictedObject], K: np.ndarray,
         cv2.putText(img, f"{o.category} {o.score:.2f}", (int(u), int(v)), cv2.FONT_HERSHEY_SIMPLEX,
                     max(0.4, img.shape[1] / 1600), (255, 255, 255), 1, cv2.LINE_AA)
     return img
-
-
-def build_predictor(checkpoint: str | Path, device: str = "cpu"):
-    """Factory: ``f(pair, options=PredictOptions()) -> [PredictedObject]`` from a UniPR checkpoint
-    (run on ``device``, whatever ``options.device`` says)."""
-    model, cfg, state = load_unipr(checkpoint)
-    model.to(device)
-    return lambda pair, options=PredictOptions(): predict_pair(model, cfg, pair, replace(options, device=device),
-                                                               extra=state["extra"])

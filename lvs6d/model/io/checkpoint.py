@@ -251,8 +251,3 @@ def load_classifier(path: str | Path, map_location="cpu"):
         model = build_box_classifier(cfg["n_classes"], arch_of(cfg))
     _load_weights(model, state, path)
     return model.eval(), cfg, state
-
-
-def build_checkpoint_loader(kind: str):
-    """Factory: the loader of checkpoints of ``kind`` ("vae", "unipr" or "classifier")."""
-    return {"vae": load_vae, "unipr": load_unipr, "classifier": load_classifier}[kind]

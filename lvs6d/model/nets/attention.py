@@ -87,8 +87,3 @@ class CrossAttentionBlock(nn.Module):
         kv = self.norm_kv(context)
         k = kv if context_pos is None else kv + context_pos
         return self.ffn(x + self.attn(q if query_pos is None else q + query_pos, k, kv))
-
-
-def build_self_attention_block(*, dim: int, heads: int, ffn_dim: int, dropout: float = 0.0) -> SelfAttentionBlock:
-    """Factory of a :class:`SelfAttentionBlock`."""
-    return SelfAttentionBlock(dim=dim, heads=heads, ffn_dim=ffn_dim, dropout=dropout)

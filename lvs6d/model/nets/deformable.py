@@ -104,10 +104,3 @@ class MSDeformableAttention(nn.Module):
         w = self.weights(query).view(B, N, h, L * A * K).softmax(-1).view(B, N, h, L, A * K)
         out = ms_deform_sample(self.project(values), loc.reshape(B, N, h, L, A * K, 2), w)
         return self.out(out)
-
-
-def build_ms_deformable_attention(*, dim: int, heads: int, levels: int, anchors: int, points: int,
-                                  project_values: bool = True) -> MSDeformableAttention:
-    """Factory of a :class:`MSDeformableAttention`."""
-    return MSDeformableAttention(dim=dim, heads=heads, levels=levels, anchors=anchors, points=points,
-                                 project_values=project_values)

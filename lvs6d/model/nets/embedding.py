@@ -43,8 +43,3 @@ def sine_encoding(coords: torch.Tensor, dim: int, temperature: float = 10000.0) 
     if enc.shape[-1] < dim:
         enc = torch.nn.functional.pad(enc, (0, dim - enc.shape[-1]))
     return enc
-
-
-def build_point_embedding(cfg) -> PointEmbedding:
-    """Factory from a :class:`~lvs6d.model.config.ShapeVAEConfig`."""
-    return PointEmbedding(width=cfg.width, n_fourier=cfg.n_fourier)

@@ -72,10 +72,3 @@ def inverse_sigmoid(x: torch.Tensor, eps: float = 1e-5) -> torch.Tensor:
 
 SCALE_REF_M = 0.1
 """The log-scale head predicts log(scale_m / SCALE_REF_M): 0 is a 10 cm bounding-sphere radius."""
-
-
-def build_uvd_transform(cfg):
-    """Factory: ``(to_uvd, to_camera)`` closures over the config's depth range."""
-    zmin, zmax = cfg.z_min_m, cfg.z_max_m
-    return (lambda p, K, b, hw: camera_to_uvd(p, K, b, hw, zmin, zmax),
-            lambda q, K, b, hw: uvd_to_camera(q, K, b, hw, zmin, zmax))

@@ -98,8 +98,3 @@ def describe_config(cfg: ModelConfig, *, parameters: bool = True,
         out["detector_frozen"] = sum(v["frozen"] for v in det)
         out["vae_parameters"] = parts["vae"]["frozen"]
     return out
-
-
-def build_summary(cfg: ModelConfig) -> dict[str, Any]:
-    """Factory: :func:`describe_config` with parameter counts."""
-    return describe_config(cfg)

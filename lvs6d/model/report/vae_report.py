@@ -169,8 +169,3 @@ def report_and_choose_iso(dataset_dir: str | Path, checkpoint: str | Path,
     update_checkpoint(checkpoint, config={"mesh_iso_logit": report.iso_logit},
                       extra={"iso_logit_from_data": report.iso_logit})
     return report
-
-
-def build_vae_report(vae, cfg_vae, dataset_dir: str | Path, **kwargs) -> VAEReport:
-    """Factory: :func:`evaluate_vae`."""
-    return evaluate_vae(vae, cfg_vae, dataset_dir, **kwargs)

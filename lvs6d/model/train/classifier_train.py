@@ -217,8 +217,3 @@ DEFAULT_ARCH = ClassifierArch(mode="crop", layer=10, pool=4, hidden=512, dropout
                               box_deltas=True)
 # The earlier classifier: block 10 of the whole image, 4 x 4 RoI pool, names only.
 ROI_ARCH = ClassifierArch()
-
-
-def build_classifier_trainer(**defaults):
-    """Factory: ``f(dataset_dir, **kw) -> ClassifierResult`` with ``defaults`` for :func:`train_box_classifier`."""
-    return lambda dataset_dir, **kw: train_box_classifier(dataset_dir, **{**defaults, **kw})

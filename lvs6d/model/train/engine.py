@@ -288,8 +288,3 @@ def train_detector(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfi
     trainee = _Trainee(model=model, params=model.detector_parameters(), kind="unipr",
                        batches=_forever(loader, None), step_fn=step_fn, extra_fn=extra)
     return _loop(trainee, cfg=cfg, tc=tc, out_dir=Path(out_dir), run=run)
-
-
-def build_trainer(kind: str):
-    """Factory: :func:`train_vae` or :func:`train_detector`."""
-    return {"vae": train_vae, "unipr": train_detector}[kind]
