@@ -83,8 +83,9 @@ def child(a) -> dict:
                             extent_prior=cls_state["extra"].get("extent_prior"))
     # what `lvs6d predict` runs by default: stereo refinement, the head's box correction, the box fit
     if PostprocessConfig is not None:
+        extra = {} if a.focus_margin is None else {"stereo_focus_margin": a.focus_margin}
         options = PredictOptions(namer=namer, device=a.device,
-                                 postprocess=PostprocessConfig(stereo_max_width_px=a.stereo_max_width))
+                                 postprocess=PostprocessConfig(stereo_max_width_px=a.stereo_max_width, **extra))
     else:
         wanted = dict(namer=namer, device=a.device, refine="stereo", box_refine=True, box_fit="plane",
                       stereo_max_width_px=a.stereo_max_width)
@@ -105,7 +106,7 @@ def child(a) -> dict:
         runs.append(timings)
     med = {k: statistics.median(r.get(k, 0.0) for r in runs) for k in (*STAGES, "total")}
     return {"size": a.size, "threads": a.threads, "device": a.device, "repeat": a.repeat,
-            "stereo_max_width": a.stereo_max_width, "stages_s": med,
+            "stereo_max_width": a.stereo_max_width, "focus_margin": a.focus_margin, "stages_s": med,
             "startup_s": startup, "process_s": time.perf_counter() - t0, "objects": len(objects),
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
             "cpu_count": os.cpu_count()}
@@ -117,6 +118,8 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--device", default="cpu")
     p.add_argument("--stereo-max-width", type=int, default=0, help="predict --stereo-max-width")
+    p.add_argument("--focus-margin", type=float, default=None,
+                   help="--set postprocess.stereo_focus_margin (default: the pipeline's; 0: the whole depth range)")
     p.add_argument("--sizes", nargs="*", default=["960x600", "1920x1200"])
     p.add_argument("--dataset", default=None, help="take the pair from this dataset (train/000000, image 0)")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "predict_speed.json"))
@@ -129,13 +132,15 @@ def main() -> None:
     for size in a.sizes:
         cmd = [sys.executable, __file__, "--size", size, "--repeat", str(a.repeat), "--threads", str(a.threads),
                "--device", a.device, "--stereo-max-width", str(a.stereo_max_width)] + \
-            (["--dataset", a.dataset] if a.dataset else [])
+            (["--dataset", a.dataset] if a.dataset else []) + \
+            (["--focus-margin", str(a.focus_margin)] if a.focus_margin is not None else [])
         res = subprocess.run(cmd, capture_output=True, text=True, check=True,
                              env={**os.environ, "PYTHONPATH": str(ROOT)})
         rows.append(json.loads(res.stdout.strip().splitlines()[-1]))
     head = f"{'size':>10} {'objects':>7} " + " ".join(f"{s:>10}" for s in (*STAGES, "total")) + \
         f" {'start-up':>9} {'peak MB':>8}"
-    print(f"bundled model, {a.threads} threads, {a.device}, --stereo-max-width {a.stereo_max_width}, "
+    focus = "the pipeline's default" if a.focus_margin is None else a.focus_margin
+    print(f"bundled model, {a.threads} threads, {a.device}, --stereo-max-width {a.stereo_max_width}, focus margin {focus}, "
           f"median of {a.repeat} (seconds)")
     print(head)
     for r in rows:

@@ -7,7 +7,15 @@ import numpy as np
 import pytest
 
 from lvs6d.model.infer.detections import PredictedObject
-from lvs6d.model.infer.refine import RefineParams, build_refiner, depth_shift_m, measured_depth_m, mesh_depth, refine_objects
+from lvs6d.model.infer.refine import (
+    RefineParams,
+    build_refiner,
+    depth_shift_m,
+    focus_range_m,
+    measured_depth_m,
+    mesh_depth,
+    refine_objects,
+)
 
 K = np.array([[200.0, 0, 80], [0, 200.0, 60], [0, 0, 1]])
 
@@ -36,6 +44,17 @@ def test_depth_shift_is_the_median_difference_of_agreeing_pixels():
     assert depth_shift_m(measured, verts, K, 0.1, RefineParams(min_pixels=10 ** 6)) is None
 
 
+def test_focus_range_spans_the_detections_spheres_with_the_margin():
+    c, r = np.array([[0.0, 0.0, 1.0], [0.1, 0.0, 1.5]]), np.array([0.1, 0.2])
+    p = RefineParams(focus_margin=0.25)
+    near, far = focus_range_m(c, r, p)
+    assert near == pytest.approx(0.9 * 0.75) and far == pytest.approx(1.7 * 1.25)
+    assert focus_range_m(c, r, RefineParams(focus_margin=0)) == (0.25, 3.0)    # off: the whole range
+    assert focus_range_m(np.zeros((0, 3)), np.zeros(0), p) == (0.25, 3.0)      # nothing detected
+    assert focus_range_m(c * 3, r, p) == (pytest.approx(2.9 * 0.75), 3.0)      # clipped to z_max_m
+    assert focus_range_m(np.array([[0.0, 0.0, np.nan]]), np.array([0.1]), p) == (0.25, 3.0)
+
+
 def test_block_matching_moves_misplaced_meshes_back(tiny_dataset):
     """Ground-truth meshes of a rendered pair pushed 8 % farther along their rays (and scaled
     with it, so their projections are unchanged) come back within a fraction of the push."""
@@ -60,6 +79,13 @@ def test_block_matching_moves_misplaced_meshes_back(tiny_dataset):
         truth.append(g.center_m)
     assert len(objs) >= 2
     out = refine_objects(objs, measured_depth_m(left, right, Kf, meta.baseline_m), Kf)
+    # searching only the detections' depths (a third of the disparities here) moves them back as well
+    p = RefineParams(focus_margin=0.3)
+    near, far = focus_range_m(np.stack([o.center_m for o in objs]), np.array([o.scale_m for o in objs]), p)
+    assert p.z_min_m < near < far < p.z_max_m
+    focused = refine_objects(objs, measured_depth_m(left, right, Kf, meta.baseline_m, p, (near, far)), Kf)
+    assert np.median([np.linalg.norm(o.center_m - t) for o, t in zip(focused, truth)]) < 0.3 * np.median(
+        [np.linalg.norm(o.center_m - t) for o, t in zip(objs, truth)])
     before = [np.linalg.norm(o.center_m - t) for o, t in zip(objs, truth)]
     after = [np.linalg.norm(o.center_m - t) for o, t in zip(out, truth)]
     assert np.median(after) < 0.3 * np.median(before)

@@ -53,7 +53,7 @@ from lvs6d.model.infer.detections import Detections, StereoPair, suppress_duplic
 from lvs6d.model.infer.mesh import extract_meshes
 from lvs6d.model.infer.naming import Namer
 from lvs6d.model.infer.postprocess_config import SECTION, PostprocessConfig
-from lvs6d.model.infer.refine import RefineParams, measured_depth_m, refine_objects
+from lvs6d.model.infer.refine import RefineParams, focus_range_m, measured_depth_m, refine_objects
 
 
 @contextlib.contextmanager
@@ -290,7 +290,8 @@ class SupportPlaneBoxFit(Stage):
 
 
 def _depth_params(p: RefineParams) -> dict[str, Any]:
-    return {"stereo_max_width_px": p.max_width_px, "stereo_z_min_m": p.z_min_m, "stereo_z_max_m": p.z_max_m}
+    return {"stereo_max_width_px": p.max_width_px, "stereo_z_min_m": p.z_min_m, "stereo_z_max_m": p.z_max_m,
+            "stereo_focus_margin": p.focus_margin}
 
 
 class PostProcess:
@@ -328,8 +329,9 @@ class PostProcess:
                     # the same cores made both slower, 2.8 -> 4.2 s per 1920 x 1200 pair on 2 cores.)
                     with stage("depth"):
                         p = context.pair
+                        z_range = focus_range_m(detections.centres_m(), detections.radii_m(), self.depth)
                         context.depth_m = measured_depth_m(p.left_rgb, p.right_rgb, context.K, float(p.baseline_m),
-                                                           self.depth)
+                                                           self.depth, z_range)
                 with stage(s.name):
                     detections = s(detections, context)
             detections = detections.limited(context.max_objects)

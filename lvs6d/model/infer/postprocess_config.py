@@ -86,6 +86,9 @@ class PostprocessConfig:
                                                     "size no wider than it (0: at its own size)", 0, 100000)
     stereo_z_min_m: float = _f(_RP.z_min_m, "nearest depth block matching searches, metres", 0.001, 1000.0)
     stereo_z_max_m: float = _f(_RP.z_max_m, "farthest depth block matching searches, metres", 0.001, 1000.0)
+    stereo_focus_margin: float = _f(_RP.focus_margin, "block-match only the detections' depths: from (1 - this) x their spheres' "
+                                         "nearest point to (1 + this) x their farthest, within stereo_z_min_m .. "
+                                         "stereo_z_max_m (0: that whole range)", 0.0, 10.0)
 
     def mode(self, stage: str) -> str:
         """The mode of ``stage`` (one of :data:`STAGES`)."""
@@ -97,7 +100,8 @@ class PostprocessConfig:
         """The stereo refinement's and the block matching's parameters."""
         return RefineParams(min_pixels=self.refine_min_pixels, max_shift_radii=self.refine_max_shift_radii,
                             scale_with_depth=self.refine_scale_with_depth, z_min_m=self.stereo_z_min_m,
-                            z_max_m=self.stereo_z_max_m, max_width_px=self.stereo_max_width_px)
+                            z_max_m=self.stereo_z_max_m, max_width_px=self.stereo_max_width_px,
+                            focus_margin=self.stereo_focus_margin)
 
     def box_fit_params(self) -> BoxFitParams:
         """The box fit's parameters."""

@@ -35,7 +35,12 @@ class RefineParams:
     SGBM searches 688 disparities per pixel; at 960 x 600 a quarter of the pixels over half the
     disparities (the block size and speckle window scale with the width,
     :mod:`lvs6d.stereo_depth`), about 8x less work, but the box fit's points change with it
-    (fitted extents up to 10 cm apart on the 1920 x 1200 test pairs), so it is off by default."""
+    (fitted extents up to 10 cm apart on the 1920 x 1200 test pairs), so it is off by default.
+    ``focus_margin`` (0: off): the pipeline searches only the depths of the detections, from ``1 - focus_margin``
+    times the nearest point of their spheres to ``1 + focus_margin`` times the farthest (within
+    ``z_min_m`` .. ``z_max_m``): the work falls with the number of disparities searched (688 ->
+    about 250 on the default scene at 1920 x 1200), and what lies outside that range is neither
+    an object's surface nor the table under it (:func:`focus_range_m`)."""
 
     min_pixels: int = 30
     max_shift_radii: float = 1.0
@@ -43,6 +48,20 @@ class RefineParams:
     z_min_m: float = 0.25
     z_max_m: float = 3.0
     max_width_px: int = 0
+    focus_margin: float = 0.3
+
+
+def focus_range_m(centres_m: np.ndarray, radii_m: np.ndarray, p: RefineParams) -> tuple[float, float]:
+    """(z_near, z_far) metres that block matching searches for detections with centres (N, 3) m
+    and radii (N,) m: :attr:`RefineParams.focus_margin` around their spheres' depth span, within
+    ``p.z_min_m`` .. ``p.z_max_m``; that whole range when focusing is off or there is no detection."""
+    c, r = np.asarray(centres_m, float).reshape(-1, 3), np.asarray(radii_m, float).reshape(-1)
+    if p.focus_margin <= 0 or not len(c) or not np.all(np.isfinite(c)) or not np.all(np.isfinite(r)):
+        return p.z_min_m, p.z_max_m
+    near = float(np.min(c[:, 2] - r)) * (1.0 - p.focus_margin)
+    far = float(np.max(c[:, 2] + r)) * (1.0 + p.focus_margin)
+    near, far = max(p.z_min_m, near), min(p.z_max_m, far)
+    return (near, far) if near < far else (p.z_min_m, p.z_max_m)
 
 
 def mesh_depth(vertices_m: np.ndarray, K: np.ndarray, hw: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -75,9 +94,11 @@ def depth_shift_m(measured_m: np.ndarray, vertices_m: np.ndarray, K: np.ndarray,
 
 
 def measured_depth_m(left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.ndarray, baseline_m: float,
-                     p: RefineParams = RefineParams()) -> np.ndarray:
+                     p: RefineParams = RefineParams(), z_range_m: tuple[float, float] | None = None) -> np.ndarray:
     """(H, W) float64 block-matched depth of the left view of a rectified pair (images of ``K``,
-    ``baseline_m`` metres), metres, NaN where unknown (searched over ``p.z_min_m`` .. ``p.z_max_m``)."""
+    ``baseline_m`` metres), metres, NaN where unknown (searched over ``z_range_m``, by default
+    ``p.z_min_m`` .. ``p.z_max_m``; :func:`focus_range_m` gives the detections' range)."""
+    z_near, z_far = z_range_m if z_range_m is not None else (p.z_min_m, p.z_max_m)
 
     H, W = left_rgb.shape[:2]
     k = max(1, -(-W // int(p.max_width_px))) if p.max_width_px > 0 else 1   # ceil(W / max_width)
@@ -88,7 +109,7 @@ def measured_depth_m(left_rgb: np.ndarray, right_rgb: np.ndarray, K: np.ndarray,
         left_rgb, right_rgb = resize_image(left_rgb, (h, w)), resize_image(right_rgb, (h, w))
         K = resize_K(np.asarray(K, float), (H, W), (h, w))
     fx = float(K[0, 0])
-    disp = sgbm_disparity(left_rgb, right_rgb, fx, baseline_m, SgbmParams(z_min_m=p.z_min_m, z_max_m=p.z_max_m))
+    disp = sgbm_disparity(left_rgb, right_rgb, fx, baseline_m, SgbmParams(z_min_m=z_near, z_max_m=z_far))
     depth = depth_from_disparity(disp, fx, baseline_m)
     if k == 1:
         return depth
