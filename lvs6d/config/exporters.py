@@ -43,6 +43,15 @@ class BopParamsOptions:
     name: str = option("lvs6d", "the dataset's name in bop_toolkit (its folder under the datasets path)")
 
 
+@dataclass(frozen=True)
+class WebdatasetOptions:
+    """``--format webdataset``."""
+
+    shard_size: int = option(1000, "stereo pairs per shard at most", 1, 10**9)
+    max_shard_bytes: int = option(2**30, "bytes per shard at most (a pair larger than that gets a shard of its "
+                                         "own); 0: no limit", 0, 2**62)
+
+
 EXPORTERS.add("coco", "lvs6d.export.coco:run_coco_export", options=CocoOptions,
               doc="COCO instances per view, RLE visible masks (needs pycocotools)", default_out="DIR_coco")
 EXPORTERS.add("unipr", "lvs6d.export.unipr:run_unipr_export", options=UniprOptions,
@@ -51,3 +60,6 @@ EXPORTERS.add("unipr", "lvs6d.export.unipr:run_unipr_export", options=UniprOptio
 EXPORTERS.add("bop-params", "lvs6d.export.bop_params:run_bop_params_export", options=BopParamsOptions,
               doc="bop_toolkit's dataset_params.py entry for DIR (every split), printed or written to --out",
               default_out="stdout")
+EXPORTERS.add("webdataset", "lvs6d.export.webdataset:export_webdataset", options=WebdatasetOptions,
+              doc="the split as tar shards for the webdataset library (one key per stereo pair, an index with "
+                  "sha256 per shard; resumable)", default_out="DIR_shards")

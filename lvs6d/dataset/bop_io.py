@@ -75,6 +75,16 @@ def load_png(path: str | Path) -> np.ndarray:
     return img[:, :, ::-1].copy() if img.ndim == 3 else img
 
 
+def decode_png(data: bytes, where: str) -> np.ndarray:
+    """A PNG's pixels from its bytes (a shard member), exactly as :func:`load_png` reads the same
+    bytes from a file (one decoder: OpenCV's libpng); ValueError naming ``where`` otherwise."""
+    import cv2
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if len(data) else None
+    if img is None:
+        raise ValueError(f"{where}: not a readable PNG")
+    return img[:, :, ::-1].copy() if img.ndim == 3 else img
+
+
 def depth_to_png_values(depth_m: np.ndarray, depth_scale: float) -> np.ndarray:
     """(H, W) float metres -> (H, W) uint16 with value * depth_scale = mm; 0 = no surface.
 
@@ -92,10 +102,15 @@ def save_depth(path: str | Path, depth_m: np.ndarray, depth_scale: float, compre
 
 def load_depth(path: str | Path, depth_scale: float) -> np.ndarray:
     """(H, W) float64 metres (0 where no surface)."""
-    d = load_png(path)
-    if d.dtype != np.uint16:
-        raise ValueError(f"{path}: depth must be uint16 PNG, got {d.dtype}")
-    return d.astype(np.float64) * depth_scale / 1000.0
+    return png_values_to_depth(load_png(path), depth_scale, str(path))
+
+
+def png_values_to_depth(values: np.ndarray, depth_scale: float, where: str) -> np.ndarray:
+    """A depth PNG's (H, W) uint16 values as (H, W) float64 metres (0 where no surface);
+    ValueError naming ``where`` for another dtype."""
+    if values.dtype != np.uint16:
+        raise ValueError(f"{where}: depth must be uint16 PNG, got {values.dtype}")
+    return values.astype(np.float64) * depth_scale / 1000.0
 
 
 def save_ply_mm(path: str | Path, vertices_mm: np.ndarray, faces: np.ndarray,

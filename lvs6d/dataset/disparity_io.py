@@ -54,9 +54,13 @@ def save_disparity(path: str | Path, disparity_px: np.ndarray, scale: float = DE
 
 def load_disparity(path: str | Path, scale: float = DEFAULT_DISPARITY_SCALE) -> np.ndarray:
     """(H, W) float32 disparity in pixels (0 = no ground truth) from :func:`save_disparity`'s PNG."""
-    v = load_png(path)
+    return png_values_to_disparity(load_png(path), scale, str(path))
+
+
+def png_values_to_disparity(v: np.ndarray, scale: float, where: str) -> np.ndarray:
+    """A disparity PNG's pixels as (H, W) float32 pixels; ValueError naming ``where`` unless 16-bit grey."""
     if v.dtype != np.uint16 or v.ndim != 2:
-        raise ValueError(f"{path}: disparity must be a 16-bit grey PNG, got {v.dtype} {v.shape}")
+        raise ValueError(f"{where}: disparity must be a 16-bit grey PNG, got {v.dtype} {v.shape}")
     return (v.astype(np.float64) / float(scale)).astype(np.float32)
 
 
@@ -70,9 +74,14 @@ def save_occlusion(path: str | Path, occluded: np.ndarray, compression: int = 1)
 
 def load_occlusion(path: str | Path) -> np.ndarray:
     """(H, W) bool occlusion mask from :func:`save_occlusion`'s PNG (values 0 / 255 only)."""
-    m = load_png(path)
+    return png_values_to_occlusion(load_png(path), str(path))
+
+
+def png_values_to_occlusion(m: np.ndarray, where: str) -> np.ndarray:
+    """An occlusion PNG's pixels as an (H, W) bool mask; ValueError naming ``where`` unless 8-bit
+    grey with values 0 / 255."""
     if m.dtype != np.uint8 or m.ndim != 2:
-        raise ValueError(f"{path}: occlusion mask must be an 8-bit grey PNG, got {m.dtype} {m.shape}")
+        raise ValueError(f"{where}: occlusion mask must be an 8-bit grey PNG, got {m.dtype} {m.shape}")
     if not np.isin(m, (0, 255)).all():
-        raise ValueError(f"{path}: occlusion mask values must be 0 or 255")
+        raise ValueError(f"{where}: occlusion mask values must be 0 or 255")
     return m == 255

@@ -370,10 +370,14 @@ def save_depth_m(scene_dir: Path, im_id: int, depth_m: np.ndarray, depth_scale: 
 def load_mask(scene_dir: Path, im_id: int, gt_id: int, view: str = "left", visible: bool = True) -> np.ndarray:
     """(H, W) bool mask of one object: visible (``mask_visib``) or amodal (``mask``)."""
     path = mask_path(scene_dir, im_id, gt_id, view, visible)
-    m = bop_io.load_png(path)
-    if m.ndim != 2:
-        raise ValueError(f"{path}: a mask must be a single-channel PNG, got shape {m.shape}")
-    return m > 0
+    return png_values_to_mask(bop_io.load_png(path), str(path))
+
+
+def png_values_to_mask(values: np.ndarray, where: str) -> np.ndarray:
+    """A mask PNG's pixels as an (H, W) bool mask; ValueError naming ``where`` unless single-channel."""
+    if values.ndim != 2:
+        raise ValueError(f"{where}: a mask must be a single-channel PNG, got shape {values.shape}")
+    return values > 0
 
 
 def save_mask(scene_dir: Path, im_id: int, gt_id: int, mask: np.ndarray, view: str = "left",

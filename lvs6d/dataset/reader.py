@@ -17,14 +17,26 @@ these coordinates.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
 from lvs6d.dataset import files as F
 from lvs6d.dataset import layout
-from lvs6d.dataset.records import CameraEntry, Category, ObjectInfo
+from lvs6d.dataset.records import (
+    CameraEntry,
+    CameraInfo,
+    Category,
+    DatasetInfo,
+    GtEntry,
+    GtInfoEntry,
+    Lvs6dEntry,
+    ObjectInfo,
+    StereoInfo,
+)
 from lvs6d.untrusted import check_name
 
 VIEWS = layout.VIEWS
@@ -83,26 +95,32 @@ def load_dataset_meta(root: str | Path) -> DatasetMeta:
     root = Path(root)
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such dataset folder")
-    cam = F.load_camera(root)
-    stereo = F.load_camera_stereo(root)
-    cats = F.load_categories(root)
-    objects = F.load_objects(root)
+    info = F.load_dataset_info(root) if F.dataset_file(root, "dataset_info").is_file() else None
+    where = {kind: str(F.dataset_file(root, kind)) for kind in ("categories", "objects", "dataset_info")}
+    return dataset_meta_from_records(root, F.load_camera(root), F.load_camera_stereo(root),
+                                     F.load_categories(root), F.load_objects(root), info, where)
+
+
+def dataset_meta_from_records(root: Path, cam: CameraInfo, stereo: StereoInfo, cats: tuple[Category, ...],
+                              objects: dict[int, ObjectInfo], info: DatasetInfo | None,
+                              where: Mapping[str, str]) -> DatasetMeta:
+    """The :class:`DatasetMeta` of the dataset-level records (read from a folder, or from a shard
+    set's meta file), checked; ``where`` names the place of "categories", "objects" and
+    "dataset_info" in messages."""
     # Category names become file names downstream (exports): refuse any that is not a plain name.
-    cat_path, obj_path = F.dataset_file(root, "categories"), F.dataset_file(root, "objects")
     for c in cats:
-        check_name(c.name, f"{cat_path}: category name")
+        check_name(c.name, f"{where['categories']}: category name")
     for obj_id, o in objects.items():
-        check_name(o.category, f"{obj_path}: object {obj_id} category")
+        check_name(o.category, f"{where['objects']}: object {obj_id} category")
     created, disparity_scale = "", None
-    if F.dataset_file(root, "dataset_info").is_file():
-        info = F.load_dataset_info(root)
+    if info is not None:
         created = str(info.created or "")
         if info.disparity_scale is not None:
             disparity_scale = float(info.disparity_scale)
             if not disparity_scale > 0:
-                raise ValueError(f"{F.dataset_file(root, 'dataset_info')}: disparity_scale must be "
+                raise ValueError(f"{where['dataset_info']}: disparity_scale must be "
                                  f"> 0, got {info.disparity_scale!r}")
-    return DatasetMeta(root=root, width_px=cam.width_px, height_px=cam.height_px,
+    return DatasetMeta(root=Path(root), width_px=cam.width_px, height_px=cam.height_px,
                        baseline_m=stereo.baseline_m, depth_scale=cam.depth_scale, categories=cats,
                        objects=objects, created=created, disparity_scale=disparity_scale)
 
@@ -174,6 +192,33 @@ class FrameObjects:
         return len(self.gt_id)
 
 
+def frame_objects(lv: Sequence[Lvs6dEntry], gt: Mapping[str, Sequence[GtEntry]],
+                  info: Mapping[str, Sequence[GtInfoEntry]], where: str) -> FrameObjects:
+    """One frame's objects as arrays, from its ``scene_gt_lvs6d`` entries and each view's
+    ``scene_gt`` / ``scene_gt_info`` entries (aligned by position); ValueError naming ``where``
+    when the lists differ in length."""
+    n = len(lv)
+    for view in VIEWS:
+        if len(gt[view]) != n or len(info[view]) != n:
+            raise ValueError(f"{where}: scene_gt / scene_gt_info / "
+                             f"scene_gt_lvs6d lists differ in length ({view} view)")
+    per_view: dict[str, dict[str, np.ndarray]] = {
+        "t_m2c_mm": {v: np.asarray([g.cam_t_m2c_mm for g in gt[v]], np.float64).reshape(n, 3) for v in VIEWS},
+        "bbox_visib": {v: np.asarray([g.bbox_visib for g in info[v]], np.int64).reshape(n, 4) for v in VIEWS},
+        "px_count_visib": {v: np.asarray([g.px_count_visib for g in info[v]], np.int64).reshape(n) for v in VIEWS},
+        "visib_fract": {v: np.asarray([g.visib_fract for g in info[v]], np.float64).reshape(n) for v in VIEWS},
+    }
+    return FrameObjects(
+        gt_id=np.arange(n, dtype=np.int64),
+        obj_id=np.asarray([e.obj_id for e in lv], np.int64).reshape(n),
+        category=tuple(e.category for e in lv),
+        center_m=np.asarray([e.center_m for e in lv], np.float64).reshape(n, 3),
+        scale_m=np.asarray([e.scale_m for e in lv], np.float64).reshape(n),
+        R_cam_from_obj=np.asarray([e.R_cam_from_obj for e in lv], np.float64).reshape(n, 3, 3),
+        size_m=np.asarray([e.size_m for e in lv], np.float64).reshape(n, 3),
+        **per_view)
+
+
 def bop_to_xyxy(bbox_visib: np.ndarray) -> np.ndarray:
     """(N, 4) BOP [x, y, w, h] -> (N, 4) float64 xyxy, pixel-edge convention (module docstring)."""
     b = np.asarray(bbox_visib, np.float64).reshape(-1, 4)
@@ -197,31 +242,12 @@ class SceneRecords:
 
     def objects(self, im_id: int) -> FrameObjects:
         im_id = int(im_id)
-        lv = self.scene_gt_lvs6d[im_id]
-        n = len(lv)
-        for view in VIEWS:
-            if len(self.scene_gt[view][im_id]) != n or len(self.scene_gt_info[view][im_id]) != n:
-                raise ValueError(f"{self.scene_dir}: im_id {im_id}: scene_gt / scene_gt_info / "
-                                 f"scene_gt_lvs6d lists differ in length ({view} view)")
-        per_view: dict[str, dict[str, np.ndarray]] = {
-            "t_m2c_mm": {v: np.asarray([g.cam_t_m2c_mm for g in self.scene_gt[v][im_id]],
-                                       np.float64).reshape(n, 3) for v in VIEWS},
-            "bbox_visib": {v: np.asarray([g.bbox_visib for g in self.scene_gt_info[v][im_id]],
-                                         np.int64).reshape(n, 4) for v in VIEWS},
-            "px_count_visib": {v: np.asarray([g.px_count_visib for g in self.scene_gt_info[v][im_id]],
-                                             np.int64).reshape(n) for v in VIEWS},
-            "visib_fract": {v: np.asarray([g.visib_fract for g in self.scene_gt_info[v][im_id]],
-                                          np.float64).reshape(n) for v in VIEWS},
-        }
-        return FrameObjects(
-            gt_id=np.arange(n, dtype=np.int64),
-            obj_id=np.asarray([e.obj_id for e in lv], np.int64).reshape(n),
-            category=tuple(e.category for e in lv),
-            center_m=np.asarray([e.center_m for e in lv], np.float64).reshape(n, 3),
-            scale_m=np.asarray([e.scale_m for e in lv], np.float64).reshape(n),
-            R_cam_from_obj=np.asarray([e.R_cam_from_obj for e in lv], np.float64).reshape(n, 3, 3),
-            size_m=np.asarray([e.size_m for e in lv], np.float64).reshape(n, 3),
-            **per_view)
+        return frame_objects(self.scene_gt_lvs6d[im_id], {v: self.scene_gt[v][im_id] for v in VIEWS},
+                             {v: self.scene_gt_info[v][im_id] for v in VIEWS}, f"{self.scene_dir}: im_id {im_id}")
+
+    def pair(self, im_id: int) -> FolderPair:
+        """One stereo pair of the scene as a :class:`PairSource` (what the torch dataset reads)."""
+        return FolderPair(self, int(im_id))
 
     def rgb(self, im_id: int, view: str = "left") -> np.ndarray:
         """(H, W, 3) uint8 sRGB image."""
@@ -271,6 +297,72 @@ class SceneRecords:
 
     def mask_visib_path(self, im_id: int, gt_id: int, view: str) -> Path:
         return F.mask_path(self.scene_dir, im_id, gt_id, view, visible=True)
+
+
+class PairSource(Protocol):
+    """One stereo pair's records and arrays, wherever they are stored: a scene folder
+    (:class:`FolderPair`) or a shard (:class:`lvs6d.dataset.shards.ShardPair`). The torch
+    datasets build their items from this interface alone (:mod:`lvs6d.loaders.items`), so both
+    layouts give the same item for the same pair.
+
+    ``where(kind, view, gt_id)`` names the file or member of ``kind`` ("scene_camera",
+    "scene_gt_lvs6d", "rgb", "depth", "mask_visib", "disparity", "occlusion", "camera_effects")
+    for messages. The arrays are those of :class:`SceneRecords`' methods of the same names.
+    """
+
+    scene_id: int
+    im_id: int
+
+    def camera(self, view: str = "left") -> CameraEntry: ...
+    def objects(self) -> FrameObjects: ...
+    def rgb(self, view: str = "left") -> np.ndarray: ...
+    def depth_m(self, view: str = "left") -> np.ndarray: ...
+    def mask_visib(self, gt_id: int, view: str = "left") -> np.ndarray: ...
+    def disparity_px(self, disparity_scale: float, view: str = "left") -> np.ndarray: ...
+    def occluded(self, view: str = "left") -> np.ndarray: ...
+    def camera_effects(self) -> dict | None: ...
+    def where(self, kind: str, view: str = "left", gt_id: int = 0) -> str: ...
+
+
+class FolderPair:
+    """One stereo pair of a scene folder (:class:`PairSource`): ``rec``'s records and files of ``im_id``."""
+
+    def __init__(self, rec: SceneRecords, im_id: int) -> None:
+        self.rec, self.scene_id, self.im_id = rec, rec.scene_id, int(im_id)
+
+    def camera(self, view: str = "left") -> CameraEntry:
+        return self.rec.camera(self.im_id, view)
+
+    def objects(self) -> FrameObjects:
+        return self.rec.objects(self.im_id)
+
+    def rgb(self, view: str = "left") -> np.ndarray:
+        return self.rec.rgb(self.im_id, view)
+
+    def depth_m(self, view: str = "left") -> np.ndarray:
+        return self.rec.depth_m(self.im_id, view)
+
+    def mask_visib(self, gt_id: int, view: str = "left") -> np.ndarray:
+        return self.rec.mask_visib(self.im_id, gt_id, view)
+
+    def disparity_px(self, disparity_scale: float, view: str = "left") -> np.ndarray:
+        return self.rec.disparity_px(self.im_id, disparity_scale, view)
+
+    def occluded(self, view: str = "left") -> np.ndarray:
+        return self.rec.occluded(self.im_id, view)
+
+    def camera_effects(self) -> dict | None:
+        return self.rec.camera_effects(self.im_id)
+
+    def where(self, kind: str, view: str = "left", gt_id: int = 0) -> str:
+        rec, im_id = self.rec, self.im_id
+        if kind in ("scene_camera", "scene_gt_lvs6d"):
+            return str(F.scene_json_path(rec.scene_dir, kind, view))
+        paths = {"rgb": lambda: rec.rgb_path(im_id, view), "depth": lambda: rec.depth_path(im_id, view),
+                 "mask_visib": lambda: rec.mask_visib_path(im_id, gt_id, view),
+                 "disparity": lambda: rec.disparity_path(im_id, view),
+                 "occlusion": lambda: rec.occlusion_path(im_id, view), "camera_effects": rec.camera_effects_path}
+        return str(paths[kind]())
 
 
 def load_scene_records(root: str | Path, split: str, scene_id: int) -> SceneRecords:

@@ -9,6 +9,8 @@ few scenes' JSON and the shape points it has used.
 Every item is checked before it is served (:mod:`lvs6d.dataset.checks`): camera.json's and the
 frame's K finite and invertible, each object's pose finite with a rotation, every image, depth
 map and mask of camera.json's size (never silently resized to it); a ValueError names the file.
+The item itself is built by :mod:`lvs6d.loaders.items`, which the shard loader
+(:mod:`lvs6d.loaders.shards`) shares, so both give the same item for the same pair.
 
 It is a map-style dataset (``__len__`` / ``__getitem__``) without subclassing
 ``torch.utils.data.Dataset``, so that importing this module does not import torch; DataLoader,
@@ -18,52 +20,23 @@ Subset and ConcatDataset accept it as is.
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from lvs6d.dataset.checks import finite_problem, intrinsics_problem, pose_problem, size_problem
-from lvs6d.dataset.files import camera_effects_path, dataset_file, load_camera, scene_json_path
+from lvs6d.dataset.checks import intrinsics_problem
+from lvs6d.dataset.files import camera_effects_path, dataset_file, load_camera
 from lvs6d.dataset.layout import scene_dir
-from lvs6d.dataset.reader import FrameRef, SceneRecords, bop_to_xyxy, list_frames, load_dataset_meta, load_scene_records
+from lvs6d.dataset.reader import FrameRef, SceneRecords, list_frames, load_dataset_meta, load_scene_records
 from lvs6d.dataset.shape_samples import load_shape_arrays, shape_path, shapes_dir
 from lvs6d.loaders.collate import collate_stereo  # noqa: F401  (re-exported: the dataset's collate_fn)
+from lvs6d.loaders.items import VISIBLE_IN, ItemBuilder, ItemContents, item_options, item_tensors
 from lvs6d.loaders.optional_torch import require_torch
-from lvs6d.loaders.resize import resize_image, resize_K, resize_nearest, scale_boxes_xyxy
+
+__all__ = ["VISIBLE_IN", "ItemContents", "StereoSceneDataset", "build_stereo_dataset"]
 
 # Scenes whose JSON a worker keeps in memory (frames of a scene are usually read together).
 SCENE_CACHE_SIZE = 8
-# Where min_visible_px applies: the left view only, or both views (UniPR's converter).
-VISIBLE_IN = ("left", "both")
-
-
-@dataclass(frozen=True)
-class ItemContents:
-    """Which optional arrays an item carries (the item keys in :class:`StereoSceneDataset`).
-
-    Attributes
-    ----------
-    with_masks : bool
-        The visible masks of both views, ``objects["mask_left" / "mask_right"]``.
-    with_depth : bool
-        The depth of both views, ``depth_left`` / ``depth_right``.
-    with_stereo_gt : bool
-        The stereo ground truth of both views, ``disparity_left`` / ``_right`` and
-        ``occlusion_left`` / ``_right``; the dataset must be rendered with
-        ``output.stereo_gt=true``.
-    with_camera_effects : bool
-        The pair's ``scene_camera_effects.json`` record as plain data, ``camera_effects``; the
-        dataset must be rendered with ``effects.enabled=true``.
-    with_shape_points : bool
-        Each object's posed surface points, ``objects["shape_points"]`` (needs ``shapes/``).
-    """
-
-    with_masks: bool = False
-    with_depth: bool = False
-    with_stereo_gt: bool = False
-    with_camera_effects: bool = False
-    with_shape_points: bool = True
 
 
 class StereoSceneDataset:
@@ -135,24 +108,15 @@ class StereoSceneDataset:
                  contents: ItemContents | None = None, min_visible_px: int = 200,
                  visible_in: str = "left", n_shape_points: int = 2048) -> None:
         require_torch("StereoSceneDataset")  # fail here, not in a worker
-        if resize is not None:
-            if len(resize) != 2 or min(int(s) for s in resize) < 1:
-                raise ValueError(f"resize must be (height_px, width_px) > 0, got {resize!r}")
-            resize = (int(resize[0]), int(resize[1]))
-        if min_visible_px < 0 or n_shape_points < 1:
-            raise ValueError("min_visible_px >= 0 and n_shape_points >= 1 are required")
-        if visible_in not in VISIBLE_IN:
-            raise ValueError(f"visible_in must be one of {VISIBLE_IN}, got {visible_in!r}")
-        contents = ItemContents() if contents is None else contents
-        if not isinstance(contents, ItemContents):
-            raise TypeError(f"contents must be an ItemContents, got {type(contents).__name__}")
+        opts = item_options(resize, contents, min_visible_px, visible_in, n_shape_points)
+        contents = opts.contents
         self.root = Path(root)
         self.split = str(split)
-        self.resize = resize
+        self.resize = opts.resize
         self.contents = contents
-        self.min_visible_px = int(min_visible_px)
-        self.visible_in = str(visible_in)
-        self.n_shape_points = int(n_shape_points)
+        self.min_visible_px = opts.min_visible_px
+        self.visible_in = opts.visible_in
+        self.n_shape_points = opts.n_shape_points
         self.meta = load_dataset_meta(self.root)
         self._check_camera()
         self._category_ids = self.meta.category_ids
@@ -167,6 +131,7 @@ class StereoSceneDataset:
                 "output.stereo_gt=true, or pass contents=ItemContents(with_stereo_gt=False)")
         if contents.with_camera_effects:
             self._check_camera_effects()
+        self._builder = ItemBuilder(self.meta, opts, self._surface_points)
         # Per-process caches, empty when pickled into a worker.
         self._scenes: OrderedDict = OrderedDict()
         self._points: dict[int, np.ndarray] = {}
@@ -200,40 +165,6 @@ class StereoSceneDataset:
         if not (np.isfinite(b) and b > 0):
             raise ValueError(f"{dataset_file(self.root, 'camera_stereo')}: baseline_mm {b * 1000.0} must be a "
                              "finite distance > 0")
-
-    def _frame_camera_K(self, rec: SceneRecords, im_id: int) -> np.ndarray:
-        """The left view's K of one image, finite and invertible; ValueError naming the file."""
-        cam = rec.camera(im_id, "left")
-        where = f"{scene_json_path(rec.scene_dir, 'scene_camera', 'left')}: image {im_id}"
-        if cam.cam_K is None:
-            raise ValueError(f"{where}: no cam_K (intrinsics)")
-        why = intrinsics_problem(cam.K)
-        if why:
-            raise ValueError(f"{where}: cam_K {why}")
-        return cam.K
-
-    def _check_objects(self, rec: SceneRecords, im_id: int, objs) -> None:
-        """Every object's pose (centre, rotation) and size finite, the rotation a rotation;
-        ValueError naming scene_gt_lvs6d.json."""
-        where = f"{scene_json_path(rec.scene_dir, 'scene_gt_lvs6d')}: image {im_id}"
-        for n in range(len(objs)):
-            why = pose_problem(objs.R_cam_from_obj[n], objs.center_m[n], "R_cam_from_obj", "center_m")
-            if why is None and finite_problem(objs.size_m[n], 3):
-                why = f"size_m {finite_problem(objs.size_m[n], 3)}"
-            if why is None and not (np.isfinite(objs.scale_m[n]) and objs.scale_m[n] > 0):
-                why = f"scale_m {objs.scale_m[n]} must be a finite radius > 0"
-            if why:
-                raise ValueError(f"{where}: object {n} (obj_id {int(objs.obj_id[n])}): {why}")
-
-    def _image(self, path, a: np.ndarray, what: str) -> np.ndarray:
-        """``a`` read from ``path`` if it has camera.json's size (and for an RGB ``what``, 8-bit
-        RGB); ValueError naming the file otherwise (never silently resized)."""
-        why = size_problem(a.shape, self.meta.width_px, self.meta.height_px)
-        if why is None and what == "rgb" and (a.ndim != 3 or a.shape[2] != 3 or a.dtype != np.uint8):
-            why = f"expected an 8-bit RGB image, got shape {a.shape} {a.dtype}"
-        if why:
-            raise ValueError(f"{path}: {why}")
-        return a
 
     def _check_shapes(self, obj_ids) -> None:
         folder = shapes_dir(self.root)
@@ -287,93 +218,10 @@ class StereoSceneDataset:
     def item_arrays(self, index: int) -> dict:
         """Item ``index`` as NumPy arrays (same keys and layouts as the tensors, HWC images)."""
         ref = self.frames[index]
-        rec = self._scene(ref.split, ref.scene_id)
-        src_hw = (self.meta.height_px, self.meta.width_px)
-        dst_hw = self.image_size_hw
-        objs = rec.objects(ref.im_id)
-        self._check_objects(rec, ref.im_id, objs)
-        views = ("left",) if self.visible_in == "left" else ("left", "right")
-        px = np.min([objs.px_count_visib[v] for v in views], axis=0)          # (N,) int64
-        keep = np.flatnonzero(px >= self.min_visible_px)
-
-        out = {"K": resize_K(self._frame_camera_K(rec, ref.im_id), src_hw, dst_hw),
-               "baseline_m": np.float32(self.meta.baseline_m),
-               "scene_id": np.int64(ref.scene_id), "im_id": np.int64(ref.im_id)}
-        for view in ("left", "right"):
-            rgb = self._image(rec.rgb_path(ref.im_id, view), rec.rgb(ref.im_id, view), "rgb")
-            out[f"image_{view}"] = resize_image(rgb, dst_hw)
-            if self.contents.with_depth:
-                d = self._image(rec.depth_path(ref.im_id, view), rec.depth_m(ref.im_id, view), "depth")
-                d = d.astype(np.float32)
-                out[f"depth_{view}"] = resize_nearest(d, dst_hw)  # (h, w) metres
-            if self.contents.with_stereo_gt:
-                disp = rec.disparity_px(ref.im_id, self.meta.disparity_scale, view)  # (H, W) stored px
-                occ = rec.occluded(ref.im_id, view)
-                for name, a in (("disparity", disp), ("occlusion", occ)):
-                    if a.shape != src_hw:
-                        where = rec.disparity_path if name == "disparity" else rec.occlusion_path
-                        raise ValueError(f"{where(ref.im_id, view)}: {name} map is {a.shape}, the "
-                                         f"dataset's images are {src_hw} (camera.json)")
-                # fx scales by dst_w / src_w (resize_K), and so does a disparity in pixels.
-                sx = np.float32(dst_hw[1] / src_hw[1])
-                out[f"disparity_{view}"] = resize_nearest(disp, dst_hw) * sx   # (h, w) resized px
-                out[f"occlusion_{view}"] = resize_nearest(occ, dst_hw)         # (h, w) bool
-        if self.contents.with_camera_effects:
-            effects = rec.camera_effects(ref.im_id)
-            if effects is None:
-                raise FileNotFoundError(f"{rec.camera_effects_path()}: missing (with_camera_effects)")
-            out["camera_effects"] = effects
-
-        o = {"gt_id": objs.gt_id[keep], "obj_id": objs.obj_id[keep],
-             "category_id": np.asarray([self._category_ids[objs.category[i]] for i in keep], np.int64),
-             "center_m": objs.center_m[keep], "scale_m": objs.scale_m[keep],
-             "R_cam_from_obj": objs.R_cam_from_obj[keep], "size_m": objs.size_m[keep]}
-        for view in ("left", "right"):
-            px = objs.px_count_visib[view][keep]
-            boxes = scale_boxes_xyxy(bop_to_xyxy(objs.bbox_visib[view][keep]), src_hw, dst_hw)
-            boxes[px == 0] = 0.0  # BOP's [-1, -1, -1, -1]: no visible pixel in this view
-            o[f"box_{view}_xyxy"] = boxes
-            o[f"px_count_visib_{view}"] = px
-            o[f"visib_fract_{view}"] = objs.visib_fract[view][keep]
-            if self.contents.with_masks:
-                masks = [resize_nearest(self._image(rec.mask_visib_path(ref.im_id, g, view),
-                                                    rec.mask_visib(ref.im_id, g, view), "mask"), dst_hw)
-                         for g in objs.gt_id[keep]]
-                o[f"mask_{view}"] = np.stack(masks) if masks else np.zeros((0, *dst_hw), bool)
-        o["visible_right"] = o["px_count_visib_right"] > 0
-        if self.contents.with_shape_points:
-            P = self.n_shape_points
-            pts = [self._surface_points(int(i)) for i in o["obj_id"]]
-            canon = np.stack(pts) if pts else np.zeros((0, P, 3), np.float32)   # (N, P, 3)
-            # p_cam-oriented = R @ p for each point: (N, P, 3) x (N, 3, 3)^T
-            o["shape_points"] = np.einsum("npj,nij->npi", canon, o["R_cam_from_obj"].astype(np.float32))
-        out["objects"] = o
-        return out
+        return self._builder.arrays(self._scene(ref.split, ref.scene_id).pair(ref.im_id))
 
     def __getitem__(self, index: int) -> dict:
-        torch = require_torch("StereoSceneDataset")
-        a = self.item_arrays(index)
-
-        def image(x: np.ndarray):
-            return torch.from_numpy(np.ascontiguousarray(x.transpose(2, 0, 1))).float().div_(255.0)  # (3, H, W)
-
-        item = {"image_left": image(a["image_left"]), "image_right": image(a["image_right"]),
-                "K": torch.from_numpy(a["K"]).float(),                                # (3, 3)
-                "baseline_m": torch.tensor(float(a["baseline_m"]), dtype=torch.float32),
-                "scene_id": torch.tensor(int(a["scene_id"]), dtype=torch.int64),
-                "im_id": torch.tensor(int(a["im_id"]), dtype=torch.int64)}
-        for view in ("left", "right"):
-            for key in (f"depth_{view}", f"disparity_{view}", f"occlusion_{view}"):
-                if key in a:
-                    item[key] = torch.from_numpy(np.ascontiguousarray(a[key]))[None]  # (1, H, W)
-        if "camera_effects" in a:
-            item["camera_effects"] = a["camera_effects"]  # plain JSON data
-        objects = {}
-        for k, v in a["objects"].items():
-            t = torch.from_numpy(np.ascontiguousarray(v))
-            objects[k] = t.float() if t.is_floating_point() else t  # geometry as float32
-        item["objects"] = objects
-        return item
+        return item_tensors(self.item_arrays(index), "StereoSceneDataset")
 
 
 def build_stereo_dataset(root, **kw) -> StereoSceneDataset:
