@@ -37,19 +37,21 @@ def _option_fields() -> dict[str, tuple[dataclasses.Field, type, list[str]]]:
 
 def register(sub: argparse._SubParsersAction) -> None:
     formats = "; ".join(f"{n}: {d}" for n, d in EXPORTERS.docs())
-    p = sub.add_parser("export", help="export annotations for another tool (COCO, UniPR's layout, bop_toolkit)",
+    p = sub.add_parser("export", help="export annotations for another tool (COCO, UniPR's layout, bop_toolkit, "
+                                      "webdataset shards)",
                        description=f"Formats: {formats}. coco writes OUT/coco_SPLIT_left.json and "
                                    "coco_SPLIT_right.json, file names relative to DIR; unipr writes "
                                    "OUT/lvs6d_SPLIT/s3d_data_{left,right}/ with the images and "
                                    "coco_annotations.json, plus category_info.json, lvs6d_scale.npz and "
                                    "lvs6d_pc_center.npz, as UniPR's data converter reads them (coco and "
                                    "unipr need pycocotools); bop-params prints (or writes to --out) the "
-                                   "source lines to add to bop_toolkit's dataset_params.py for DIR. See "
-                                   "docs/exports.md.")
+                                   "source lines to add to bop_toolkit's dataset_params.py for DIR; webdataset "
+                                   "writes OUT/SPLIT-000000.tar, ... (one key per stereo pair), SPLIT-meta.json "
+                                   "and, last, SPLIT-index.json (docs/format.md, Shards). See docs/exports.md.")
     p.add_argument("dir", metavar="DIR", help="dataset folder")
     p.add_argument("--format", required=True, choices=EXPORTERS.choices(), help="output format")
     p.add_argument("--out", default=None,
-                   help="export folder (default: DIR_coco or DIR_unipr beside DIR); bop-params: a "
+                   help="export folder (default: DIR_coco, DIR_unipr or DIR_shards beside DIR); bop-params: a "
                         "file to write the entry to (default: print it)")
     p.add_argument("--split", default="train",
                    help="split folder to export (default train; bop-params covers every split)")

@@ -258,6 +258,20 @@ class ShardStereoDataset:
         order = np.random.default_rng([self.stream.seed, self.stream.epoch]).permutation(len(self.urls))
         return [self.urls[i] for i in order]
 
+    def wants(self, name: str) -> bool:
+        """Whether the items need member ``name`` (the others are skipped unread into memory: the
+        amodal masks always, visible masks, depth and stereo ground truth unless asked for)."""
+        suffix = name.partition(".")[2]
+        if suffix.startswith("mask_visib_"):
+            return self.contents.with_masks
+        if suffix.startswith("mask_"):
+            return False
+        if suffix.startswith("depth_"):
+            return self.contents.with_depth
+        if suffix.startswith(("disparity_", "occlusion_")):
+            return self.contents.with_stereo_gt
+        return True
+
     def samples(self) -> Iterator[dict]:
         """This process's raw samples of the epoch (webdataset's dicts of member bytes), in order."""
         wds = require_webdataset()
@@ -266,13 +280,13 @@ class ShardStereoDataset:
         urls = self.epoch_shards()
         st = self.stream
         if st.split_by == "shard":
-            pipeline = wds.WebDataset(urls, shardshuffle=False, empty_check=False,
+            pipeline = wds.WebDataset(urls, shardshuffle=False, empty_check=False, select_files=self.wants,
                                       nodesplitter=lambda src: itertools.islice(src, rank, None, world),
                                       workersplitter=lambda src: itertools.islice(src, worker, None, n_workers))
             stream: Iterator[dict] = iter(pipeline)
         else:
-            pipeline = wds.WebDataset(urls, shardshuffle=False, empty_check=False, nodesplitter=None,
-                                      workersplitter=None)
+            pipeline = wds.WebDataset(urls, shardshuffle=False, empty_check=False, select_files=self.wants,
+                                      nodesplitter=None, workersplitter=None)
             stream = (s for j, s in enumerate(pipeline) if j % slots == slot)
         if st.shuffle_buffer > 0:
             stream = _shuffled(stream, st.shuffle_buffer, np.random.default_rng([st.seed, st.epoch, slot, slots]))

@@ -21,6 +21,7 @@ from lvs6d.dataset import files as F  # noqa: E402
 from lvs6d.dataset import shards as S  # noqa: E402
 from lvs6d.dataset.layout import scene_dir  # noqa: E402
 from lvs6d.loaders import ItemContents, ShardStereoDataset, StereoSceneDataset, StreamOptions  # noqa: E402
+from lvs6d.loaders.items import item_tensors  # noqa: E402
 
 EVERYTHING = ItemContents(with_masks=True, with_depth=True, with_stereo_gt=True, with_camera_effects=True,
                           with_shape_points=False)
@@ -95,12 +96,9 @@ def test_the_plain_webdataset_library_reads_the_members(multi, multi_shards):
         left = rgb8("png", s["left.png"])                              # decoded by PIL, through webdataset
         assert left.dtype == np.uint8 and np.array_equal(left, F.load_rgb(sdir, rec["im_id"], "left"))
         assert s["disparity_right.png"] == F.disparity_path(sdir, rec["im_id"], "right").read_bytes()
-        # The same sample, decoded by lvs6d, is the folder's item.
-        arrays = shards._builder.arrays(S.ShardPair(s))
-        want = folder.item_arrays(where[(rec["scene_id"], rec["im_id"])])
-        assert np.array_equal(arrays["depth_right"], want["depth_right"])
-        assert np.array_equal(arrays["objects"]["mask_left"], want["objects"]["mask_left"])
-        assert arrays["camera_effects"] == want["camera_effects"]
+        # The same sample (its JSON decoded by webdataset), built by lvs6d, is the folder's item.
+        item = item_tensors(shards._builder.arrays(S.ShardPair(s)))
+        assert_items_equal(item, folder[where[(rec["scene_id"], rec["im_id"])]], f"pair {s['__key__']}")
 
 
 def test_sources_urls_and_http(multi, multi_shards):
