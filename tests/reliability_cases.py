@@ -149,6 +149,27 @@ def dataset_without_done(tmp: Path) -> None:
     (dataset(tmp) / "train" / "000000" / "_DONE").unlink()
 
 
+def shard_set(tmp: Path) -> Path:
+    """``tmp/shards``: the one-scene dataset exported as webdataset shards (its split: train)."""
+    from lvs6d.cli import main
+
+    assert main(["export", str(dataset(tmp)), "--format", "webdataset", "--out", str(tmp / "shards"),
+                 "--split", "train"]) == 0
+    return tmp / "shards"
+
+
+def shard_truncated(tmp: Path) -> None:
+    shard = shard_set(tmp) / "train-000000.tar"
+    shard.write_bytes(shard.read_bytes()[:4096])
+
+
+def shard_changed_byte(tmp: Path) -> None:
+    shard = shard_set(tmp) / "train-000000.tar"
+    data = bytearray(shard.read_bytes())
+    data[600] ^= 0xFF                         # inside the first member's data: same size, another sha256
+    shard.write_bytes(bytes(data))
+
+
 def dataset_with_temp_folder(tmp: Path) -> None:
     (dataset(tmp) / "train" / ".000001.tmp-host-1-0a1b2c3d").mkdir()
 
@@ -547,6 +568,12 @@ CASES: list[Case] = [
     Case("validate-symlink-outside", "`validate` of a dataset whose image is a symlink to a file outside it",
          ("validate", "ds"), 1, "error: ds/train/000000/rgb/000000.png: a symlink leading outside the dataset (to …)",
          build=dataset_with_outward_symlink),
+    Case("validate-shard-truncated", "`validate` of a shard set whose shard was cut short", ("validate", "shards"), 1,
+         "error: shards/train-000000.tar: truncated: ends inside member …", build=shard_truncated),
+    Case("validate-shard-changed", "`validate` of a shard set with one byte of a shard changed",
+         ("validate", "shards"), 1,
+         "error: shards/train-000000.tar: sha256 …, train-index.json says … (changed after the export)",
+         build=shard_changed_byte),
     Case("split-not-a-dataset", "`split` of a folder that is not a dataset", ("split", "notes"), 2,
          "lvs6d split: error: notes/objects.json: missing (is notes a dataset folder?)",
          build=NOTES, absent=("notes/splits",)),

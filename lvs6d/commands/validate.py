@@ -1,5 +1,5 @@
 """``lvs6d validate DIR``: check a dataset against the contract, or a shard set against its index;
-non-zero exit on problems (1 for a dataset folder, 2 for a shard set)."""
+exit status 1 on a problem, as for a dataset folder."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "re-projection of the models with the annotated poses. Given a shard set "
                                    "(lvs6d export --format webdataset: a folder of SPLIT-index.json files, or "
                                    "one of them), check every shard's size, sha256 and members against the "
-                                   "index and each pair's JSON; exit status 2 on a problem.")
+                                   "index and each pair's JSON. Exit status 1 when a problem is found (either kind).")
     p.add_argument("dir", help="dataset folder, or a shard set (a folder holding SPLIT-index.json, or the index)")
     p.add_argument("--max-scenes", type=int, default=None, help="check at most this many scenes per split")
     p.set_defaults(func=run)
@@ -51,4 +51,4 @@ def run_shards(args: argparse.Namespace) -> int:
     print(f"{status}: shard set {args.dir}: {rep.indexes} index(es), {rep.shards} shards, {rep.pairs} pairs, "
           f"{rep.members} members, {rep.bytes / 1e6:.1f} MB (sizes, sha256, member names and counts, pair JSON); "
           f"{len(rep.errors)} errors, {len(rep.warnings)} warnings")
-    return 0 if rep.ok else 2
+    return 0 if rep.ok else 1

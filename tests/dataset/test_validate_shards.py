@@ -1,6 +1,6 @@
 """``lvs6d validate`` on a shard set: a fresh export passes; a truncated shard, a changed byte, a
 missing shard, a member missing from a pair and a pair's broken JSON each give one clear line
-naming the shard (and the member) and exit status 2."""
+naming the shard (and the member) and exit status 1 (as for a dataset folder)."""
 
 from __future__ import annotations
 
@@ -54,7 +54,7 @@ def test_a_truncated_shard(copy, capsys):
     p = copy / "train-000001.tar"
     p.write_bytes(p.read_bytes()[:40000])
     rc, lines = _validate(copy, capsys)
-    assert rc == 2 and lines[-1].startswith("FAILED: shard set")
+    assert rc == 1 and lines[-1].startswith("FAILED: shard set")
     errors = _errors(lines)
     assert errors[0] == f"error: {p}: 40000 bytes, train-index.json says {_entry(copy, 1)['bytes']} (truncated or " \
                         "changed after the export)"
@@ -64,7 +64,7 @@ def test_a_truncated_shard(copy, capsys):
         m = tar.getmembers()[2]
     q.write_bytes(q.read_bytes()[:m.offset_data + -(-m.size // 512) * 512 + 100])    # 100 bytes of the 4th header
     rc, lines = _validate(copy, capsys)
-    assert rc == 2 and f"error: {q}: truncated: ends after member 3 ({m.name}) without the end-of-archive blocks" \
+    assert rc == 1 and f"error: {q}: truncated: ends after member 3 ({m.name}) without the end-of-archive blocks" \
         in _errors(lines)
 
 
@@ -74,7 +74,7 @@ def test_a_changed_byte(copy, capsys):
     blob[3000] ^= 0x01            # inside the first member's data: the tar still reads
     p.write_bytes(bytes(blob))
     rc, lines = _validate(copy, capsys)
-    assert rc == 2
+    assert rc == 1
     assert _errors(lines) == [f"error: {p}: sha256 {hashlib.sha256(blob).hexdigest()[:16]}..., train-index.json says "
                               f"{_entry(copy, 0)['sha256'][:16]}... (changed after the export)"]
 
@@ -82,7 +82,7 @@ def test_a_changed_byte(copy, capsys):
 def test_a_missing_shard(copy, capsys):
     (copy / "train-000001.tar").unlink()
     rc, lines = _validate(copy, capsys)
-    assert rc == 2
+    assert rc == 1
     assert _errors(lines) == [f"error: {copy / 'train-000001.tar'}: missing (shard 1 listed in train-index.json)"]
 
 
@@ -116,7 +116,7 @@ def _rewrite(folder, n: int, edit) -> None:
 def test_a_member_missing_from_a_pair(copy, capsys):
     _rewrite(copy, 0, lambda m: m.pop("000000_000000.mask_visib_right.000001.png"))
     rc, lines = _validate(copy, capsys)
-    assert rc == 2
+    assert rc == 1
     n = len(json.loads(next(shard_samples(copy / "train-000000.tar"))["json"])["scene_gt_lvs6d"])
     assert _errors(lines) == [f"error: {copy / 'train-000000.tar'}: 000000_000000.mask_visib_right.000001.png: "
                               f"missing (the pair has {n} objects)"]
@@ -127,7 +127,7 @@ def test_a_pair_whose_json_does_not_parse(copy, capsys):
         m["000000_000001.json"] = m["000000_000001.json"][:-20]
     _rewrite(copy, 1, edit)
     rc, lines = _validate(copy, capsys)
-    assert rc == 2
+    assert rc == 1
     errors = _errors(lines)
     assert len(errors) == 1 and errors[0].startswith(
         f"error: {copy / 'train-000001.tar'}: 000000_000001.json: not valid JSON (")
