@@ -61,9 +61,32 @@ def split_keys(cfg, catalogue: Catalogue) -> list[ObjectKey]:
     want = "test" if cfg.output.split == "test" else "train"
     chosen = filter_keys(keys, build_instance_split(keys, cfg.splits), want)
     if not chosen:
-        raise ValueError(f"output.split: no {'unseen' if want == 'test' else 'seen'} instances to sample "
-                         f"(raise objects.instances_per_category or splits.unseen_fraction)")
+        raise ValueError(f"output.split: no {'unseen' if want == 'test' else 'seen'} instances to sample: "
+                         + no_instances_advice(cfg, keys))
     return chosen
+
+
+def no_instances_advice(cfg, keys: list[ObjectKey]) -> str:
+    """Why a catalogue of ``keys`` holds no unseen instance, and what to change: a category keeps
+    its only instance seen, so the advice depends on how many instances the categories have and
+    on where they come from (procedural: ``objects.instances_per_category``; scanned: one model
+    each unless the category table groups several)."""
+    per_cat: dict[str, int] = {}
+    for k in keys:
+        per_cat[k.category] = per_cat.get(k.category, 0) + 1
+    if cfg.splits.unseen_fraction <= 0:
+        return "splits.unseen_fraction is 0 (raise it, e.g. to 0.2)"
+    if any(n >= 2 for n in per_cat.values()):
+        return "raise splits.unseen_fraction"
+    sources = sorted({k.source for k in keys})
+    head = (f"each of the catalogue's {len(per_cat)} categories has one instance, and a category keeps its "
+            "only instance seen")
+    if sources == ["procedural"]:
+        return f"{head}; raise objects.instances_per_category to 2 or more"
+    return (f"{head} (sources: {', '.join(sources)}); give a category several models (more scans of it, or an "
+            "objects.category_table that maps several models to it), or render the objects to hold out as a "
+            "separate dataset from a folder of their own (objects.<source>.dir): a model trained on this one has "
+            "never seen them")
 
 
 def sample_material(objects_cfg, category: str, rng: np.random.Generator) -> MaterialSpec | None:

@@ -179,3 +179,32 @@ def test_material_categories_are_opt_in_and_made_of_their_material():
             assert (o.material.kind if o.material else None) == want
             seen.add(o.key.category)
     assert len(seen & set(PREFERRED_MATERIAL)) >= 3
+
+
+def test_no_unseen_instances_says_why_for_the_catalogue_at_hand(tmp_path):
+    """`--split test` of a catalogue whose categories have one instance each: the advice fits its
+    source (procedural: more instances per category; scans: several models per category), and a
+    zero unseen fraction is named as such (issue 35)."""
+    from testdata import GSO
+
+    from lvs6d.scene.sampler import split_keys
+
+    one = build_config(overrides={"objects": {"instances_per_category": 1}, "output": {"split": "test"}})
+    with pytest.raises(ValueError, match=r"one instance, .*raise objects\.instances_per_category to 2 or more"):
+        split_keys(one, build_catalogue(one.objects))
+    zero = build_config(overrides={"splits": {"unseen_fraction": 0.0}, "output": {"split": "test"}})
+    with pytest.raises(ValueError, match=r"splits\.unseen_fraction is 0"):
+        split_keys(zero, build_catalogue(zero.objects))
+    scans = build_config(overrides={"objects": {"catalogue": "gso", "gso": {"dir": str(GSO)},
+                                                "cache_dir": str(tmp_path / "cache")},
+                                    "output": {"split": "test"}})
+    cat = build_catalogue(scans.objects)
+    assert len({k.category for k in cat.keys()}) == len(cat.keys())     # the six test scans: one per category
+    with pytest.raises(ValueError) as e:
+        split_keys(scans, cat)
+    assert "instances_per_category" not in str(e.value)
+    assert "sources: gso" in str(e.value) and "objects.category_table" in str(e.value)
+    # the train split of the same catalogue has every instance
+    train = build_config(overrides={"objects": {"catalogue": "gso", "gso": {"dir": str(GSO)},
+                                                "cache_dir": str(tmp_path / "cache")}})
+    assert len(split_keys(train, cat)) == len(cat.keys())
