@@ -60,9 +60,9 @@ def test_nothing_imports_bpy_in_this_process():
 @pytest.mark.skipif(not HAVE_BPY, reason="bpy is not installed (pip install 'lvs6d[blender]')")
 @pytest.mark.slow
 def test_build_blender_reads_the_render_settings():
-    cfg = RenderConfig(renderer="auto", samples=7, denoise=False, max_bounces=3, device="cpu",
-                       blender_threads=2, blender_restart_every=5, blender_filter_px=0.5,
-                       adaptive_threshold=0.02, blender_timeout_s=60.0)
+    cfg = RenderConfig.of(renderer="auto", blender={
+        "samples": 7, "denoise": False, "max_bounces": 3, "device": "cpu", "threads": 2, "restart_every": 5,
+        "filter_px": 0.5, "adaptive_threshold": 0.02, "timeout_s": 60.0})
     r = build_renderer(cfg, CameraConfig(near_m=0.1, far_m=5.0))
     try:
         assert r.name == "blender" and r.worker_pid is None      # no worker before a render
