@@ -25,9 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lvs6d.dataset import layout as L
-from lvs6d.dataset.bop_io import load_ply
-from lvs6d.dataset.files import complete_scenes
+from lvs6d.dataset.files import complete_scenes, load_model_m
 from lvs6d.dataset.predictions import PredFrame, Predictions, load_predictions
 from lvs6d.dataset.reader import SceneRecords, load_dataset_meta, load_scene_records
 from lvs6d.optional import optional_import
@@ -85,8 +83,8 @@ class SceneLogger:
     def model_m(self, obj_id: int) -> tuple[np.ndarray, np.ndarray]:
         """(vertices (V, 3) metres, faces (F, 3)) of ``models/obj_OBJID.ply`` (stored in mm)."""
         if obj_id not in self._models:
-            mesh = load_ply(self.root / L.MODEL_TPL.format(obj_id=int(obj_id)))
-            self._models[obj_id] = (np.asarray(mesh.vertices, float) / 1000.0, np.asarray(mesh.faces, np.int64))
+            m = load_model_m(self.root, int(obj_id))
+            self._models[obj_id] = (np.asarray(m.vertices_m, float), np.asarray(m.faces, np.int64))
         return self._models[obj_id]
 
     def log_frame(self, im_id: int, preds: PredFrame | None, pred_dir: Path | None) -> tuple[int, int]:
@@ -134,7 +132,7 @@ class SceneLogger:
             if o.mesh_path and pred_dir is not None:
                 mesh_file = path_under(pred_dir, o.mesh_path, f"predictions: frame {preds.scene_id}/{preds.im_id} "
                                                              f"object {k} mesh_path")
-                mesh = load_ply(mesh_file) if mesh_file.suffix == ".ply" else _load_mesh(mesh_file)
+                mesh = _load_mesh(mesh_file)
                 rec.log(f"world/left/pred/{k:03d}/mesh",
                         rr.Mesh3D(vertex_positions=np.asarray(mesh.vertices, float),
                                   triangle_indices=np.asarray(mesh.faces, np.int64)))
@@ -143,7 +141,7 @@ class SceneLogger:
 
 
 def _load_mesh(path: Path):
-    """A predicted mesh file (OBJ, metres, left camera frame) as a trimesh.Trimesh."""
+    """A predicted mesh file (OBJ or PLY, metres, left camera frame) as a trimesh.Trimesh."""
     import trimesh
 
     try:
