@@ -26,11 +26,10 @@ from pathlib import Path
 import numpy as np
 
 from lvs6d.dataset.files import complete_scenes, load_model_m
-from lvs6d.dataset.predictions import PredFrame, Predictions, load_predictions
+from lvs6d.dataset.predictions import PredFrame, Predictions, load_prediction_mesh, load_predictions
 from lvs6d.dataset.reader import SceneRecords, load_dataset_meta, load_scene_records
 from lvs6d.optional import optional_import
 from lvs6d.stereo_depth import backproject
-from lvs6d.untrusted import path_under
 
 VIEWS = ("left", "right")
 POINT_STRIDE = 2           # every 2nd pixel of the depth map in each direction becomes a point
@@ -51,12 +50,6 @@ class ViewReport:
 def _rr():
     return optional_import("rerun", purpose="lvs6d view", package="rerun-sdk", extra="view",
                            pip="rerun-sdk[numpy1]")
-
-
-def _T_world_from_cam(R_w2c: np.ndarray, t_w2c_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(R, t) of world_from_cam from BOP's world -> camera rotation and translation (metres)."""
-    R = np.asarray(R_w2c, float).reshape(3, 3).T
-    return R, -R @ np.asarray(t_w2c_m, float).reshape(3)
 
 
 def _box(rr, centers, half_sizes, rotations, labels):
@@ -87,15 +80,15 @@ class SceneLogger:
             self._models[obj_id] = (np.asarray(m.vertices_m, float), np.asarray(m.faces, np.int64))
         return self._models[obj_id]
 
-    def log_frame(self, im_id: int, preds: PredFrame | None, pred_dir: Path | None) -> tuple[int, int]:
+    def log_frame(self, im_id: int, preds: PredFrame | None, base_dir: str | None) -> tuple[int, int]:
         """Log stereo pair ``im_id`` (and its predictions): (ground-truth objects, predicted ones)."""
         rr, rec = self.rr, self.rec
         rec.set_time("frame", sequence=int(im_id))
         objs = self.records.objects(im_id)
         cams = {v: self.records.camera(im_id, v) for v in VIEWS}
         for v, cam in cams.items():
-            R, t = _T_world_from_cam(cam.R_w2c, np.asarray(cam.cam_t_w2c_mm, float) / 1000.0)
-            rec.log(f"world/{v}", rr.Transform3D(translation=t, mat3x3=R))
+            T = cam.T_world_from_cam()
+            rec.log(f"world/{v}", rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
             rgb = self.records.rgb(im_id, v)
             rec.log(f"world/{v}", rr.Pinhole(image_from_camera=cam.K, resolution=[rgb.shape[1], rgb.shape[0]]))
             rec.log(f"world/{v}/rgb", rr.Image(rgb))
@@ -110,7 +103,8 @@ class SceneLogger:
                 sub[::POINT_STRIDE, ::POINT_STRIDE] = depth[::POINT_STRIDE, ::POINT_STRIDE]
                 pts, pix = backproject(sub.astype(np.float64), cam.K)
                 rec.log("world/left/points", rr.Points3D(pts, colors=rgb[pix[:, 0], pix[:, 1]], radii=0.001))
-        R_l, t_l = _T_world_from_cam(cams["left"].R_w2c, np.asarray(cams["left"].cam_t_w2c_mm, float) / 1000.0)
+        T_l = cams["left"].T_world_from_cam()
+        R_l, t_l = T_l[:3, :3], T_l[:3, 3]
         for n in range(len(objs)):
             name = f"obj_{int(objs.gt_id[n]):03d}"          # the category (data) is in the label only
             v_m, f = self.model_m(int(objs.obj_id[n]))
@@ -129,25 +123,14 @@ class SceneLogger:
             half = (np.full(3, o.scale_m) if o.size_m is None else np.asarray(o.size_m, float) / 2)
             label = [f"{o.category} {o.score:.2f}"]
             rec.log(f"world/left/pred/{k:03d}/box", _box(rr, [c], [half], [R], label))
-            if o.mesh_path and pred_dir is not None:
-                mesh_file = path_under(pred_dir, o.mesh_path, f"predictions: frame {preds.scene_id}/{preds.im_id} "
-                                                             f"object {k} mesh_path")
-                mesh = _load_mesh(mesh_file)
+            if o.mesh_path and base_dir is not None:
+                mesh = load_prediction_mesh(base_dir, o.mesh_path, f"predictions: frame {preds.scene_id}/{preds.im_id} "
+                                                                   f"object {k} mesh_path")
                 rec.log(f"world/left/pred/{k:03d}/mesh",
                         rr.Mesh3D(vertex_positions=np.asarray(mesh.vertices, float),
                                   triangle_indices=np.asarray(mesh.faces, np.int64)))
             n_pred += 1
         return len(objs), n_pred
-
-
-def _load_mesh(path: Path):
-    """A predicted mesh file (OBJ or PLY, metres, left camera frame) as a trimesh.Trimesh."""
-    import trimesh
-
-    try:
-        return trimesh.load(path, force="mesh", process=False)
-    except Exception as e:   # trimesh raises many kinds
-        raise ValueError(f"{path}: cannot read mesh ({e})") from None
 
 
 def scene_ids(root: str | Path, split: str) -> list[int]:
@@ -172,10 +155,8 @@ def record_scene(root: str | Path, *, split: str = "train", scene_id: int | None
         raise ValueError(f"--scene {sid}: not a complete scene of {root}/{split} (scenes: "
                          f"{', '.join(map(str, ids[:10]))}{' ...' if len(ids) > 10 else ''})")
     preds: Predictions | None = None
-    pred_dir = None
     if predictions is not None:
         preds = load_predictions(predictions)
-        pred_dir = Path(predictions).resolve().parent
         if preds.split != split:
             raise ValueError(f"{predictions}: predictions for split {preds.split!r}, viewing {split!r} (give --split)")
     by_frame = {(f.scene_id, f.im_id): f for f in (preds.frames if preds is not None else ())}
@@ -191,10 +172,12 @@ def record_scene(root: str | Path, *, split: str = "train", scene_id: int | None
     try:
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         logger = SceneLogger(rec, root, split, sid)
-        chosen = [i for i in sorted(logger.records.scene_camera["left"]) if frames is None or i in set(frames)]
+        wanted = None if frames is None else set(frames)
+        chosen = [i for i in sorted(logger.records.scene_camera["left"]) if wanted is None or i in wanted]
         n_gt = n_pred = 0
         for im_id in chosen:
-            g, p = logger.log_frame(int(im_id), by_frame.get((sid, int(im_id))), pred_dir)
+            g, p = logger.log_frame(int(im_id), by_frame.get((sid, int(im_id))),
+                                    preds.base_dir if preds is not None else None)
             n_gt, n_pred = n_gt + g, n_pred + p
         rec.flush()
         rec.disconnect()

@@ -20,7 +20,7 @@ import functools
 import operator
 import re
 import typing
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import field
 from pathlib import Path
 from typing import Any
@@ -311,14 +311,20 @@ def parse_overrides(items: Iterable[str], flag: str = "--set") -> dict[str, Any]
             value = load_yaml(raw) if raw.strip() else ""
         except yaml.YAMLError as e:
             raise ConfigError(f"{flag} {item}: the value is not valid YAML ({yaml_error_line(e)})") from None
-        node = out
-        for p in parts[:-1]:
-            nxt = node.setdefault(p, {})
-            if not isinstance(nxt, dict):
-                raise ConfigError(f"{flag} {item}: {p} is given both a value and keys")
-            node = nxt
-        node[parts[-1]] = value
+        set_dotted(out, parts, value, f"{flag} {item}")
     return out
+
+
+def set_dotted(tree: dict[str, Any], parts: Sequence[str], value: Any, where: str) -> None:
+    """``tree[parts[0]][parts[1]]... = value``, making the mappings on the way; ConfigError
+    after ``where`` when a key on the way already holds a value rather than keys."""
+    node = tree
+    for p in parts[:-1]:
+        nxt = node.setdefault(p, {})
+        if not isinstance(nxt, dict):
+            raise ConfigError(f"{where}: {p} is given both a value and keys")
+        node = nxt
+    node[parts[-1]] = value
 
 
 def merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:

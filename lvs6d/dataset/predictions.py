@@ -27,6 +27,7 @@ from typing import NoReturn, cast
 import numpy as np
 
 from lvs6d.dataset.bop_io import load_json
+from lvs6d.untrusted import path_under
 
 FORMAT = "lvs6d-predictions"
 VERSION = 1
@@ -72,6 +73,19 @@ class PredObject:
     points_m: tuple[tuple[float, float, float], ...] | None = None
     latent: tuple[float, ...] | None = None
     R_cam_from_box: tuple[float, ...] | None = None
+
+
+def load_prediction_mesh(base_dir: str | Path, mesh_path: str, where: str):
+    """The mesh a prediction's ``mesh_path`` names (relative to ``base_dir``, the predictions
+    file's folder; a path leading outside it is refused naming ``where``) as a trimesh.Trimesh,
+    metres, left camera frame; ValueError naming the file when it cannot be read."""
+    import trimesh
+
+    path = path_under(base_dir, mesh_path, where)
+    try:
+        return trimesh.load(path, force="mesh", process=False)
+    except Exception as e:  # trimesh raises many kinds
+        raise ValueError(f"{path}: cannot read predicted mesh ({e})") from None
 
 
 def floats(values) -> tuple[float, ...] | None:

@@ -118,6 +118,13 @@ class CameraEntry(_Record):
         """(3,) float64 world -> camera translation, mm."""
         return np.asarray(self.cam_t_w2c_mm, np.float64).reshape(3)
 
+    def T_world_from_cam(self) -> np.ndarray:
+        """(4, 4) float64, metres: the camera-to-world pose (the inverse of R_w2c, t_w2c)."""
+        R, t = self.R_w2c, self.t_w2c_mm / 1000.0  # mm -> m
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R.T, -R.T @ t
+        return T
+
     @classmethod
     def from_json(cls, d, where: str) -> "CameraEntry":
         ds = d.get("depth_scale") if isinstance(d, dict) else None

@@ -7,9 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from lvs6d.boxes3d import Box3D, box_from_points, build_box
-from lvs6d.dataset.predictions import PredObject
+from lvs6d.dataset.predictions import PredObject, load_prediction_mesh
 from lvs6d.eval.ground_truth import sample_surface_m
-from lvs6d.untrusted import path_under
 
 
 def prediction_points_m(obj: PredObject, base_dir: str | Path, n_points: int, seed: int) -> np.ndarray | None:
@@ -25,12 +24,7 @@ def prediction_points_m(obj: PredObject, base_dir: str | Path, n_points: int, se
             pts = pts[np.random.default_rng(seed).choice(len(pts), n_points, replace=False)]
         return pts
     if obj.mesh_path is not None:
-        import trimesh
-        path = path_under(base_dir, obj.mesh_path, "mesh_path of a prediction")
-        try:
-            mesh = trimesh.load(path, force="mesh", process=False)
-        except Exception as e:  # trimesh raises many kinds
-            raise ValueError(f"{path}: cannot read predicted mesh ({e})") from None
+        mesh = load_prediction_mesh(base_dir, obj.mesh_path, "mesh_path of a prediction")
         return sample_surface_m(mesh, n_points, seed)
     return None
 

@@ -18,7 +18,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from lvs6d.config.fields import ConfigError, build, check_seed, merge, option
+from lvs6d.config.fields import ConfigError, build, check_seed, merge, option, set_dotted
 
 # Prefix of every model config error (the run config's errors name the key alone).
 WHERE = "model config"
@@ -327,13 +327,7 @@ def nested(overrides: Mapping[str, Any]) -> dict[str, Any]:
     """Dotted overrides ``{"train.steps": 10}`` as a nested mapping ``{"train": {"steps": 10}}``."""
     out: dict[str, Any] = {}
     for key, value in overrides.items():
-        *parents, last = key.split(".")
-        node = out
-        for p in parents:
-            node = node.setdefault(p, {})
-            if not isinstance(node, dict):
-                raise ConfigError(f"{WHERE}: {key}: {p} is given both a value and keys")
-        node[last] = value
+        set_dotted(out, key.split("."), value, f"{WHERE}: {key}")
     return out
 
 

@@ -83,11 +83,7 @@ def T_world_from_cam(cam) -> np.ndarray:
     (a :class:`lvs6d.dataset.records.CameraEntry`, or its JSON dict)."""
     if isinstance(cam, dict):
         cam = CameraEntry.from_json(cam, "scene_camera entry")
-    R = cam.R_w2c
-    t = cam.t_w2c_mm / 1000.0  # mm -> m
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R.T, -R.T @ t
-    return T
+    return cam.T_world_from_cam()
 
 
 def load_gt_scene(root: str | Path, split: str, scene_id: int, im_id: int | None = None) -> SimScene:
