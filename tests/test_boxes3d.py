@@ -43,3 +43,22 @@ def test_min_volume_box_axes_recover_a_turned_box():
     assert np.prod(tight.size_m) < 0.5 * np.prod(aabb.size_m)
     assert iou_3d(tight, truth) > 0.9 > iou_3d(aabb, truth)
     assert np.array_equal(min_volume_box_axes(pts[:3]), np.eye(3))       # too few points: camera axes
+
+
+@pytest.mark.parametrize("shape", ["box", "cylinder", "capsule", "ellipsoid"])
+def test_min_volume_box_axes_as_small_as_trimesh_finds(shape):
+    """The vectorised coarse-to-fine search finds a box within 2 % of the volume trimesh's
+    per-plane exact search finds, for turned solids of several kinds (their surface points)."""
+    import trimesh
+
+    rng = np.random.default_rng(3)
+    mesh = {"box": lambda: trimesh.creation.box([0.3, 0.12, 0.05]),
+            "cylinder": lambda: trimesh.creation.cylinder(0.04, 0.2, sections=48),
+            "capsule": lambda: trimesh.creation.capsule(0.15, 0.03),
+            "ellipsoid": lambda: trimesh.creation.icosphere(3).apply_scale([0.1, 0.06, 0.03])}[shape]()
+    R = axis_rotation(0.7, 0) @ axis_rotation(-0.3, 1) @ axis_rotation(1.9, 2)
+    pts = trimesh.sample.sample_surface(mesh, 3000, seed=int(rng.integers(1 << 30)))[0] @ R.T + [0.2, -0.1, 0.9]
+    ours = box_from_points(pts, min_volume_box_axes(pts)).volume_m3
+    to_box, extents = trimesh.bounds.oriented_bounds(pts)
+    assert ours <= 1.02 * float(np.prod(extents))
+    assert ours >= 0.98 * float(np.prod(extents))       # a box around every point cannot be much smaller

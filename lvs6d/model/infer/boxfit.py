@@ -213,6 +213,41 @@ def mesh_onto_box(vertices_m: np.ndarray, box: Box3D) -> np.ndarray:
     return box.center_m + out @ box.R_cam_from_box.T
 
 
+def _plane_points(depth_m: np.ndarray, K: np.ndarray, rng: np.random.Generator,
+                  params: BoxFitParams) -> np.ndarray:
+    """(N, 3) points of the valid pixels of ``depth_m`` (H, W) for :func:`fit_support_plane`:
+    ``params.plane_samples`` of them drawn from ``rng`` where there are more (the draw
+    fit_support_plane would make on all of them), only those backprojected."""
+    flat = np.flatnonzero(np.isfinite(depth_m) & (depth_m > 0))
+    if len(flat) > params.plane_samples:
+        flat = flat[rng.choice(len(flat), params.plane_samples, replace=False)]
+    rows, cols = np.divmod(flat, depth_m.shape[1])
+    z = depth_m.reshape(-1)[flat]
+    return np.stack([(cols - K[0, 2]) * z / K[0, 0], (rows - K[1, 2]) * z / K[1, 1], z], axis=1)
+
+
+def _points_near(depth_m: np.ndarray, K: np.ndarray, center_m: np.ndarray, radius_m: float) -> np.ndarray:
+    """(N, 3) points of the valid pixels of ``depth_m`` (H, W) in the image window that holds
+    every point of the sphere (``center_m`` (3,), ``radius_m``; the whole image when the camera
+    is within a radius of its depth) and within its depth range, in row-major pixel order."""
+    H, W = depth_m.shape
+    x, y, z = (float(t) for t in center_m)
+    r0, r1, c0, c1 = 0, H, 0, W
+    if z - radius_m > 1e-6:   # x / z over the sphere's cube is extreme at the cube's corners
+        zs = (z - radius_m, z + radius_m)
+        us = [K[0, 0] * xx / zz + K[0, 2] for xx in (x - radius_m, x + radius_m) for zz in zs]
+        vs = [K[1, 1] * yy / zz + K[1, 2] for yy in (y - radius_m, y + radius_m) for zz in zs]
+        c0, c1 = max(0, int(np.floor(min(us))) - 1), min(W, int(np.ceil(max(us))) + 2)
+        r0, r1 = max(0, int(np.floor(min(vs))) - 1), min(H, int(np.ceil(max(vs))) + 2)
+        if c0 >= c1 or r0 >= r1:
+            return np.zeros((0, 3))
+    Kw = K.copy()
+    Kw[0, 2] -= c0
+    Kw[1, 2] -= r0
+    pts, _ = backproject(depth_m[r0:r1, c0:c1], Kw)
+    return pts[np.abs(pts[:, 2] - z) < radius_m]
+
+
 def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[str, np.ndarray],
               params: BoxFitParams = BoxFitParams()) -> list:
     """``objects`` (:class:`~lvs6d.model.infer.detections.PredictedObject`, named, left camera frame) with
@@ -223,8 +258,10 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
 
     if not objects:
         return []
-    pts_all, _ = backproject(np.asarray(measured_m, np.float64), np.asarray(K, float))
-    plane = fit_support_plane(pts_all, np.random.default_rng(params.seed), params)
+    depth = np.asarray(measured_m, np.float64)
+    K = np.asarray(K, float)
+    rng = np.random.default_rng(params.seed)
+    plane = fit_support_plane(_plane_points(depth, K, rng, params), rng, params)
     if plane is None or not plane_supports(plane, np.stack([o.center_m for o in objects]),
                                            np.array([o.scale_m for o in objects])):
         return list(objects)
@@ -232,8 +269,7 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
     for o in objects:
         p = prior.get(o.category)
         c = np.asarray(o.center_m, float)
-        # the points within the sphere's depth range: a cheap cut before fit_box's sphere test
-        box = None if p is None else fit_box(pts_all[np.abs(pts_all[:, 2] - c[2]) < o.scale_m], plane, c,
+        box = None if p is None else fit_box(_points_near(depth, K, c, float(o.scale_m)), plane, c,
                                              float(o.scale_m), p, params)
         if box is None:
             out.append(o)

@@ -23,6 +23,9 @@ OUTSIDE = -20.0
 # Coarse-to-fine decoding (occupancy_grids): a coarse cell is refined when a corner lies within
 # this many logits of the iso level (besides a sign change among its corners).
 BAND_MARGIN_LOGIT = 1.0
+# Query points per decoder call: a few thousand keep the decoder's (Q, 4 W) activations in the
+# cache (on 2 cores ~2x faster per point than 32k at a time; benchmarks/predict_speed.py).
+QUERY_CHUNK = 4096
 
 
 def _mcubes():
@@ -52,7 +55,7 @@ def grid_points(resolution: int) -> np.ndarray:
 
 
 @torch.no_grad()
-def occupancy_grid(vae, latent: torch.Tensor, resolution: int, chunk: int = 32768) -> np.ndarray:
+def occupancy_grid(vae, latent: torch.Tensor, resolution: int, chunk: int = QUERY_CHUNK) -> np.ndarray:
     """Occupancy logits (R, R, R) float32 of ``latent`` (C,) on :func:`grid_points`; outside the ball -20.
 
     Every in-ball grid point is evaluated (the reference :func:`occupancy_grids` is held to)."""
@@ -79,7 +82,7 @@ def _coarse_indices(resolution: int) -> np.ndarray:
 
 @torch.no_grad()
 def occupancy_grids(vae, latents: torch.Tensor, resolution: int, iso_logit: float = 0.0,
-                    margin: float = BAND_MARGIN_LOGIT, chunk: int = 32768) -> list[np.ndarray]:
+                    margin: float = BAND_MARGIN_LOGIT, chunk: int = QUERY_CHUNK) -> list[np.ndarray]:
     """Occupancy logits (R, R, R) float32 of each of ``latents`` (N, C) on :func:`grid_points`,
     evaluated coarse to fine: the decoder's tokens of all latents in one batch, then every other
     grid point, then the full grid only in the coarse cells where the surface can be (a sign
