@@ -86,20 +86,21 @@ def _ransac_plane(pts: np.ndarray, rng: np.random.Generator, params: BoxFitParam
     """(normal (3,), offset, inlier mask (N,)) of the plane with the most inliers among
     ``params.plane_iterations`` draws, refitted to them, the origin on its positive side; None
     when no draw was non-degenerate."""
-    best, best_count = None, -1
-    for _ in range(params.plane_iterations):
-        a, b, c = pts[rng.choice(len(pts), 3, replace=False)]
-        n = np.cross(b - a, c - a)
-        length = np.linalg.norm(n)
-        if length < 1e-12:
-            continue
-        n = n / length
-        count = int(np.count_nonzero(np.abs(pts @ n - n @ a) < params.plane_inlier_m))
-        if count > best_count:
-            best, best_count = (n, -float(n @ a)), count
-    if best is None:
+    # the draws one at a time (the generator's stream), then every hypothesis scored at once
+    tri = pts[np.stack([rng.choice(len(pts), 3, replace=False) for _ in range(params.plane_iterations)])]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])                       # (I, 3)
+    length = np.linalg.norm(normals, axis=1)
+    ok = length >= 1e-12
+    if not ok.any():
         return None
-    n, d = best
+    normals[ok] /= length[ok, None]
+    offsets = -np.einsum("ij,ij->i", normals, tri[:, 0])
+    counts = np.full(len(tri), -1)
+    for s in range(0, len(tri), 50):      # (N, 50) distances at a time
+        part = np.abs(pts @ normals[s:s + 50].T + offsets[s:s + 50]) < params.plane_inlier_m
+        counts[s:s + 50] = np.where(ok[s:s + 50], np.count_nonzero(part, axis=0), -1)
+    i = int(np.argmax(counts))            # the first of the most inliers
+    n, d = normals[i], float(offsets[i])
     inl = np.abs(pts @ n + d) < params.plane_inlier_m
     if int(inl.sum()) >= 3:  # least squares: the smallest principal axis of the inliers
         centre = pts[inl].mean(axis=0)

@@ -21,8 +21,10 @@ MIN_FRACTION = 0.01
 # Logit value of grid points outside the unit ball.
 OUTSIDE = -20.0
 # Coarse-to-fine decoding (occupancy_grids): a coarse cell is refined when a corner lies within
-# this many logits of the iso level (besides a sign change among its corners).
-BAND_MARGIN_LOGIT = 1.0
+# this many logits of the iso level (besides a sign change among its corners). 0.5 and no
+# dilation of the refined cells evaluate ~51 % of the in-ball points with every sign on 40
+# latents of a 1920 x 1200 test render as on the full grid (1.0 with a one-cell dilation: 86 %).
+BAND_MARGIN_LOGIT = 0.5
 # Query points per decoder call: a few thousand keep the decoder's (Q, 4 W) activations in the
 # cache (on 2 cores ~2x faster per point than 32k at a time; benchmarks/predict_speed.py).
 QUERY_CHUNK = 4096
@@ -86,12 +88,12 @@ def occupancy_grids(vae, latents: torch.Tensor, resolution: int, iso_logit: floa
     """Occupancy logits (R, R, R) float32 of each of ``latents`` (N, C) on :func:`grid_points`,
     evaluated coarse to fine: the decoder's tokens of all latents in one batch, then every other
     grid point, then the full grid only in the coarse cells where the surface can be (a sign
-    change at ``iso_logit`` among a cell's corners, or a corner within ``margin`` logits of it)
-    and their neighbours. Elsewhere a point gets the value of its cell's first corner, which has
-    the sign every corner of that cell has: marching cubes then sees the same crossings as on the
-    full grid, unless a feature thinner than two grid steps lies wholly inside such a cell
-    (``tests/model/test_mesh.py`` holds the bundled model's meshes to the full grid). Outside the
-    ball -20, as :func:`occupancy_grid`.
+    change at ``iso_logit`` among a cell's corners, or a corner within ``margin`` logits of it).
+    Elsewhere a point gets the value of its cell's first corner, which has the sign every corner
+    of that cell has: marching cubes then sees the same crossings as on the full grid, unless the
+    surface crosses into such a cell by less than ``margin`` logits or a feature thinner than two
+    grid steps lies wholly inside one (``tests/model/test_mesh.py`` holds the bundled model's
+    meshes to the full grid). Outside the ball -20, as :func:`occupancy_grid`.
     """
     R = int(resolution)
     if len(latents) == 0:
@@ -125,7 +127,6 @@ def occupancy_grids(vae, latents: torch.Tensor, resolution: int, iso_logit: floa
         corners = torch.stack([g[a:m + a, b:m + b, c:m + c] for a in (0, 1) for b in (0, 1) for c in (0, 1)])
         up = corners > iso_logit
         active = (up.any(0) & ~up.all(0)) | ((corners - iso_logit).abs() < margin).any(0)       # (m, m, m)
-        active = torch.nn.functional.max_pool3d(active[None, None].float(), 3, stride=1, padding=1)[0, 0] > 0
         act = active.cpu().numpy()
         sel = np.zeros((R, R, R), bool)
         for cx in (cell_of, cell_before):
