@@ -176,6 +176,12 @@ class OutputConfig:
                                 "occlusion masks of both views")
     disparity_scale: float = _f(64.0, "stored disparity PNG value / disparity_scale = pixels (64: up to 1023.98 px, "
                                       "steps of 1/64 px)", 1.0, 65535.0)
+    layout: str = _f("folder", "how the scenes are stored: the BOP folder layout, or tar shards in the webdataset "
+                               "layout written as scenes finish (DIR/shards/, docs/format.md; each scene staged in "
+                               "DIR/SPLIT/ until its shard is written, then removed)", choices=("folder", "webdataset"))
+    shard_size: int = _f(1000, "layout webdataset: stereo pairs per shard at most", 1, 10**9)
+    max_shard_bytes: int = _f(2**30, "layout webdataset: bytes per shard at most (a pair larger than that gets a "
+                                     "shard of its own); 0: no limit", 0, 2**62)
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,8 @@ SCENE_TPL = "{split}/{scene_id:06d}"
 DONE_FILE = "_DONE"
 # The run lock's claims (lvs6d/dataset/runlock.py): run bookkeeping, not part of the dataset.
 LOCK_DIR = ".lvs6d-lock"
+# output.layout webdataset: the shard set a render run writes (docs/format.md, "Shards").
+SHARDS_DIR = "shards"
 
 # Per-scene files, by view; "{sfx}" is "" for the left view and "_right" for the right.
 SCENE_JSON = {

@@ -56,10 +56,13 @@ FORMAT = "lvs6d-shards"
 FORMAT_VERSION = 1
 
 SHARD_TPL = "{split}-{index:06d}.tar"
+# The shards of writer I of N (``lvs6d render --shard I/N`` with output.layout webdataset):
+# ``SPLIT-wIofN-NNNNNN.tar``, so that N writers never write one file.
+WRITER_SHARD_TPL = "{split}-w{writer}of{writers}-{index:06d}.tar"
 INDEX_TPL = "{split}-index.json"
 META_TPL = "{split}-meta.json"
 SHAPES_TPL = "{split}-shapes.npy"
-SHARD_RE = re.compile(r"^(?P<split>.+)-(?P<index>\d{6})\.tar$")
+SHARD_RE = re.compile(r"^(?P<split>.+?)(?:-w(?P<writer>\d+)of(?P<writers>\d+))?-(?P<index>\d{6})\.tar$")
 INDEX_RE = re.compile(r"^(?P<split>.+)-index\.json$")
 # A shard being written (a temporary name in OUT, renamed into place when complete).
 TEMP_SHARD_RE = re.compile(r"^\.(?P<name>.+-\d{6}\.tar)\.tmp-.+$")
@@ -84,8 +87,24 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MEMBER_MODE = 0o644
 
 
-def shard_name(split: str, index: int) -> str:
-    return SHARD_TPL.format(split=split, index=int(index))
+def shard_name(split: str, index: int, writer: tuple[int, int] = (0, 1)) -> str:
+    """Shard ``index`` of ``split``; of writer ``(I, N)`` when N > 1 (:data:`WRITER_SHARD_TPL`)."""
+    i, n = int(writer[0]), int(writer[1])
+    if n == 1:
+        return SHARD_TPL.format(split=split, index=int(index))
+    return WRITER_SHARD_TPL.format(split=split, writer=i, writers=n, index=int(index))
+
+
+def parse_shard_name(name: str) -> tuple[str, tuple[int, int], int] | None:
+    """(split, writer (I, N), index) of a shard's file name (writer (0, 1) for an unnumbered one),
+    None when ``name`` is not a shard's; the inverse of :func:`shard_name`."""
+    m = SHARD_RE.match(name)
+    if m is None:
+        return None
+    writer = (0, 1) if m.group("writer") is None else (int(m.group("writer")), int(m.group("writers")))
+    if shard_name(m.group("split"), int(m.group("index")), writer) != name:
+        return None     # not the canonical spelling ("w01of2", "w2of2", "w0of1")
+    return m.group("split"), writer, int(m.group("index"))
 
 
 def index_name(split: str) -> str:
@@ -625,11 +644,18 @@ def _check_index(index: Path, rep: ShardReport) -> None:
             except ValueError as e:
                 rep.errors.append(str(e))
     listed = set()
+    # Shards are numbered from 0 per writer (one run: SPLIT-NNNNNN.tar; N render writers:
+    # SPLIT-wIofN-NNNNNN.tar, one writer after the other), in index order.
+    next_of: dict[tuple[int, int], int] = {}
     for n, entry in enumerate(d["shards"]):
-        if not isinstance(entry, dict) or entry.get("name") != shard_name(split, n):
-            rep.errors.append(f"{index}: shard {n}: expected name {shard_name(split, n)}, got "
-                              f"{entry.get('name') if isinstance(entry, dict) else entry!r}")
+        name = entry.get("name") if isinstance(entry, dict) else None
+        parsed = parse_shard_name(name) if isinstance(name, str) else None
+        writer = parsed[1] if parsed is not None else (0, 1)
+        want = shard_name(split, next_of.get(writer, 0), writer)
+        if parsed is None or name != want:
+            rep.errors.append(f"{index}: shard {n}: expected name {want}, got {name if name else entry!r}")
             continue
+        next_of[writer] = parsed[2] + 1
         listed.add(entry["name"])
         shard = _check_listed_file(folder, entry, f"shard {n}", index, rep)
         rep.shards += 1
@@ -645,6 +671,9 @@ def _check_index(index: Path, rep: ShardReport) -> None:
     for k, v in sums.items():
         if totals.get(k) != v:
             rep.errors.append(f"{index}: totals.{k} {totals.get(k)}, the shards listed add up to {v}")
+    if len({w[1] for w in next_of}) > 1:
+        rep.errors.append(f"{index}: lists the shards of runs split in different numbers of writers "
+                          f"({', '.join(sorted({f'I/{w[1]}' for w in next_of}))})")
     for p in sorted(folder.iterdir()):
         m = SHARD_RE.match(p.name)
         if m and m.group("split") == split and p.name not in listed:

@@ -83,20 +83,29 @@ def plan_shards(pairs: list[tuple[str, list[S.SourceMember]]], split: str, shard
     sizes: list[int] = []
     for key, members in pairs:
         ms = [m.size for m in members]
-        if groups and len(groups[-1]) < shard_size and (
-                max_shard_bytes <= 0 or tar_size(sizes + ms) <= max_shard_bytes):
+        if groups and fits(len(groups[-1]), sizes, ms, shard_size, max_shard_bytes):
             groups[-1].append((key, members))
             sizes += ms
         else:
             groups.append([(key, members)])
             sizes = list(ms)
-    out = []
-    for i, group in enumerate(groups):
-        members = tuple(sorted(((f"{key}.{m.suffix}", m) for key, ms in group for m in ms), key=lambda t: t[0]))
-        out.append(PlannedShard(index=i, name=S.shard_name(split, i), keys=tuple(k for k, _ in group),
-                                members=members, size=tar_size(m.size for _, m in members),
-                                plan=_plan_digest(meta_sha, members)))
-    return out
+    return [planned_shard(i, S.shard_name(split, i), group, meta_sha) for i, group in enumerate(groups)]
+
+
+def fits(n_pairs: int, sizes: list[int], pair_sizes: list[int], shard_size: int, max_shard_bytes: int) -> bool:
+    """Whether a pair whose members have ``pair_sizes`` bytes joins a shard of ``n_pairs`` pairs
+    whose members have ``sizes`` bytes (the rule :func:`plan_shards` fills shards by)."""
+    return 0 < n_pairs < shard_size and (max_shard_bytes <= 0 or tar_size(sizes + pair_sizes) <= max_shard_bytes)
+
+
+def planned_shard(index: int, name: str, group: list[tuple[str, list[S.SourceMember]]],
+                  meta_sha: str | None) -> PlannedShard:
+    """The shard ``name`` holding ``group``'s pairs (key, members), members in name order;
+    its plan digest from ``meta_sha`` and the members' sizes and sources (None: no plan, "")."""
+    members = tuple(sorted(((f"{key}.{m.suffix}", m) for key, ms in group for m in ms), key=lambda t: t[0]))
+    return PlannedShard(index=index, name=name, keys=tuple(k for k, _ in group), members=members,
+                        size=tar_size(m.size for _, m in members),
+                        plan="" if meta_sha is None else _plan_digest(meta_sha, members))
 
 
 class _HashingFile:
@@ -160,9 +169,11 @@ def write_shard(out_dir: Path, shard: PlannedShard) -> tuple[int, str]:
     return hf.n, hf.sha.hexdigest()
 
 
-def _shard_entry(shard: PlannedShard, size: int, sha: str) -> dict:
+def shard_entry(shard: PlannedShard, size: int, sha: str) -> dict:
+    """The index's entry of a written shard (``plan``: the export's resume key, null for a
+    shard a render run wrote)."""
     return {"name": shard.name, "pairs": len(shard.keys), "first_key": shard.keys[0], "last_key": shard.keys[-1],
-            "members": len(shard.members), "bytes": int(size), "sha256": sha, "plan": shard.plan}
+            "members": len(shard.members), "bytes": int(size), "sha256": sha, "plan": shard.plan or None}
 
 
 def _earlier_entries(out_dir: Path, split: str) -> dict[str, dict]:
@@ -195,7 +206,8 @@ def _keep(out_dir: Path, shard: PlannedShard, entry: dict | None) -> bool:
     return S.file_digest(path)[1] == entry.get("sha256")
 
 
-def _dump(content) -> bytes:
+def dump_json(content) -> bytes:
+    """The index's and the meta file's bytes: indented, sorted keys, a trailing newline."""
     return (json.dumps(content, indent=2, sort_keys=True, allow_nan=False) + "\n").encode()
 
 
@@ -204,7 +216,7 @@ def default_shards_out(root: str | Path) -> Path:
     return root.with_name(root.name + "_shards")
 
 
-def _shape_points(root: Path, obj_ids: list[int], notes: list[str]) -> np.ndarray | None:
+def shape_points(root: Path, obj_ids: list[int], notes: list[str]) -> np.ndarray | None:
     """(n_objects, P, 3) float32: the first P ``surface_points`` of each model (P the fewest any
     of them has), or None (with a note) when ``shapes/`` lacks a model of the split."""
     missing = [i for i in obj_ids if not shape_path(root, i).is_file()]
@@ -216,6 +228,60 @@ def _shape_points(root: Path, obj_ids: list[int], notes: list[str]) -> np.ndarra
     pts = [load_shape_arrays(shape_path(root, i), ("surface_points",))["surface_points"] for i in obj_ids]
     p = min(len(a) for a in pts)
     return np.stack([np.asarray(a[:p], np.float32) for a in pts]) if pts else np.zeros((0, 0, 3), np.float32)
+
+
+def remove_temporary_shards(out_dir: Path, split: str, writer: tuple[int, int]) -> None:
+    """Remove the temporary shards of ``split`` and ``writer`` a killed run left in ``out_dir``."""
+    for p in out_dir.iterdir():
+        t = S.TEMP_SHARD_RE.match(p.name)
+        parsed = S.parse_shard_name(t.group("name")) if t else None
+        if parsed and parsed[0] == split and parsed[1] == tuple(writer):
+            p.unlink(missing_ok=True)
+
+
+@dataclass(frozen=True)
+class Sidecars:
+    """The set's sidecars as written: the index's ``meta`` and ``shapes`` entries, the files."""
+
+    meta: dict
+    shapes: dict | None
+    files: tuple[Path, ...]
+
+
+def write_sidecars(root: Path, out_dir: Path, split: str, obj_ids: list[int], *, camera_effects: bool,
+                   notes: list[str]) -> Sidecars:
+    """Write ``SPLIT-shapes.npy`` (the first P surface points of each of ``obj_ids``, when
+    ``root/shapes`` has them all; else none, with a note) and ``SPLIT-meta.json``
+    (:func:`lvs6d.dataset.shards.meta_record` of ``root``)."""
+    files: list[Path] = []
+    shapes_entry = shapes_info = None
+    points = shape_points(root, obj_ids, notes)
+    if points is not None:
+        data = S.encode_npy(points)
+        shapes_path = out_dir / S.shapes_name(split)
+        atomic_write_bytes(shapes_path, data)
+        files.append(shapes_path)
+        shapes_entry = {"name": shapes_path.name, "bytes": len(data), "sha256": S.sha256_of(data)}
+        shapes_info = {"name": shapes_path.name, "obj_ids": list(obj_ids), "n_points": int(points.shape[1])}
+    else:
+        (out_dir / S.shapes_name(split)).unlink(missing_ok=True)
+    meta_bytes = dump_json(S.meta_record(root, split, camera_effects=camera_effects, shapes=shapes_info))
+    meta_path = out_dir / S.meta_name(split)
+    atomic_write_bytes(meta_path, meta_bytes)
+    meta = {"name": meta_path.name, "bytes": len(meta_bytes), "sha256": S.sha256_of(meta_bytes)}
+    return Sidecars(meta=meta, shapes=shapes_entry, files=(meta_path, *files))
+
+
+def write_index(out_dir: Path, split: str, options, sidecars: Sidecars, entries: list[dict]) -> dict:
+    """Write ``SPLIT-index.json`` over ``entries`` (in their order) and the sidecars; its totals.
+    ``options``: the shard limits (``shard_size``, ``max_shard_bytes``)."""
+    totals = {"shards": len(entries), "pairs": sum(e["pairs"] for e in entries),
+              "members": sum(e["members"] for e in entries), "bytes": sum(e["bytes"] for e in entries)}
+    index = {"format": S.FORMAT, "format_version": S.FORMAT_VERSION, "split": split,
+             "options": {"shard_size": int(options.shard_size), "max_shard_bytes": int(options.max_shard_bytes)},
+             "meta": sidecars.meta, "shapes": sidecars.shapes, "shards": entries, "totals": totals}
+    atomic_write_bytes(out_dir / S.index_name(split), dump_json(index))
+    return totals
 
 
 def export_webdataset(root: str | Path, out: str | Path | None, *, split: str, options) -> ExportReport:
@@ -249,30 +315,10 @@ def export_webdataset(root: str | Path, out: str | Path | None, *, split: str, o
     earlier = _earlier_entries(out_dir, split)
     index_path, partial = out_dir / S.index_name(split), _partial_path(out_dir, split)
     index_path.unlink(missing_ok=True)          # no index beside an incomplete set
-    for p in out_dir.iterdir():                 # temporary shards a killed run left
-        t = S.TEMP_SHARD_RE.match(p.name)
-        m = S.SHARD_RE.match(t.group("name")) if t else None
-        if m and m.group("split") == split:
-            p.unlink(missing_ok=True)
+    remove_temporary_shards(out_dir, split, (0, 1))
 
-    ids = sorted(obj_ids)
-    points = _shape_points(root, ids, notes)
-    files: list[Path] = []
-    shapes_entry = None
-    shapes_info = None
-    if points is not None:
-        data = S.encode_npy(points)
-        shapes_path = out_dir / S.shapes_name(split)
-        atomic_write_bytes(shapes_path, data)
-        files.append(shapes_path)
-        shapes_entry = {"name": shapes_path.name, "bytes": len(data), "sha256": S.sha256_of(data)}
-        shapes_info = {"name": shapes_path.name, "obj_ids": ids, "n_points": int(points.shape[1])}
-    else:
-        (out_dir / S.shapes_name(split)).unlink(missing_ok=True)
-    meta_bytes = _dump(S.meta_record(root, split, camera_effects=camera_effects, shapes=shapes_info))
-    meta_path = out_dir / S.meta_name(split)
-    atomic_write_bytes(meta_path, meta_bytes)
-    meta_sha = S.sha256_of(meta_bytes)
+    sidecars = write_sidecars(root, out_dir, split, sorted(obj_ids), camera_effects=camera_effects, notes=notes)
+    meta_sha = sidecars.meta["sha256"]
 
     plan = plan_shards(pairs, split, int(options.shard_size), int(options.max_shard_bytes), meta_sha)
     entries: list[dict] = []
@@ -281,27 +327,21 @@ def export_webdataset(root: str | Path, out: str | Path | None, *, split: str, o
         entry = earlier.get(shard.name)
         if _keep(out_dir, shard, entry):
             assert entry is not None
-            entries.append(_shard_entry(shard, int(entry["bytes"]), str(entry["sha256"])))
+            entries.append(shard_entry(shard, int(entry["bytes"]), str(entry["sha256"])))
             kept += 1
         else:
-            entries.append(_shard_entry(shard, *write_shard(out_dir, shard)))
+            entries.append(shard_entry(shard, *write_shard(out_dir, shard)))
             written += 1
-        atomic_write_bytes(partial, _dump({"format": S.FORMAT, "format_version": S.FORMAT_VERSION, "split": split,
+        atomic_write_bytes(partial, dump_json({"format": S.FORMAT, "format_version": S.FORMAT_VERSION, "split": split,
                                            "shards": entries}))
     for p in out_dir.iterdir():                 # shards of an earlier, longer export
-        m = S.SHARD_RE.match(p.name)
-        if m and m.group("split") == split and int(m.group("index")) >= len(plan):
+        parsed = S.parse_shard_name(p.name)
+        if parsed and parsed[0] == split and parsed[1] == (0, 1) and parsed[2] >= len(plan):
             p.unlink()
 
-    totals = {"shards": len(entries), "pairs": sum(e["pairs"] for e in entries),
-              "members": sum(e["members"] for e in entries), "bytes": sum(e["bytes"] for e in entries)}
-    index = {"format": S.FORMAT, "format_version": S.FORMAT_VERSION, "split": split,
-             "options": {"shard_size": int(options.shard_size), "max_shard_bytes": int(options.max_shard_bytes)},
-             "meta": {"name": meta_path.name, "bytes": len(meta_bytes), "sha256": meta_sha},
-             "shapes": shapes_entry, "shards": entries, "totals": totals}
-    atomic_write_bytes(index_path, _dump(index))
+    totals = write_index(out_dir, split, options, sidecars, entries)
     partial.unlink(missing_ok=True)
-    files = [index_path, meta_path, *files, *(out_dir / e["name"] for e in entries)]
+    files = [index_path, *sidecars.files, *(out_dir / e["name"] for e in entries)]
     resumed = f", {kept} kept from an earlier run" if kept else ""
     summary = (f"OK: webdataset export of split {split!r}: {totals['pairs']} stereo pairs in {totals['shards']} "
                f"shards ({written} written{resumed}), {totals['members']} members, {totals['bytes'] / 1e6:.1f} MB "
