@@ -14,7 +14,7 @@ from lvs6d.config import ConfigError
 # imported (a missing optional extra) is left out of the list rather than breaking the CLI.
 COMMANDS = ("render", "sample", "validate", "shapes", "split", "stats", "preview", "export", "eval",
             "baseline", "status", "sim", "catalogue", "train_vae", "train", "train_classifier", "predict", "describe",
-            "assets", "hdri", "view")
+            "assets", "hdri", "view", "merge_shards")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -19,6 +19,7 @@ from lvs6d.dataset.files import load_scene_gt
 from lvs6d.dataset.runlock import build_run_lock
 from lvs6d.dataset.writer import SceneWriter, clear_stale_temp_dirs, write_dataset_files
 from lvs6d.executors import Executor, InlineExecutor, report_pair
+from lvs6d.export.shard_stream import MergeReport, build_shard_stream
 from lvs6d.hdri.library import known_hdri_problems
 from lvs6d.render.base import Renderer
 from lvs6d.shapes.dataset_shapes import write_shapes
@@ -34,6 +35,7 @@ class RunReport:
     seconds: float = 0.0
     stage_s: dict = field(default_factory=dict)         # summed per-stage timings
     problems: list[str] = field(default_factory=list)   # bad assets / HDRIs met, "path: reason (action)"
+    shards: MergeReport | None = None                   # output.layout webdataset: the shard set's state
 
 
 # Key of the timings render_scene returns for a scene another attempt had already written.
@@ -258,10 +260,19 @@ def _render_claimed(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[i
         write_dataset_files(root, cfg, seed, renderer.name, catalogue, splits=split_of)
         ids = shard_indices(n_scenes, shard)
         report = RunReport()
+        stream = None
+        if cfg.output.layout == "webdataset":
+            # Shards written as scenes finish (lvs6d/export/shard_stream.py); the scenes already
+            # in written shards are done, the others are staged in the split folder until theirs is.
+            stream = build_shard_stream(root, cfg, ids, shard=shard, n_scenes=n_scenes)
+            in_shards = ids[:len(ids) - len(stream.pending())]
+            report.skipped = list(in_shards)
+            ids = stream.pending()
         # The done scenes from one listing of the split folder, not a look per index: a shard
         # may hold 10^9 scenes, and only what is on disk is ever held in memory.
-        report.skipped = sorted(i for i in L.list_split(root, cfg.output.split).done if i in ids)
-        todo = PendingScenes(ids, frozenset(report.skipped))
+        staged = sorted(i for i in L.list_split(root, cfg.output.split).done if i in ids)
+        report.skipped += staged
+        todo = PendingScenes(ids, frozenset(staged))
         # Leftovers of an interrupted run.
         clear_stale_temp_dirs(root, cfg.output.split, stale_temp_ids(root, cfg.output.split, todo))
         total = len(todo) * cfg.scene.frames_per_scene
@@ -278,17 +289,28 @@ def _render_claimed(root: Path, cfg, seed: int, n_scenes: int, *, shard: tuple[i
         else:
             import functools
             fn = functools.partial(render_scene_job, SceneJob(root=root, cfg=cfg, seed=seed))
+        if stream is not None:
+            stream.advance()        # scenes a killed run left staged
         for i, t in executor.map_scenes(fn, todo, on_pair):
             if t.get(ALREADY_DONE):
                 report.skipped.append(i)
-                continue
-            for k, v in t.items():
-                report.stage_s[k] = report.stage_s.get(k, 0.0) + v
-            report.done.append(i)
-            if shapes:
+            else:
+                for k, v in t.items():
+                    report.stage_s[k] = report.stage_s.get(k, 0.0) + v
+                report.done.append(i)
+                if shapes:
+                    a = time.perf_counter()
+                    write_scene_shapes(root, cfg, i)
+                    report.stage_s["shapes"] = report.stage_s.get("shapes", 0.0) + time.perf_counter() - a
+            if stream is not None:
+                # In scene order: a scene that finished before its turn waits, staged on disk.
                 a = time.perf_counter()
-                write_scene_shapes(root, cfg, i)
-                report.stage_s["shapes"] = report.stage_s.get("shapes", 0.0) + time.perf_counter() - a
+                stream.advance()
+                report.stage_s["shards"] = report.stage_s.get("shards", 0.0) + time.perf_counter() - a
+        if stream is not None:
+            a = time.perf_counter()
+            report.shards = stream.finish()
+            report.stage_s["shards"] = report.stage_s.get("shards", 0.0) + time.perf_counter() - a
         report.seconds = time.perf_counter() - t0
         # Attempts that died mid-scene (a killed worker Ray retried elsewhere) left folders.
         clear_stale_temp_dirs(root, cfg.output.split, stale_temp_ids(root, cfg.output.split, todo))

@@ -10,6 +10,7 @@ from lvs6d.commands.config_args import add_config_args, config_from_args, parse_
 from lvs6d.config import check_seed
 from lvs6d.config.renderers import RENDERERS
 from lvs6d.dataset import layout as L
+from lvs6d.dataset import shards as S
 from lvs6d.dataset.runlock import live_holders
 from lvs6d.executors import build_executor, default_workers
 
@@ -78,6 +79,9 @@ def remove_if_unwritten(root: Path) -> bool:
 
     if not root.is_dir():
         return False
+    shards = root / L.SHARDS_DIR
+    if shards.is_dir() and any(S.parse_shard_name(p.name) for p in shards.iterdir()):
+        return False        # output.layout webdataset: shards written before the failure
     for d in root.iterdir():
         found = L.list_split(root, d.name) if d.is_dir() else None
         if found and (found.done or found.unfinished or found.temporary):
@@ -163,6 +167,10 @@ def run(args: argparse.Namespace) -> int:
     stages = ", ".join(f"{k} {v:.1f} s" for k, v in report.stage_s.items() if k != "total")
     print(f"done: {len(report.done)} scenes written, {len(report.skipped)} already complete; "
           f"{report.pairs} pairs in {report.seconds:.1f} s ({rate:.2f} pairs/s)" + (f"; {stages}" if stages else ""))
+    if report.shards is not None:
+        print(report.shards.summary)
+        for line in report.shards.notes:
+            print(f"  note: {line}")
     if report.problems:
         print(f"{len(report.problems)} bad asset(s) or HDRI(s) met (skipped or used without texture):")
         for line in report.problems:

@@ -4,7 +4,9 @@ exit status 1 on a problem, as for a dataset folder."""
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+from lvs6d.dataset.layout import SHARDS_DIR
 from lvs6d.dataset.shards import is_shard_set, validate_shard_set
 
 MAX_PRINTED = 200
@@ -37,10 +39,19 @@ def run(args: argparse.Namespace) -> int:
     from lvs6d.dataset.validate import validate_dataset
 
     rep = validate_dataset(args.dir, args.max_scenes)
-    _print_problems(rep.errors, rep.warnings)
+    shards = Path(args.dir) / SHARDS_DIR
+    rendered_shards = is_shard_set(shards)
+    warnings = rep.warnings
+    if rendered_shards and not rep.scenes_checked:
+        # output.layout webdataset: the scenes are in DIR/shards, not in split folders.
+        warnings = [w for w in warnings if not w.endswith("no complete scene found")]
+    _print_problems(rep.errors, warnings)
     status = "OK" if rep.ok else "FAILED"
     print(f"{status}: {rep.scenes_checked} scenes, {rep.images_checked} images, "
-          f"{rep.points_checked} model points re-projected; {len(rep.errors)} errors, {len(rep.warnings)} warnings")
+          f"{rep.points_checked} model points re-projected; {len(rep.errors)} errors, {len(warnings)} warnings")
+    if rendered_shards:
+        args.dir = str(shards)
+        return max(0 if rep.ok else 1, run_shards(args))
     return 0 if rep.ok else 1
 
 

@@ -223,7 +223,7 @@ def shape_points(root: Path, obj_ids: list[int], notes: list[str]) -> np.ndarray
     if missing:
         notes.append(f"{shape_path(root, missing[0])}: missing ({len(missing)} of the split's {len(obj_ids)} models "
                      "have no shape samples), so the shard set has no shape points; run `lvs6d shapes DIR` and "
-                     "export again to serve them")
+                     "export again (rendered shards: `lvs6d merge-shards DIR`) to serve them")
         return None
     pts = [load_shape_arrays(shape_path(root, i), ("surface_points",))["surface_points"] for i in obj_ids]
     p = min(len(a) for a in pts)
