@@ -1,8 +1,8 @@
 """Loading speed and storage of the two layouts of a split: the dataset folder (StereoSceneDataset)
 against its webdataset shards (ShardStereoDataset); pairs/s, files and bytes per 1,000 pairs.
 
-A split is rendered (default 10 scenes x 2 pairs at 960 x 600, scenes/small.yaml, one instance per
-category, the rasteriser) or taken from ``--dataset``, exported with ``lvs6d export --format
+A split is rendered (default 10 scenes x 2 pairs at 960 x 600 and at 1920 x 1200, LVS6D's size,
+scenes/small.yaml, one instance per category, the rasteriser) or taken from ``--dataset``, exported with ``lvs6d export --format
 webdataset`` (timed), and both layouts are read by a torch DataLoader with 2 workers, batch 4
 (``collate_stereo``), items with the visible masks (no shape points: the folder needs
 ``shapes/`` for them, and they cost the same in both). The default shard size, 5 pairs, deals
@@ -18,8 +18,14 @@ Files and bytes count what a reader needs for the split: the folder's dataset-le
 scene folders (every file, also those the loader does not read), the shard set's tar files and
 sidecars. The pairs of both layouts are checked equal (keys and a hash of each item).
 
-    python benchmarks/loader_shards.py [--dataset DIR] [--scenes 10] [--frames 2] [--resolution 960x600]
-                                       [--shard-size 5] [--epochs 3] [--repeats 2]
+The last lines scale the per-pair figures of the largest resolution to an LVS6D-size split
+(``--lvs6d-pairs``, 400,000 training pairs): files, disk, and the time of one epoch at the
+measured pairs/s of each layout (page cache, this machine's cores: a lower bound of what a
+cold disk or a network file system gives).
+
+    python benchmarks/loader_shards.py [--dataset DIR] [--scenes 10] [--frames 2]
+                                       [--resolution 960x600 1920x1200] [--shard-size 5] [--epochs 3]
+                                       [--repeats 2] [--lvs6d-pairs 400000]
 """
 
 from __future__ import annotations
@@ -91,68 +97,52 @@ def _rate(make_loader, epochs: int) -> tuple[float, int, dict]:
     return n / wall, n, seen
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--dataset", default=None, help="an existing dataset folder (default: render one)")
-    ap.add_argument("--split", default="train")
-    ap.add_argument("--scenes", type=int, default=10)
-    ap.add_argument("--frames", type=int, default=2)
-    ap.add_argument("--resolution", default="960x600")
-    ap.add_argument("--shard-size", type=int, default=5)
-    ap.add_argument("--epochs", type=int, default=3)
-    ap.add_argument("--repeats", type=int, default=2, help="measurements per layout, alternating (the best is kept)")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--batch", type=int, default=4)
-    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "loader_shards.json"))
-    a = ap.parse_args()
-    torch.set_num_threads(1)
+def measure(a, resolution: str, tmp: Path) -> dict:
+    """Render (or take ``--dataset``), export, and read both layouts at ``resolution``."""
+    root = Path(a.dataset) if a.dataset else tmp / f"ds_{resolution}"
+    t0 = time.perf_counter()
+    if not a.dataset:
+        _render(root, a.scenes, a.frames, resolution)
+    render_s = time.perf_counter() - t0
+    assert a.split in split_folders(root), f"{root}: no split {a.split!r}"
+    shards = tmp / f"shards_{resolution}"
+    t0 = time.perf_counter()
+    rep = export_webdataset(root, shards, split=a.split, options=WebdatasetOptions(shard_size=a.shard_size))
+    export_s = time.perf_counter() - t0
+    pairs = rep.n_images
 
-    with tempfile.TemporaryDirectory() as tmp:
-        root = Path(a.dataset) if a.dataset else Path(tmp) / "ds"
-        t0 = time.perf_counter()
-        if not a.dataset:
-            _render(root, a.scenes, a.frames, a.resolution)
-        render_s = time.perf_counter() - t0
-        assert a.split in split_folders(root), f"{root}: no split {a.split!r}"
-        shards = Path(tmp) / "shards"
-        t0 = time.perf_counter()
-        rep = export_webdataset(root, shards, split=a.split, options=WebdatasetOptions(shard_size=a.shard_size))
-        export_s = time.perf_counter() - t0
-        pairs = rep.n_images
+    folder_ds = StereoSceneDataset(root, split=a.split, contents=CONTENTS, min_visible_px=0)
 
-        folder_ds = StereoSceneDataset(root, split=a.split, contents=CONTENTS, min_visible_px=0)
+    def folder_loader(epoch: int):
+        g = torch.Generator().manual_seed(epoch)
+        return torch.utils.data.DataLoader(folder_ds, batch_size=a.batch, shuffle=True, generator=g,
+                                           num_workers=a.workers, collate_fn=collate_stereo)
 
-        def folder_loader(epoch: int):
-            g = torch.Generator().manual_seed(epoch)
-            return torch.utils.data.DataLoader(folder_ds, batch_size=a.batch, shuffle=True, generator=g,
-                                               num_workers=a.workers, collate_fn=collate_stereo)
+    shard_ds = ShardStereoDataset(shards / f"{a.split}-index.json", contents=CONTENTS, min_visible_px=0,
+                                  stream=StreamOptions(shuffle_buffer=8, seed=0))
 
-        shard_ds = ShardStereoDataset(shards / f"{a.split}-index.json", contents=CONTENTS, min_visible_px=0,
-                                      stream=StreamOptions(shuffle_buffer=8, seed=0))
+    def shard_loader(epoch: int):
+        shard_ds.set_epoch(epoch)
+        return torch.utils.data.DataLoader(shard_ds, batch_size=a.batch, num_workers=a.workers,
+                                           collate_fn=collate_stereo)
 
-        def shard_loader(epoch: int):
-            shard_ds.set_epoch(epoch)
-            return torch.utils.data.DataLoader(shard_ds, batch_size=a.batch, num_workers=a.workers,
-                                               collate_fn=collate_stereo)
+    # Alternate the rows and keep each one's best: other jobs on the machine slow some epochs down.
+    folder_rates, shard_rates = [], []
+    for _ in range(a.repeats):
+        rate, folder_n, folder_items = _rate(folder_loader, a.epochs)
+        folder_rates.append(rate)
+        rate, shard_n, shard_items = _rate(shard_loader, a.epochs)
+        shard_rates.append(rate)
+    folder_rate, shard_rate = max(folder_rates), max(shard_rates)
+    same = folder_items == shard_items and len(folder_items) == pairs
 
-        # Alternate the rows and keep each one's best: other jobs on the machine slow some epochs down.
-        folder_rates, shard_rates = [], []
-        for _ in range(a.repeats):
-            rate, folder_n, folder_items = _rate(folder_loader, a.epochs)
-            folder_rates.append(rate)
-            rate, shard_n, shard_items = _rate(shard_loader, a.epochs)
-            shard_rates.append(rate)
-        folder_rate, shard_rate = max(folder_rates), max(shard_rates)
-        same = folder_items == shard_items and len(folder_items) == pairs
-
-        ffiles = _folder_files(root, a.split)
-        fbytes = sum(p.stat().st_size for p in ffiles)
-        sfiles = [p for p in shards.iterdir() if p.is_file()]
-        sbytes = sum(p.stat().st_size for p in sfiles)
-        totals = json.loads((shards / f"{a.split}-index.json").read_text())["totals"]
-        members = totals["members"]
-        member_bytes = sum(p.stat().st_size for p in ffiles if p.suffix == ".png")
-
+    ffiles = _folder_files(root, a.split)
+    fbytes = sum(p.stat().st_size for p in ffiles)
+    sfiles = [p for p in shards.iterdir() if p.is_file()]
+    sbytes = sum(p.stat().st_size for p in sfiles)
+    totals = json.loads((shards / f"{a.split}-index.json").read_text())["totals"]
+    members = totals["members"]
+    member_bytes = sum(p.stat().st_size for p in ffiles if p.suffix == ".png")
     k = 1000.0 / pairs
     rows = [{"layout": "folder", "pairs_per_s": round(folder_rate, 2), "pairs_per_s_each": [round(r, 2) for r in folder_rates],
              "pairs_read": folder_n,
@@ -162,10 +152,9 @@ def main() -> int:
              "pairs_read": shard_n,
              "files_per_1000_pairs": round(len(sfiles) * k), "bytes_per_1000_pairs": round(sbytes * k),
              "files": len(sfiles), "bytes": sbytes}]
-    print(f"workload: {pairs} pairs at {a.resolution} ({a.dataset or f'{a.scenes} scenes x {a.frames}'}); "
+    print(f"workload: {pairs} pairs at {resolution} ({a.dataset or f'{a.scenes} scenes x {a.frames}'}); "
           f"DataLoader {a.workers} workers, batch {a.batch}, {a.epochs} epochs after a warm-up, best of {a.repeats}; "
-          f"masks, no shape points; "
-          f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
+          f"masks, no shape points; {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
     print(f"export: {export_s:.2f} s ({pairs / export_s:.1f} pairs/s), {totals['shards']} shards of <= "
           f"{a.shard_size} pairs, {members} members ({members / pairs:.1f} per pair)")
     print(f"{'layout':>8}{'pairs/s':>10}{'files/1000 pairs':>18}{'MB/1000 pairs':>15}")
@@ -175,21 +164,62 @@ def main() -> int:
     print(f"shards / folder: {shard_rate / folder_rate:.2f}x the pairs/s, {sbytes / fbytes:.3f}x the bytes "
           f"(tar headers and padding: {(sbytes - fbytes) / max(member_bytes, 1):+.1%} of the PNG bytes); "
           f"same items: {same}")
-    result = {"workload": {"pairs": pairs, "resolution": a.resolution, "dataset": a.dataset,
-                           "scenes": None if a.dataset else a.scenes, "frames_per_scene": a.frames,
-                           "shard_size": a.shard_size, "workers": a.workers, "batch": a.batch, "epochs": a.epochs,
-                           "repeats": a.repeats,
-                           "contents": "masks, no shape points", "render_s": round(render_s, 2)},
-              "export": {"wall_s": round(export_s, 3), "pairs_per_s": round(pairs / export_s, 2),
-                         "shards": totals["shards"], "members": members},
-              "rows": rows, "speedup_shards_over_folder": round(shard_rate / folder_rate, 3),
-              "bytes_ratio_shards_over_folder": round(sbytes / fbytes, 4), "same_items": same,
+    return {"workload": {"pairs": pairs, "resolution": resolution, "dataset": a.dataset,
+                         "scenes": None if a.dataset else a.scenes, "frames_per_scene": a.frames,
+                         "shard_size": a.shard_size, "workers": a.workers, "batch": a.batch, "epochs": a.epochs,
+                         "repeats": a.repeats, "contents": "masks, no shape points", "render_s": round(render_s, 2)},
+            "export": {"wall_s": round(export_s, 3), "pairs_per_s": round(pairs / export_s, 2),
+                       "shards": totals["shards"], "members": members},
+            "rows": rows, "speedup_shards_over_folder": round(shard_rate / folder_rate, 3),
+            "bytes_ratio_shards_over_folder": round(sbytes / fbytes, 4), "same_items": same}
+
+
+def lvs6d_estimate(run: dict, n_pairs: int, shard_size: int) -> dict:
+    """The run's per-pair figures scaled to ``n_pairs`` (shards of ``shard_size`` pairs: the
+    per-1,000 file count of a small benchmark set is dominated by its sidecars)."""
+    out: dict = {"pairs": n_pairs, "resolution": run["workload"]["resolution"], "shard_size": shard_size}
+    for r in run["rows"]:
+        per_pair_bytes = r["bytes_per_1000_pairs"] / 1000.0
+        files = (r["files_per_1000_pairs"] / 1000.0 * n_pairs if r["layout"] == "folder"
+                 else -(-n_pairs // shard_size) + 3)          # the tars, the index, meta and shapes files
+        out[r["layout"]] = {"files": round(files), "bytes": round(per_pair_bytes * n_pairs),
+                            "epoch_hours_at_measured_rate": round(n_pairs / r["pairs_per_s"] / 3600.0, 2)}
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dataset", default=None, help="an existing dataset folder (default: render one per resolution)")
+    ap.add_argument("--split", default="train")
+    ap.add_argument("--scenes", type=int, default=10)
+    ap.add_argument("--frames", type=int, default=2)
+    ap.add_argument("--resolution", nargs="+", default=["960x600", "1920x1200"])
+    ap.add_argument("--shard-size", type=int, default=5)
+    ap.add_argument("--epochs", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=2, help="measurements per layout, alternating (the best is kept)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--batch", type=int, default=4)
+    ap.add_argument("--lvs6d-pairs", type=int, default=400_000, help="the split size to scale the figures to")
+    ap.add_argument("--lvs6d-shard-size", type=int, default=1000, help="pairs per shard of that split")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "loader_shards.json"))
+    a = ap.parse_args()
+    torch.set_num_threads(1)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        runs = [measure(a, res, Path(tmp)) for res in (a.resolution if not a.dataset else a.resolution[:1])]
+    biggest = max(runs, key=lambda r: r["rows"][0]["bytes_per_1000_pairs"])
+    est = lvs6d_estimate(biggest, a.lvs6d_pairs, a.lvs6d_shard_size)
+    print(f"an LVS6D-size split ({a.lvs6d_pairs:,} pairs at {est['resolution']}, shards of {a.lvs6d_shard_size}): "
+          + "; ".join(f"{lay} {est[lay]['files']:,} files, {est[lay]['bytes'] / 1e12:.2f} TB, one epoch "
+                      f"{est[lay]['epoch_hours_at_measured_rate']:.1f} h at the measured pairs/s"
+                      for lay in ("folder", "shards")))
+    result = {"runs": runs, "lvs6d_estimate": est,
               "machine": {"cpus": os.cpu_count(), "loadavg": os.getloadavg(), "python": platform.python_version(),
                           "torch": torch.__version__}}
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(result, indent=2) + "\n")
     print(f"wrote {a.out}")
-    return 0 if same else 1
+    return 0 if all(r["same_items"] for r in runs) else 1
 
 
 if __name__ == "__main__":
