@@ -5,6 +5,7 @@ the run lock, ``validate`` and the streaming loader hold for the result."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -171,6 +172,8 @@ def test_two_run_shards_write_their_own_files_and_the_last_merges_the_index(runs
     assert _render(out, *SHARDED, "--shard", "1/2") == 0
     assert "1 of 2 writers complete" in capsys.readouterr().out
     assert not (shards / "train-index.json").exists()
+    assert main(["status", str(out)]) == 0
+    assert "writer 1/2: 4 pairs in 2 written shards" in capsys.readouterr().out
     assert merge_shards(out, "train").waiting_for == (0,)
     assert _render(out, *SHARDED, "--shard", "0/2") == 0
     names = [e["name"] for e in _index(shards)["shards"]]
@@ -179,6 +182,10 @@ def test_two_run_shards_write_their_own_files_and_the_last_merges_the_index(runs
     assert _samples(shards) == _samples(exported)                  # every pair once, its members' bytes
     assert main(["validate", str(shards)]) == 0
     assert not (out / "train").exists()
+    if importlib.util.find_spec("webdataset") and importlib.util.find_spec("torch"):
+        from lvs6d.loaders import ItemContents, ShardStereoDataset
+        items = ShardStereoDataset(shards, contents=ItemContents(with_shape_points=False), min_visible_px=0)
+        assert sorted((int(i["scene_id"]), int(i["im_id"])) for i in items) == [(s, k) for s in range(4) for k in (0, 1)]
     # A run split another way into the same folder is refused before it renders.
     capsys.readouterr()
     assert _render(out, *SHARDED) == 2
