@@ -160,8 +160,9 @@ def test_a_killed_render_resumes_to_the_same_shards(runs, tmp_path):
         "the kill came too early or too late to test anything"
     assert _render(out, *SHARDED) == 0
     assert _tars(out / L.SHARDS_DIR) == _tars(exported)
-    assert (out / L.SHARDS_DIR / "train-index.json").read_bytes().replace(b"\n", b"") and \
-        _index(out / L.SHARDS_DIR)["shards"] == _index(sharded / L.SHARDS_DIR)["shards"]
+    # The index too, but for the meta file's digest (its dataset_info records when the run began).
+    assert {k: v for k, v in _index(out / L.SHARDS_DIR).items() if k != "meta"} == \
+        {k: v for k, v in _index(sharded / L.SHARDS_DIR).items() if k != "meta"}
     assert not (out / "train").exists()
 
 
