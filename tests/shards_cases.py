@@ -8,8 +8,13 @@ from pathlib import Path
 
 from lvs6d.config.exporters import WebdatasetOptions
 from lvs6d.export.webdataset import export_webdataset
+from lvs6d.loaders.items import ItemContents
 
 REPO = Path(__file__).resolve().parents[1]
+
+# Everything a pair can give but shape samples: what the loader comparisons read.
+EVERYTHING = ItemContents(with_masks=True, with_depth=True, with_stereo_gt=True, with_camera_effects=True,
+                          with_shape_points=False)
 
 
 def render_multi_dataset(base: Path) -> Path:

@@ -25,8 +25,13 @@ def test_preset_equals_embedded_defaults():
 
 
 def test_all_presets_load():
-    for p in sorted((ROOT / "scenes").glob("*.yaml")):
-        build_config(p)
+    """Every scene file loads as it is, but the LVS6D recipe, which names three local folders (the
+    scans and HDRIs) and is loaded with them by tests/test_lvs6d_recipe.py."""
+    presets = sorted((ROOT / "scenes").glob("*.yaml"))
+    assert ROOT / "scenes" / "lvs6d.yaml" in presets
+    for p in presets:
+        if p.name != "lvs6d.yaml":
+            build_config(p)
 
 
 def test_frozen():

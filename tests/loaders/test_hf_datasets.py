@@ -14,20 +14,12 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 datasets = pytest.importorskip("datasets")
 torch = pytest.importorskip("torch")
 
-from shards_cases import assert_items_equal, export, render_multi_dataset  # noqa: E402
+from shards_cases import EVERYTHING, assert_items_equal, export  # noqa: E402
 
 from lvs6d.dataset import shards as S  # noqa: E402
-from lvs6d.loaders import ItemContents, ShardStereoDataset, StereoSceneDataset  # noqa: E402
+from lvs6d.loaders import ShardStereoDataset, StereoSceneDataset  # noqa: E402
 from lvs6d.loaders.hf_datasets import first_record, load_shards_with_datasets, row_sample, shard_features  # noqa: E402
 from lvs6d.loaders.items import item_tensors  # noqa: E402
-
-EVERYTHING = ItemContents(with_masks=True, with_depth=True, with_stereo_gt=True, with_camera_effects=True,
-                          with_shape_points=False)
-
-
-@pytest.fixture(scope="module")
-def multi(tmp_path_factory):
-    return render_multi_dataset(tmp_path_factory.getbasetemp())
 
 
 @pytest.fixture(scope="module")

@@ -15,21 +15,13 @@ import pytest
 torch = pytest.importorskip("torch")
 wds = pytest.importorskip("webdataset")
 
-from shards_cases import assert_items_equal, export, render_multi_dataset  # noqa: E402
+from shards_cases import EVERYTHING, assert_items_equal, export  # noqa: E402
 
 from lvs6d.dataset import files as F  # noqa: E402
 from lvs6d.dataset import shards as S  # noqa: E402
 from lvs6d.dataset.layout import scene_dir  # noqa: E402
 from lvs6d.loaders import ItemContents, ShardStereoDataset, StereoSceneDataset, StreamOptions  # noqa: E402
 from lvs6d.loaders.items import item_tensors  # noqa: E402
-
-EVERYTHING = ItemContents(with_masks=True, with_depth=True, with_stereo_gt=True, with_camera_effects=True,
-                          with_shape_points=False)
-
-
-@pytest.fixture(scope="module")
-def multi(tmp_path_factory):
-    return render_multi_dataset(tmp_path_factory.getbasetemp())
 
 
 @pytest.fixture(scope="module")
