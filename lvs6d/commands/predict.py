@@ -73,7 +73,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "'Speed')")
     p.add_argument("--set", action="append", default=[], metavar="postprocess.KEY=VALUE",
                    help="a post-processing option (repeatable): postprocess.STAGE=auto|on|off for the stages "
-                        "duplicates, meshes, box_refine, refine, naming, box_fit (auto: run when the checkpoint "
+                        "duplicates, meshes, box_refine, refine, free_space, naming, box_fit (auto: run when the checkpoint "
                         "can; on: an error when it cannot), or a stage's parameter, e.g. "
                         "postprocess.box_fit_prior_weight=0.3; lvs6d describe lists them all")
     p.add_argument("--device", default="cpu")

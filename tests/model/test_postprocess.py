@@ -77,7 +77,7 @@ def _only(stage: str, mode: str = "on", **params) -> PostprocessConfig:
 def test_the_stages_run_in_order_and_every_default_is_auto():
     pipeline = build_postprocess()
     assert [s.name for s in pipeline.stages] == list(STAGES) == \
-        ["duplicates", "meshes", "box_refine", "refine", "naming", "box_fit"]
+        ["duplicates", "meshes", "box_refine", "refine", "free_space", "naming", "box_fit"]
     assert {s.mode for s in pipeline.stages} == {"auto"}
     # auto with the latent-bank namer: the two stages that need a classifier are skipped, and say why
     plan = {s.name: s for s in pipeline.plan(CategoryNamer({}))}
@@ -258,7 +258,8 @@ def test_predict_cli_switches_stages_by_set(checkpoint, pair_files, tmp_path, ca
     assert main(args + ["--out", str(tmp_path / "default")]) == 0
     out = capsys.readouterr().out
     assert ("post-processing: duplicates (auto), meshes (auto), box_refine skipped (auto: the namer regresses no "
-            "box deltas), refine (auto), naming (auto), box_fit skipped (auto: the namer carries no extent prior)") in out
+            "box deltas), refine (auto), free_space (auto), naming (auto), box_fit skipped (auto: the namer carries "
+            "no extent prior)") in out
     assert main(args + ["--out", str(tmp_path / "off"), "--set", "postprocess.meshes=off", "--set",
                         "postprocess.naming=off", "--refine", "none"]) == 0
     assert "meshes skipped (off)" in capsys.readouterr().out

@@ -66,8 +66,12 @@ def test_predict_pair_and_full_size_jpeg(trained, tmp_path):
     cam = json.loads((scene / "scene_camera.json").read_text())
     K = np.asarray(next(iter(cam.values()))["cam_K"], float).reshape(3, 3)
     k_arg = ",".join(f"{v:.6f}" for v in K.ravel())
+    # (a 3-step model's detections float anywhere: the free-space check would drop most of them,
+    # and this test is about --max-objects and the image sizes; tests/model/test_free_space.py has it)
+    keep_all = ["--set", "postprocess.free_space=off"]
     assert main(["predict", "--left", str(left), "--right", str(right), "--K", k_arg, "--baseline", "0.13",
-                 "--checkpoint", ck, "--out", str(tmp_path / "p"), "--score-threshold", "0", "--max-objects", "3"]) == 0
+                 "--checkpoint", ck, "--out", str(tmp_path / "p"), "--score-threshold", "0", "--max-objects", "3",
+                 *keep_all]) == 0
     preds = load_predictions(tmp_path / "p" / "predictions.json")
     objs = preds.frames[0].objects
     assert len(objs) == 3 and all(0 <= o.score <= 1 and o.scale_m > 0 and len(o.center_m) == 3 for o in objs)
@@ -81,7 +85,7 @@ def test_predict_pair_and_full_size_jpeg(trained, tmp_path):
     K_big = np.array([[K[0, 0] * sx, 0, (K[0, 2] + 0.5) * sx - 0.5], [0, K[1, 1] * sy, (K[1, 2] + 0.5) * sy - 0.5], [0, 0, 1]])
     assert main(["predict", "--left", str(tmp_path / "l.jpg"), "--right", str(tmp_path / "r.jpg"),
                  "--K", ",".join(f"{v:.6f}" for v in K_big.ravel()), "--baseline", "0.13", "--checkpoint", ck,
-                 "--out", str(tmp_path / "big"), "--score-threshold", "0", "--max-objects", "3"]) == 0
+                 "--out", str(tmp_path / "big"), "--score-threshold", "0", "--max-objects", "3", *keep_all]) == 0
     big = load_predictions(tmp_path / "big" / "predictions.json").frames[0].objects
     assert cv2.imread(str(tmp_path / "big" / "overlay.png")).shape[:2] == (1200, 1920)
     # resizing with K is consistent: the same objects at (nearly) the same places
@@ -142,7 +146,8 @@ def test_predict_names_objects_with_the_classifier(trained, classifier, tmp_path
     left, right = sorted((scene / "rgb").glob("*.png"))[0], sorted((scene / "rgb_right").glob("*.png"))[0]
     cam = json.loads((scene / "scene_camera.json").read_text())
     K = np.asarray(next(iter(cam.values()))["cam_K"], float).reshape(3, 3)
-    common = ["--checkpoint", ck, "--score-threshold", "0", "--max-objects", "3", "--mesh-resolution", "16"]
+    common = ["--checkpoint", ck, "--score-threshold", "0", "--max-objects", "3", "--mesh-resolution", "16",
+              "--set", "postprocess.free_space=off"]   # a 3-step model's detections float: keep them all
     pair = ["--left", str(left), "--right", str(right), "--K", ",".join(f"{v:.6f}" for v in K.ravel()),
             "--baseline", "0.13"]
     assert main(["predict", *pair, *common, "--out", str(tmp_path / "bank")]) == 0

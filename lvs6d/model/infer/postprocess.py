@@ -50,6 +50,7 @@ from lvs6d.config import ConfigError
 from lvs6d.model.config import ModelConfig
 from lvs6d.model.infer.boxfit import BoxFitParams, fit_boxes
 from lvs6d.model.infer.detections import Detections, StereoPair, suppress_duplicates
+from lvs6d.model.infer.free_space import FreeSpaceParams, drop_see_through
 from lvs6d.model.infer.mesh import extract_meshes
 from lvs6d.model.infer.naming import Namer
 from lvs6d.model.infer.postprocess_config import SECTION, PostprocessConfig
@@ -240,6 +241,25 @@ class StereoRefinement(Stage):
                                                       self.refine_params))
 
 
+class FreeSpaceCheck(Stage):
+    name = "free_space"
+    doc = "a detection is dropped where the pair's block-matched depth sees through its place"
+    needs_depth = True
+
+    def __init__(self, mode: str = "auto", params: FreeSpaceParams = FreeSpaceParams()) -> None:
+        super().__init__(mode)
+        self.free_space = params
+
+    def params(self) -> dict[str, Any]:
+        return {f"free_space_{k}": v for k, v in dataclasses.asdict(self.free_space).items()}
+
+    def __call__(self, detections: Detections, context: PostprocessContext) -> Detections:
+        if not len(detections):
+            return detections
+        return detections.with_objects(drop_see_through(list(detections), context.depth_m, context.K,
+                                                        self.free_space))
+
+
 class Naming(Stage):
     name = "naming"
     doc = "each object's category from the namer; a namer's probability multiplies the score, sorted again"
@@ -352,6 +372,7 @@ def build_postprocess(cfg: PostprocessConfig = PostprocessConfig()) -> PostProce
         MeshExtraction(cfg.meshes, cfg.mesh_resolution),
         BoxCorrection(cfg.box_refine, None if cfg.duplicates == "off" else cfg.duplicate_fraction),
         StereoRefinement(cfg.refine, depth),
+        FreeSpaceCheck(cfg.free_space, cfg.free_space_params()),
         Naming(cfg.naming, cfg.class_scores),
         SupportPlaneBoxFit(cfg.box_fit, cfg.box_fit_params(), depth),
     ], depth)

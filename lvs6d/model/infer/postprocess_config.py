@@ -28,15 +28,16 @@ from lvs6d.config.fields import option as _f
 from lvs6d.model.config import MAX_MESH_RESOLUTION
 from lvs6d.model.infer.boxfit import BoxFitParams
 from lvs6d.model.infer.detections import DUPLICATE_CENTRE_FRACTION
+from lvs6d.model.infer.free_space import FreeSpaceParams
 from lvs6d.model.infer.refine import RefineParams
 
 # Prefix of every key: ``--set postprocess.KEY=VALUE``, and the errors name ``postprocess.KEY``.
 SECTION = "postprocess"
 MODES = ("auto", "on", "off")
 # The stages in the order they run; each is also the name of its mode field.
-STAGES = ("duplicates", "meshes", "box_refine", "refine", "naming", "box_fit")
+STAGES = ("duplicates", "meshes", "box_refine", "refine", "free_space", "naming", "box_fit")
 
-_BF, _RP = BoxFitParams(), RefineParams()
+_BF, _RP, _FS = BoxFitParams(), RefineParams(), FreeSpaceParams()
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,16 @@ class PostprocessConfig:
                                        0.0, 100.0)
     refine_scale_with_depth: bool = _f(_RP.scale_with_depth, "scale each object with its new depth (its projection "
                                                              "stays as predicted)")
+    free_space: str = _f("auto", "free-space check: a detection is dropped when most of its image disk's block-matched "
+                                 "depth lies well behind it (the pair sees through where it would be)", choices=MODES)
+    free_space_max_fraction: float = _f(_FS.max_fraction, "largest share of a disk's matched pixels seen through",
+                                        0.0, 1.0)
+    free_space_margin_radii: float = _f(_FS.margin_radii, "a pixel deeper than the centre by this many radii is "
+                                                          "seen through", 0.0, 100.0)
+    free_space_disk_fraction: float = _f(_FS.disk_fraction, "the part of the projected disk looked at, in projected "
+                                                            "radii", 0.01, 1.0)
+    free_space_min_pixels: int = _f(_FS.min_pixels, "matched pixels a disk needs for a decision (fewer: kept)",
+                                    1, 10**8)
     naming: str = _f("auto", "naming: each object's category from the namer (the latent bank, CLIP or the classifier; "
                              "off: 'object')", choices=MODES)
     class_scores: bool = _f(True, "with a namer that gives probabilities (the classifier): the score is objectness x "
@@ -102,6 +113,11 @@ class PostprocessConfig:
                             scale_with_depth=self.refine_scale_with_depth, z_min_m=self.stereo_z_min_m,
                             z_max_m=self.stereo_z_max_m, max_width_px=self.stereo_max_width_px,
                             focus_margin=self.stereo_focus_margin)
+
+    def free_space_params(self) -> FreeSpaceParams:
+        """The free-space check's parameters."""
+        return FreeSpaceParams(disk_fraction=self.free_space_disk_fraction, margin_radii=self.free_space_margin_radii,
+                               max_fraction=self.free_space_max_fraction, min_pixels=self.free_space_min_pixels)
 
     def box_fit_params(self) -> BoxFitParams:
         """The box fit's parameters."""

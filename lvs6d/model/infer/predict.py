@@ -70,7 +70,7 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
     ``extra``: the checkpoint's extra dict (its latent bank names the categories unless
     ``options.namer`` does). Objects come sorted by descending score. ``timings``: a dict that
     receives the wall seconds of the network and of each stage that ran (network, duplicates,
-    meshes, box_refine, depth, refine, naming, box_fit; ``benchmarks/predict_speed.py``).
+    meshes, box_refine, depth, refine, free_space, naming, box_fit; ``benchmarks/predict_speed.py``).
     ConfigError when a stage is ``on`` and the namer lacks what it needs.
     """
     left_rgb, right_rgb, K, baseline_m = pair.left_rgb, pair.right_rgb, pair.K, pair.baseline_m
