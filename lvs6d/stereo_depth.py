@@ -134,7 +134,12 @@ def backproject(depth_m: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.ndar
     """
     valid = np.isfinite(depth_m) & (depth_m > 0)
     rows, cols = np.nonzero(valid)
-    z = depth_m[rows, cols]
-    x = (cols - K[0, 2]) * z / K[0, 0]
-    y = (rows - K[1, 2]) * z / K[1, 1]
-    return np.stack([x, y, z], axis=1), np.stack([rows, cols], axis=1)
+    return pixel_points(rows, cols, depth_m[rows, cols], K), np.stack([rows, cols], axis=1)
+
+
+def pixel_points(rows: np.ndarray, cols: np.ndarray, z_m: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 camera-frame points, metres, of the pixels (``rows``, ``cols``) (N,) at
+    depths ``z_m`` (N,) metres, images of ``K`` (3, 3) (pixel centres at integer coordinates)."""
+    x = (cols - K[0, 2]) * z_m / K[0, 0]
+    y = (rows - K[1, 2]) * z_m / K[1, 1]
+    return np.stack([x, y, z_m], axis=1)

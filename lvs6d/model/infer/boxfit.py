@@ -41,7 +41,7 @@ import numpy as np
 
 from lvs6d.boxes3d import Box3D, box_from_points, min_volume_box_axes
 from lvs6d.dataset.files import load_objects
-from lvs6d.stereo_depth import backproject
+from lvs6d.stereo_depth import backproject, pixel_points
 
 
 @dataclass(frozen=True)
@@ -223,8 +223,7 @@ def _plane_points(depth_m: np.ndarray, K: np.ndarray, rng: np.random.Generator,
     if len(flat) > params.plane_samples:
         flat = flat[rng.choice(len(flat), params.plane_samples, replace=False)]
     rows, cols = np.divmod(flat, depth_m.shape[1])
-    z = depth_m.reshape(-1)[flat]
-    return np.stack([(cols - K[0, 2]) * z / K[0, 0], (rows - K[1, 2]) * z / K[1, 1], z], axis=1)
+    return pixel_points(rows, cols, depth_m.reshape(-1)[flat], K)
 
 
 def _points_near(depth_m: np.ndarray, K: np.ndarray, center_m: np.ndarray, radius_m: float) -> np.ndarray:
