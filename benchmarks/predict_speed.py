@@ -29,7 +29,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-STAGES = ("network", "duplicates", "meshes", "box_refine", "depth", "refine", "free_space", "naming", "box_fit")
+STAGES = ("network", "duplicates", "meshes", "box_refine", "depth", "refine", "free_space", "complete", "naming", "box_fit")
 
 
 def _pair(size: str, dataset: str | None, tmp: Path):
@@ -85,7 +85,13 @@ def child(a) -> dict:
     # what `lvs6d predict` runs by default: stereo refinement, the head's box correction, the box fit
     if PostprocessConfig is not None:
         extra = {} if a.focus_margin is None else {"stereo_focus_margin": a.focus_margin}
-        options = PredictOptions(namer=namer, device=a.device,
+        completer = None   # the bundled shape-completion model, where this lvs6d ships one
+        if "completer" in {f.name for f in dataclasses.fields(PredictOptions)} and bundled_checkpoint("shape"):
+            from lvs6d.model.infer.complete import build_completer
+
+            completer = build_completer(bundled_checkpoint("shape"), a.device)
+        kw = {"completer": completer} if completer is not None else {}
+        options = PredictOptions(namer=namer, device=a.device, **kw,
                                  postprocess=PostprocessConfig(stereo_max_width_px=a.stereo_max_width, **extra))
     else:
         wanted = dict(namer=namer, device=a.device, refine="stereo", box_refine=True, box_fit="plane",

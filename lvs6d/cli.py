@@ -13,7 +13,8 @@ from lvs6d.config import ConfigError
 # Subcommand modules, in the order ``lvs6d --help`` lists them. A module that cannot be
 # imported (a missing optional extra) is left out of the list rather than breaking the CLI.
 COMMANDS = ("render", "sample", "validate", "shapes", "split", "stats", "preview", "export", "eval",
-            "baseline", "status", "sim", "catalogue", "train_vae", "train", "train_classifier", "predict", "describe",
+            "baseline", "status", "sim", "catalogue", "shape_pool",
+            "train_vae", "train", "train_classifier", "predict", "describe",
             "assets", "hdri", "view", "merge_shards")
 
 

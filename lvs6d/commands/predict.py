@@ -53,6 +53,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--clip-model", default="ViT-B-32", help="open_clip architecture of --clip-checkpoint")
     p.add_argument("--classifier", default=None,
                    help="checkpoint of lvs6d train-classifier: name objects with the closed-set box classifier")
+    p.add_argument("--shape-checkpoint", default=None,
+                   help="checkpoint of lvs6d train-vae trained on single views (vae.partial_fraction > 0): "
+                        "complete each object's block-matched points into its mesh (postprocess.complete; "
+                        "default: the bundled tiny_shape.pt when predicting with the bundled model; 'none': no "
+                        "completion)")
     p.add_argument("--refine", default=None, choices=("none", "stereo"),
                    help="stereo (default; postprocess.refine=on): slide each object along its viewing ray onto "
                         "the pair's block-matched depth (OpenCV SGBM at the images' resolution); none "
@@ -73,7 +78,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "'Speed')")
     p.add_argument("--set", action="append", default=[], metavar="postprocess.KEY=VALUE",
                    help="a post-processing option (repeatable): postprocess.STAGE=auto|on|off for the stages "
-                        "duplicates, meshes, box_refine, refine, free_space, naming, box_fit (auto: run when the checkpoint "
+                        "duplicates, meshes, box_refine, refine, free_space, complete, naming, box_fit "
+                        "(auto: run when the checkpoint "
                         "can; on: an error when it cannot), or a stage's parameter, e.g. "
                         "postprocess.box_fit_prior_weight=0.3; lvs6d describe lists them all")
     p.add_argument("--device", default="cpu")
@@ -241,6 +247,8 @@ def run(args: argparse.Namespace) -> int:
             raise FileNotFoundError(f"{args.checkpoint}: no such checkpoint")
         left, right = read_pair(args.left, args.right, args.max_image_px)
         check_stereo(K, args.K, baseline_m, left.shape[:2], args.left, postprocess.refine_params())
+    if args.shape_checkpoint not in (None, "none") and not Path(args.shape_checkpoint).is_file():
+        raise FileNotFoundError(f"{args.shape_checkpoint}: no such shape checkpoint")
     require_model_extra("lvs6d predict", args.threads)
     from lvs6d.model.infer.naming import build_namer, clip_namer
     from lvs6d.model.infer.outputs import write_pair_outputs
@@ -269,10 +277,19 @@ def run(args: argparse.Namespace) -> int:
         namer = ClassifierNamer(cls, cls_state["extra"]["category_names"], cls_cfg["input_hw"], device=args.device,
                                 extent_prior=cls_state["extra"].get("extent_prior"))
     namer = build_namer(namer, state["extra"])
-    plan = build_postprocess(postprocess).plan(namer)   # a stage switched on that cannot run: refused here
+    completer = None
+    shape_ckpt = args.shape_checkpoint
+    if shape_ckpt is None and bundled:
+        shipped = bundled_checkpoint("shape")   # None: this install ships no shape model
+        shape_ckpt = str(shipped) if shipped is not None else None
+    if shape_ckpt not in (None, "none"):
+        from lvs6d.model.infer.complete import build_completer
+
+        completer = build_completer(shape_ckpt, args.device)
+    plan = build_postprocess(postprocess, completer).plan(namer)   # a stage switched on that cannot run: refused here
     print("post-processing: " + ", ".join(str(s) for s in plan))
     options = PredictOptions(score_threshold=args.score_threshold, max_objects=args.max_objects, namer=namer,
-                             device=args.device, postprocess=postprocess)
+                             device=args.device, postprocess=postprocess, completer=completer)
     if args.dataset:
         from lvs6d.model.infer.dataset_predict import predict_dataset
 

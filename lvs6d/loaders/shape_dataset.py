@@ -29,6 +29,7 @@ from lvs6d.dataset.files import dataset_file, load_objects
 from lvs6d.dataset.shape_samples import SHAPE_NAME_RE, ShapeSamples, list_shape_files, load_shape_samples, shapes_dir
 from lvs6d.optional import optional_import
 from lvs6d.shapes.normalise import cube_similarity
+from lvs6d.shapes.partial import PartialViews, completion_frame, completion_queries, visible_points
 from lvs6d.shapes.sampling import sample_rotation
 
 NORMALISATIONS = ("sphere", "cube")
@@ -71,13 +72,19 @@ class ShapeSampleDataset:
         Spherical voxel space, or the rotated AABB into the unit cube (largest side 1).
     samples_per_model : int
         Items per model and epoch (index ``i`` serves model ``i % n_models``).
-    cache : bool
-        Keep loaded files in memory (per process).
+    partial : PartialViews
+        The share of items whose surface points are a simulated single view in a completion frame
+        (:mod:`lvs6d.shapes.partial`; "sphere" only): the visible side with noise and strays, in
+        a frame off by a detector-like error and enlarged by ``partial.margin``; their queries
+        are uniform in that frame's ball (empty outside the object's own) plus the near-surface
+        ones, all in that frame. Such items carry ``partial`` 1.0, the others 0.0 (the key is
+        there only when ``partial.fraction`` > 0, and drawing them comes after every other draw
+        of the item, so the default serves exactly the items it always did).
     """
 
     def __init__(self, paths: Sequence[str | os.PathLike], *, seed: int, n_surface: int = 2048,
                  n_query: int = 4096, pose_aware: bool = True, normalisation: str = "sphere",
-                 samples_per_model: int = 1, cache: bool = True) -> None:
+                 samples_per_model: int = 1, partial: PartialViews = PartialViews()) -> None:
         if normalisation not in NORMALISATIONS:
             raise ValueError(f"normalisation must be one of {NORMALISATIONS}, got {normalisation!r}")
         if not paths:
@@ -91,8 +98,11 @@ class ShapeSampleDataset:
         self.pose_aware = bool(pose_aware)
         self.normalisation = normalisation
         self.samples_per_model = int(samples_per_model)
+        if partial.fraction > 0 and normalisation != "sphere":
+            raise ValueError("partial views are simulated in the spherical voxel space only (normalisation='sphere')")
+        self.partial = partial
         self.epoch = 0
-        self._cache: dict[Path, ShapeSamples] | None = {} if cache else None
+        self._cache: dict[Path, ShapeSamples] = {}   # loaded files, per process
 
     def __len__(self) -> int:
         return len(self.paths) * self.samples_per_model
@@ -109,8 +119,6 @@ class ShapeSampleDataset:
     def samples(self, index: int) -> ShapeSamples:
         """The stored (canonical) samples of the model item ``index`` serves."""
         path = self.paths[index % len(self.paths)]
-        if self._cache is None:
-            return load_shape_samples(path)
         if path not in self._cache:
             self._cache[path] = load_shape_samples(path)
         return self._cache[path]
@@ -154,17 +162,40 @@ class ShapeSampleDataset:
         surf = scale * (s.surface_points[i_surf].astype(np.float64) @ R.T - offset)    # (n_surface, 3)
         query = scale * (s.query_points[i_query].astype(np.float64) @ R.T - offset)    # (n_query, 3)
         normals = s.surface_normals[i_surf].astype(np.float64) @ R.T                 # (n_surface, 3)
+        occupancy = s.occupancy[i_query].astype(np.float32)
+        extra = {}
+        if self.partial.fraction > 0:
+            partial = bool(rng.random() < self.partial.fraction)
+            if partial:
+                surf, query, occupancy = self._partial(s, R, i_near, rng)
+            extra["partial"] = np.float32(partial)
         return {
             "surface_points": surf.astype(np.float32),
             "surface_normals": normals.astype(np.float32),
             "query_points": query.astype(np.float32),
-            "occupancy": s.occupancy[i_query].astype(np.float32),
+            "occupancy": occupancy,
             "R": R.astype(np.float32),
             "offset": np.asarray(offset, dtype=np.float32),
             "scale": np.float32(scale),
             "radius_mm": np.float32(s.radius_mm),
             "obj_id": np.int64(self.obj_id(index)),
+            **extra,
         }
+
+    def _partial(self, s: ShapeSamples, R: np.ndarray, i_near: np.ndarray, rng: np.random.Generator):
+        """(surface (n_surface, 3), queries (n_query, 3), occupancy (n_query,)) of a simulated view
+        in a completion frame; see the class docstring."""
+        pts = s.surface_points.astype(np.float64) @ R.T
+        nrm = s.surface_normals.astype(np.float64) @ R.T
+        vis = visible_points(pts, nrm, rng, self.partial.view)
+        centre, radius = completion_frame(rng, self.partial.margin, self.partial.view)
+        surf = (vis[_pick(len(vis), self.n_surface, rng)] - centre) / radius
+        n_uni = self.n_query // 2
+        uni = s.query_points[:s.n_uniform].astype(np.float64) @ R.T
+        q_uni, occ_uni = completion_queries(uni, s.occupancy[:s.n_uniform], n_uni, centre, radius, rng)
+        q_near = (s.query_points[i_near].astype(np.float64) @ R.T - centre) / radius
+        return (surf, np.concatenate([q_uni, q_near]),
+                np.concatenate([occ_uni, s.occupancy[i_near].astype(np.float32)]))
 
     def __getitem__(self, index: int) -> dict:
         """Item ``index`` as torch tensors (same keys, shapes and dtypes as :meth:`item_arrays`)."""

@@ -83,6 +83,34 @@ class ShapeVAEConfig:
     """"sphere" (spherical voxel space, UniPR) or "cube" (the ablation's cubic normalisation)."""
     pose_aware: bool = _f(True)
     """Train on randomly rotated shapes (UniPR); False: canonical shapes (ablation)."""
+    architecture: str = _f("vecset", choices=("vecset", "triplane"))
+    """"vecset": one latent vector expanded into point latents (3DShape2VecSet style, the
+    paper's); "triplane": the points' features pooled on three axis planes, a convolutional
+    bottleneck whose latent is three small planes, a convolutional decoder and an MLP at each
+    query (:mod:`lvs6d.model.nets.plane_vae`; its latent has 3 x plane_latent_channels x
+    plane_latent_res^2 numbers, and ``latent_dim``, ``n_latent_tokens``, ``decoder_depth`` and
+    ``n_subsample`` are not used)."""
+    plane_res: int = _f(32, min=4, max=256)
+    """triplane: cells per side of the planes the points are pooled on (the decoder's planes
+    have twice as many)."""
+    plane_latent_res: int = _f(8, min=1, max=64)
+    """triplane: cells per side of the latent planes (plane_res / plane_latent_res a power of 2)."""
+    plane_latent_channels: int = _f(16, min=1, max=256)
+    """triplane: channels of each latent plane."""
+    partial_fraction: float = _f(0.0, min=0.0, max=1.0)
+    """Share of training items whose input is a simulated single view (the visible side of the
+    surface, depth noise, outliers) in a frame that is the object's sphere off by a sampled
+    error and enlarged by ``partial_margin`` (:mod:`lvs6d.shapes.partial`): the encoder learns
+    to complete a pair's partial points (post-processing stage ``complete``)."""
+    partial_margin: float = _f(1.3, min=1.0, max=3.0)
+    """Radius of the completion frame in units of the (estimated) sphere radius."""
+
+
+def latent_size(v: "ShapeVAEConfig") -> int:
+    """Numbers in one object's shape latent: ``latent_dim`` (vecset), 3 x channels x res^2 (triplane)."""
+    if v.architecture == "triplane":
+        return 3 * v.plane_latent_channels * v.plane_latent_res ** 2
+    return v.latent_dim
 
 
 @dataclass(frozen=True)

@@ -77,13 +77,15 @@ def _only(stage: str, mode: str = "on", **params) -> PostprocessConfig:
 def test_the_stages_run_in_order_and_every_default_is_auto():
     pipeline = build_postprocess()
     assert [s.name for s in pipeline.stages] == list(STAGES) == \
-        ["duplicates", "meshes", "box_refine", "refine", "free_space", "naming", "box_fit"]
+        ["duplicates", "meshes", "box_refine", "refine", "free_space", "complete", "naming", "box_fit"]
     assert {s.mode for s in pipeline.stages} == {"auto"}
-    # auto with the latent-bank namer: the two stages that need a classifier are skipped, and say why
+    # auto with the latent-bank namer and no completion model: the two stages that need a
+    # classifier and the completion are skipped, and say why
     plan = {s.name: s for s in pipeline.plan(CategoryNamer({}))}
-    assert [n for n, s in plan.items() if not s.runs] == ["box_refine", "box_fit"]
+    assert [n for n, s in plan.items() if not s.runs] == ["box_refine", "complete", "box_fit"]
     assert plan["box_fit"].reason == "auto: the namer carries no extent prior"
-    assert all(s.runs for s in pipeline.plan(BoxNamer()))
+    assert plan["complete"].reason == "auto: no shape-completion model was given"
+    assert [s.name for s in pipeline.plan(BoxNamer()) if not s.runs] == ["complete"]
 
 
 @pytest.mark.parametrize("stage", ["box_refine", "box_fit"])
@@ -258,7 +260,8 @@ def test_predict_cli_switches_stages_by_set(checkpoint, pair_files, tmp_path, ca
     assert main(args + ["--out", str(tmp_path / "default")]) == 0
     out = capsys.readouterr().out
     assert ("post-processing: duplicates (auto), meshes (auto), box_refine skipped (auto: the namer regresses no "
-            "box deltas), refine (auto), free_space (auto), naming (auto), box_fit skipped (auto: the namer carries "
+            "box deltas), refine (auto), free_space (auto), complete skipped (auto: no shape-completion model was "
+            "given), naming (auto), box_fit skipped (auto: the namer carries "
             "no extent prior)") in out
     assert main(args + ["--out", str(tmp_path / "off"), "--set", "postprocess.meshes=off", "--set",
                         "postprocess.naming=off", "--refine", "none"]) == 0

@@ -214,7 +214,7 @@ def mesh_onto_box(vertices_m: np.ndarray, box: Box3D) -> np.ndarray:
     return box.center_m + out @ box.R_cam_from_box.T
 
 
-def _plane_points(depth_m: np.ndarray, K: np.ndarray, rng: np.random.Generator,
+def plane_points(depth_m: np.ndarray, K: np.ndarray, rng: np.random.Generator,
                   params: BoxFitParams) -> np.ndarray:
     """(N, 3) points of the valid pixels of ``depth_m`` (H, W) for :func:`fit_support_plane`:
     ``params.plane_samples`` of them drawn from ``rng`` where there are more (the draw
@@ -226,7 +226,7 @@ def _plane_points(depth_m: np.ndarray, K: np.ndarray, rng: np.random.Generator,
     return pixel_points(rows, cols, depth_m.reshape(-1)[flat], K)
 
 
-def _points_near(depth_m: np.ndarray, K: np.ndarray, center_m: np.ndarray, radius_m: float) -> np.ndarray:
+def points_near(depth_m: np.ndarray, K: np.ndarray, center_m: np.ndarray, radius_m: float) -> np.ndarray:
     """(N, 3) points of the valid pixels of ``depth_m`` (H, W) in the image window that holds
     every point of the sphere (``center_m`` (3,), ``radius_m``; the whole image when the camera
     is within a radius of its depth) and within its depth range, in row-major pixel order."""
@@ -261,7 +261,7 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
     depth = np.asarray(measured_m, np.float64)
     K = np.asarray(K, float)
     rng = np.random.default_rng(params.seed)
-    plane = fit_support_plane(_plane_points(depth, K, rng, params), rng, params)
+    plane = fit_support_plane(plane_points(depth, K, rng, params), rng, params)
     if plane is None or not plane_supports(plane, np.stack([o.center_m for o in objects]),
                                            np.array([o.scale_m for o in objects])):
         return list(objects)
@@ -269,7 +269,7 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
     for o in objects:
         p = prior.get(o.category)
         c = np.asarray(o.center_m, float)
-        box = None if p is None else fit_box(_points_near(depth, K, c, float(o.scale_m)), plane, c,
+        box = None if p is None else fit_box(points_near(depth, K, c, float(o.scale_m)), plane, c,
                                              float(o.scale_m), p, params)
         if box is None:
             out.append(o)

@@ -16,10 +16,15 @@ centres, radii, latents, no meshes yet, unnamed), go through these stages in thi
    duplicates are dropped again (when ``duplicates`` is not off);
 4. ``refine`` (:class:`StereoRefinement`): each object slid along its viewing ray onto the pair's
    block-matched depth (:mod:`lvs6d.model.infer.refine`);
-5. ``naming`` (:class:`Naming`): each object's category from the namer
+5. ``free_space`` (:class:`FreeSpaceCheck`): a detection is dropped where the pair's depth sees
+   through its place (:mod:`lvs6d.model.infer.free_space`);
+6. ``complete`` (:class:`ShapeCompletion`): each object's mesh, centre and radius from its own
+   block-matched points, completed by a shape VAE trained on single views
+   (:mod:`lvs6d.model.infer.complete`);
+7. ``naming`` (:class:`Naming`): each object's category from the namer
    (:mod:`lvs6d.model.infer.naming`); a namer's probability multiplies the score
    (``class_scores``), the threshold then applies to the new score and the objects are sorted again;
-6. ``box_fit`` (:class:`SupportPlaneBoxFit`): each named object's box on the pair's support plane
+8. ``box_fit`` (:class:`SupportPlaneBoxFit`): each named object's box on the pair's support plane
    (:mod:`lvs6d.model.infer.boxfit`), its mesh mapped onto it.
 
 Which stages run is the config's (:class:`~lvs6d.model.infer.postprocess_config.PostprocessConfig`,
@@ -49,6 +54,7 @@ import torch
 from lvs6d.config import ConfigError
 from lvs6d.model.config import ModelConfig
 from lvs6d.model.infer.boxfit import BoxFitParams, fit_boxes
+from lvs6d.model.infer.complete import CompletionParams, ShapeCompleter, complete_objects
 from lvs6d.model.infer.detections import Detections, StereoPair, suppress_duplicates
 from lvs6d.model.infer.free_space import FreeSpaceParams, drop_see_through
 from lvs6d.model.infer.mesh import extract_meshes
@@ -260,6 +266,30 @@ class FreeSpaceCheck(Stage):
                                                         self.free_space))
 
 
+class ShapeCompletion(Stage):
+    name = "complete"
+    doc = "each object's mesh, centre and radius from its own block-matched points, completed by a single-view shape VAE"
+    needs = "a shape-completion model (the bundled tiny_shape.pt, or --shape-checkpoint)"
+    needs_depth = True
+
+    def __init__(self, mode: str = "auto", params: CompletionParams = CompletionParams(),
+                 completer: ShapeCompleter | None = None, plane: BoxFitParams = BoxFitParams()) -> None:
+        super().__init__(mode)
+        self.completion, self.completer, self.plane = params, completer, plane
+
+    def missing(self, namer: Namer) -> str | None:
+        return None if self.completer is not None else "no shape-completion model was given"
+
+    def params(self) -> dict[str, Any]:
+        return {f"complete_{k}": v for k, v in dataclasses.asdict(self.completion).items() if k != "seed"}
+
+    def __call__(self, detections: Detections, context: PostprocessContext) -> Detections:
+        if not len(detections) or self.completer is None:
+            return detections
+        return detections.with_objects(complete_objects(list(detections), context.depth_m, context.K, self.completer,
+                                                        self.completion, self.plane))
+
+
 class Naming(Stage):
     name = "naming"
     doc = "each object's category from the namer; a namer's probability multiplies the score, sorted again"
@@ -363,9 +393,11 @@ def describe_postprocess(cfg: PostprocessConfig = PostprocessConfig()) -> list[d
     return build_postprocess(cfg).describe()
 
 
-def build_postprocess(cfg: PostprocessConfig = PostprocessConfig()) -> PostProcess:
+def build_postprocess(cfg: PostprocessConfig = PostprocessConfig(),
+                      completer: ShapeCompleter | None = None) -> PostProcess:
     """Factory: the pipeline of :data:`~lvs6d.model.infer.postprocess_config.STAGES`, in that
-    order, each with its mode and parameters from ``cfg``."""
+    order, each with its mode and parameters from ``cfg``; ``completer``: the shape-completion
+    model of the ``complete`` stage (None: that stage cannot run)."""
     depth = cfg.refine_params()
     return PostProcess([
         DuplicateSuppression(cfg.duplicates, cfg.duplicate_fraction),
@@ -373,6 +405,7 @@ def build_postprocess(cfg: PostprocessConfig = PostprocessConfig()) -> PostProce
         BoxCorrection(cfg.box_refine, None if cfg.duplicates == "off" else cfg.duplicate_fraction),
         StereoRefinement(cfg.refine, depth),
         FreeSpaceCheck(cfg.free_space, cfg.free_space_params()),
+        ShapeCompletion(cfg.complete, cfg.completion_params(), completer, cfg.box_fit_params()),
         Naming(cfg.naming, cfg.class_scores),
         SupportPlaneBoxFit(cfg.box_fit, cfg.box_fit_params(), depth),
     ], depth)

@@ -10,9 +10,10 @@ not one of auto, on, off``.
 
 Every stage has a mode (:data:`MODES`): ``off`` never runs it; ``on`` runs it and is an error
 (naming the option) when the checkpoint or namer lacks what it needs; ``auto`` (the default of
-every stage) runs it when they have it and skips it otherwise. Only two stages need anything:
-the box correction (a classifier whose head regresses box deltas) and the box fit (a classifier
-that carries its categories' proportions, ``extent_prior``); for the others ``auto`` is ``on``.
+every stage) runs it when they have it and skips it otherwise. Three stages need anything:
+the box correction (a classifier whose head regresses box deltas), the shape completion (a
+shape-completion model) and the box fit (a classifier that carries its categories' proportions,
+``extent_prior``); for the others ``auto`` is ``on``.
 The defaults are what ``lvs6d predict`` does without options.
 """
 
@@ -27,6 +28,7 @@ from lvs6d.config.fields import SEED_MAX, ConfigError, build, merge, parse_overr
 from lvs6d.config.fields import option as _f
 from lvs6d.model.config import MAX_MESH_RESOLUTION
 from lvs6d.model.infer.boxfit import BoxFitParams
+from lvs6d.model.infer.complete import CompletionParams
 from lvs6d.model.infer.detections import DUPLICATE_CENTRE_FRACTION
 from lvs6d.model.infer.free_space import FreeSpaceParams
 from lvs6d.model.infer.refine import RefineParams
@@ -35,9 +37,9 @@ from lvs6d.model.infer.refine import RefineParams
 SECTION = "postprocess"
 MODES = ("auto", "on", "off")
 # The stages in the order they run; each is also the name of its mode field.
-STAGES = ("duplicates", "meshes", "box_refine", "refine", "free_space", "naming", "box_fit")
+STAGES = ("duplicates", "meshes", "box_refine", "refine", "free_space", "complete", "naming", "box_fit")
 
-_BF, _RP, _FS = BoxFitParams(), RefineParams(), FreeSpaceParams()
+_BF, _RP, _FS, _CP = BoxFitParams(), RefineParams(), FreeSpaceParams(), CompletionParams()
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,18 @@ class PostprocessConfig:
                                                             "radii", 0.01, 1.0)
     free_space_min_pixels: int = _f(_FS.min_pixels, "matched pixels a disk needs for a decision (fewer: kept)",
                                     1, 10**8)
+    complete: str = _f("auto", "shape completion: each object's mesh, centre and radius from its own block-matched "
+                               "points, completed by a shape VAE trained on single views (needs a shape-completion "
+                               "model: the bundled tiny_shape.pt or --shape-checkpoint)", choices=MODES)
+    complete_min_points: int = _f(_CP.min_points, "block-matched points an object needs for its completion", 1, 10**8)
+    complete_window_radii: float = _f(_CP.window_radii, "an object's points lie within this many radii of its centre",
+                                      0.1, 10.0)
+    complete_max_points: int = _f(_CP.max_points, "at most this many points encoded per object", 1, 1 << 17)
+    complete_passes: int = _f(_CP.passes, "completions per object, each in the previous one's sphere", 1, 10)
+    complete_max_radius_change: float = _f(_CP.max_radius_change, "a completion whose radius is more than this factor "
+                                                                   "off the detection's is not taken", 1.0, 100.0)
+    complete_max_shift_radii: float = _f(_CP.max_shift_radii, "nor one whose centre moved more than this many radii",
+                                         0.0, 100.0)
     naming: str = _f("auto", "naming: each object's category from the namer (the latent bank, CLIP or the classifier; "
                              "off: 'object')", choices=MODES)
     class_scores: bool = _f(True, "with a namer that gives probabilities (the classifier): the score is objectness x "
@@ -118,6 +132,13 @@ class PostprocessConfig:
         """The free-space check's parameters."""
         return FreeSpaceParams(disk_fraction=self.free_space_disk_fraction, margin_radii=self.free_space_margin_radii,
                                max_fraction=self.free_space_max_fraction, min_pixels=self.free_space_min_pixels)
+
+    def completion_params(self) -> CompletionParams:
+        """The shape completion's parameters."""
+        return CompletionParams(min_points=self.complete_min_points, window_radii=self.complete_window_radii,
+                                max_points=self.complete_max_points, passes=self.complete_passes,
+                                max_radius_change=self.complete_max_radius_change,
+                                max_shift_radii=self.complete_max_shift_radii)
 
     def box_fit_params(self) -> BoxFitParams:
         """The box fit's parameters."""

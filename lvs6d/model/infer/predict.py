@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from lvs6d.loaders.resize import resize_image, resize_K
+from lvs6d.model.infer.complete import ShapeCompleter
 from lvs6d.model.infer.detections import UNNAMED, Detections, PredictedObject, StereoPair, project
 from lvs6d.model.infer.naming import Namer, build_namer
 from lvs6d.model.infer.postprocess import PostprocessContext, build_postprocess, stage_timer
@@ -43,6 +44,9 @@ class PredictOptions:
     postprocess: PostprocessConfig = field(default_factory=PostprocessConfig)
     """Which post-processing stages run and with what parameters (the default: what ``lvs6d
     predict`` does)."""
+    completer: ShapeCompleter | None = None
+    """The shape-completion model of the ``complete`` stage (:class:`~lvs6d.model.infer.complete.ShapeCompleter`;
+    None: the stage is skipped under ``auto``)."""
 
 
 def query_detections(det, score_threshold: float) -> Detections:
@@ -77,7 +81,7 @@ def predict_pair(model, cfg, pair: StereoPair, options: PredictOptions = Predict
     device = options.device
     if left_rgb.shape != right_rgb.shape:
         raise ValueError(f"left {left_rgb.shape[:2]} and right {right_rgb.shape[:2]} images differ in size")
-    pipeline = build_postprocess(options.postprocess)
+    pipeline = build_postprocess(options.postprocess, options.completer)
     namer = build_namer(options.namer, extra)
     pipeline.plan(namer)                # a stage switched on that cannot run fails before the network
     H, W = left_rgb.shape[:2]

@@ -19,7 +19,7 @@ from lvs6d.atomic import atomic_write_bytes
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"   # lvs6d/model/weights
 MANIFEST = "manifest.json"
 # role -> file name in WEIGHTS_DIR
-FILES = {"detector": "tiny_unipr.pt", "classifier": "tiny_classifier.pt"}
+FILES = {"detector": "tiny_unipr.pt", "classifier": "tiny_classifier.pt", "shape": "tiny_shape.pt"}
 
 
 def _sha256(path: Path) -> str:
@@ -46,7 +46,7 @@ def manifest(weights_dir: Path | None = None) -> dict:
 
 
 def bundled_checkpoint(role: str, weights_dir: Path | None = None) -> Path | None:
-    """The packaged checkpoint of ``role`` ("detector" or "classifier"), its sha256 checked
+    """The packaged checkpoint of ``role`` ("detector", "classifier" or "shape"), its sha256 checked
     against the manifest; None when this install ships none. ValueError naming the file when it
     is damaged."""
     if role not in FILES:

@@ -14,6 +14,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from lvs6d.model.config import latent_size
+
 
 def _mlp(dim: int, out: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(dim, dim), nn.GELU(), nn.Linear(dim, out))
@@ -64,4 +66,4 @@ class PredictionHeads(nn.Module):
 
 def build_heads(cfg) -> PredictionHeads:
     """Factory from a :class:`~lvs6d.model.config.ModelConfig` (detector + VAE latent size)."""
-    return PredictionHeads(dim=cfg.detector.dim, latent_dim=cfg.vae.latent_dim, rotation=cfg.detector.rotation_head)
+    return PredictionHeads(dim=cfg.detector.dim, latent_dim=latent_size(cfg.vae), rotation=cfg.detector.rotation_head)

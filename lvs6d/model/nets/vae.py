@@ -15,14 +15,16 @@ carries the encoder's signal from the first step instead of unit noise.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from lvs6d.model.nets.attention import CrossAttentionBlock, SelfAttentionBlock
 from lvs6d.model.nets.embedding import PointEmbedding
+from lvs6d.model.nets.plane_vae import TriplaneShapeVAE
+from lvs6d.model.nets.vae_loss import VAELosses, gaussian_kl
+
+__all__ = ["ShapeVAE", "TriplaneShapeVAE", "VAELosses", "build_shape_vae", "farthest_point_indices", "gaussian_kl"]
 
 
 def farthest_point_indices(points: torch.Tensor, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -43,32 +45,6 @@ def farthest_point_indices(points: torch.Tensor, n: int, generator: torch.Genera
         dist = torch.minimum(dist, ((points - last[:, None]) ** 2).sum(-1))  # (B, N)
         idx[:, i] = dist.argmax(dim=1)
     return idx
-
-
-def gaussian_kl(mean: torch.Tensor, logvar: torch.Tensor, mean_ref: torch.Tensor | None = None,
-                logvar_ref: torch.Tensor | None = None, reduce: str = "sum") -> torch.Tensor:
-    """KL(N(mean, e^logvar) || N(mean_ref, e^logvar_ref)) per row, over the last axis.
-
-    (..., C) -> (...). Without a reference, the standard normal. ``reduce``: "sum" (the KL of
-    the diagonal Gaussians) or "mean" (per dimension, what the losses here use).
-    """
-    if reduce not in ("sum", "mean"):
-        raise ValueError(f"reduce must be 'sum' or 'mean', got {reduce!r}")
-    if mean_ref is None:
-        kl = 0.5 * (mean ** 2 + logvar.exp() - 1.0 - logvar)
-    else:
-        kl = 0.5 * (logvar_ref - logvar + (logvar.exp() + (mean - mean_ref) ** 2) / logvar_ref.exp() - 1.0)
-    return kl.sum(-1) if reduce == "sum" else kl.mean(-1)
-
-
-@dataclass(frozen=True)
-class VAELosses:
-    """Scalar losses of one VAE step (``total`` is what is minimised)."""
-
-    total: torch.Tensor
-    bce_uniform: torch.Tensor
-    bce_near: torch.Tensor
-    kl: torch.Tensor
 
 
 class ShapeVAE(nn.Module):
@@ -167,6 +143,9 @@ class ShapeVAE(nn.Module):
         return VAELosses(total=total, bce_uniform=bce_u, bce_near=bce_n, kl=kl)
 
 
-def build_shape_vae(cfg) -> ShapeVAE:
-    """Factory from a :class:`~lvs6d.model.config.ShapeVAEConfig`."""
+def build_shape_vae(cfg) -> nn.Module:
+    """Factory from a :class:`~lvs6d.model.config.ShapeVAEConfig`: this module's :class:`ShapeVAE`
+    ("vecset") or :class:`~lvs6d.model.nets.plane_vae.TriplaneShapeVAE` ("triplane")."""
+    if getattr(cfg, "architecture", "vecset") == "triplane":
+        return TriplaneShapeVAE(cfg)
     return ShapeVAE(cfg)

@@ -34,6 +34,7 @@ from lvs6d.model.nets.unipr import build_unipr
 from lvs6d.model.nets.vae import build_shape_vae
 from lvs6d.model.train.criterion import build_criterion
 from lvs6d.model.train.targets import LatentCache, ShapeQueryBank, build_target_builder
+from lvs6d.shapes.partial import PartialViews
 
 CHECKPOINT = "checkpoint.pt"
 LOG = "log.csv"
@@ -209,7 +210,8 @@ def train_vae(dataset_dir: str | Path, out_dir: str | Path, cfg: ModelConfig, *,
     tc, v, device = cfg.train_vae, cfg.vae, run.device
     torch.manual_seed(tc.seed)
     kw = dict(seed=tc.seed, n_surface=v.n_surface, n_query=v.n_query, pose_aware=v.pose_aware,
-              normalisation=v.normalisation, samples_per_model=max(1, tc.batch_size))
+              normalisation=v.normalisation, samples_per_model=max(1, tc.batch_size),
+              partial=PartialViews(fraction=v.partial_fraction, margin=v.partial_margin))
     ds = ShapeSampleDataset(paths or shape_sample_paths(dataset_dir, objects), **kw)
     loader = torch.utils.data.DataLoader(ds, batch_size=tc.batch_size, shuffle=True, drop_last=len(ds) >= tc.batch_size,
                                          num_workers=tc.num_workers, generator=torch.Generator().manual_seed(tc.seed))
