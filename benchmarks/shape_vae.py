@@ -80,7 +80,7 @@ def main() -> None:
     for label, thin in (("solid", False), ("thin", True), ("all", None)):
         sel = [t for t in table if thin is None or t["thin"] == thin]
         summary[label] = {k: float(np.mean([t[k] for t in sel])) if sel else None for k in ("iou_whole", "iou_view")}
-    print(f"| category | shapes | occupied | IoU whole surface | IoU single view |\n|---|---|---|---|---|")
+    print("| category | shapes | occupied | IoU whole surface | IoU single view |\n|---|---|---|---|---|")
     for t in table:
         print(f"| {t['category']}{' (thin)' if t['thin'] else ''} | {t['n']} | {t['occupied_fraction']:.3f} | "
               f"{t['iou_whole']:.3f} | {t['iou_view']:.3f} |")

@@ -118,3 +118,17 @@ def test_the_stage_sits_between_free_space_and_naming():
     stage = {s.name: s for s in build_postprocess(cfg).stages}["complete"]
     assert stage.params() == {"complete_min_points": 10, "complete_window_radii": 1.1, "complete_max_points": 4096,
                               "complete_passes": 1, "complete_max_radius_change": 2.0, "complete_max_shift_radii": 1.0}
+
+
+def test_the_box_fit_leaves_completed_objects_alone_unless_told():
+    from dataclasses import replace
+
+    from lvs6d.model.infer.boxfit import fit_boxes
+
+    depth = _scene()
+    prior = {"ball": np.array([1.0, 1.0, 1.0])}
+    o = _obj(*SPHERES[0])
+    assert fit_boxes([o], depth, K, prior)[0].size_m is not None          # a detector's object is fitted
+    done = replace(o, completed=True)
+    assert fit_boxes([done], depth, K, prior)[0] is done                   # a completed one keeps its own
+    assert fit_boxes([done], depth, K, prior, BoxFitParams(fit_completed=True))[0].size_m is not None

@@ -79,6 +79,18 @@ def test_train_vae_reports_per_category_and_stores_the_chosen_level(tmp_path, ti
     vae, cfg, _ = load_vae(out / "checkpoint.pt")
     again = evaluate_vae(vae, cfg.vae, tiny_dataset)
     assert again.iso_logit == report["iso_logit"] and again.mean("seen") == pytest.approx(report["iou_seen"])
+    # unseen shapes from another folder are named by that folder's objects.json (its obj_ids are its own)
+    import shutil
+
+    other = tmp_path / "other"
+    shutil.copytree(tiny_dataset / "shapes", other / "shapes")
+    table = json.loads((tiny_dataset / "objects.json").read_text())
+    renamed = {k: {**v, "category": "other_" + v["category"], "split": "test"} for k, v in table.items()}
+    (other / "objects.json").write_text(json.dumps(renamed))
+    apart = evaluate_vae(vae, cfg.vae, tiny_dataset, unseen_dir=other)
+    unseen_cats = {c.category for c in apart.categories if c.n_unseen}
+    assert unseen_cats and all(c.startswith("other_") for c in unseen_cats)
+    assert not any(c.category.startswith("other_") and c.n_seen for c in apart.categories)
     # the detector trained on this VAE extracts meshes at its level
     assert main(["train", str(tiny_dataset), "--vae", str(out / "checkpoint.pt"), "--out", str(tmp_path / "det"),
                  "--quiet", "--max-frames", "2"] + _sets("train.steps", 1)) == 0

@@ -54,7 +54,9 @@ class BoxFitParams:
     geometric blend (1: the category's proportions alone, 0: the measurement alone);
     ``max_lift_radii``: the largest move onto the plane, in radii; ``seed``: of the RANSAC draws;
     ``max_normal_down``, ``plane_attempts``: :func:`fit_support_plane`'s test of a plane and the
-    planes it tries."""
+    planes it tries; ``fit_completed``: fit the objects whose meshes the completion made from the
+    pair's points too (by default they keep their meshes and their meshes' boxes: the fit's
+    proportions and mapping were made for the detector's blobs)."""
 
     plane_inlier_m: float = 0.01
     plane_iterations: int = 300
@@ -66,6 +68,7 @@ class BoxFitParams:
     seed: int = 0
     max_normal_down: float = 0.2
     plane_attempts: int = 3
+    fit_completed: bool = False
 
 
 @dataclass(frozen=True)
@@ -267,6 +270,9 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
         return list(objects)
     out = []
     for o in objects:
+        if getattr(o, "completed", False) and not params.fit_completed:
+            out.append(o)
+            continue
         p = prior.get(o.category)
         c = np.asarray(o.center_m, float)
         box = None if p is None else fit_box(points_near(depth, K, c, float(o.scale_m)), plane, c,

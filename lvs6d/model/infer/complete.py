@@ -11,7 +11,8 @@ VAE whose encoder was trained on simulated single views (``vae.partial_fraction`
 2. expressed in the *completion frame*, the detection's sphere enlarged by the VAE's
    ``partial_margin`` (so that an object a little off its detected sphere still fits the unit
    ball), encoded (the posterior mean), decoded on a grid and meshed (marching cubes at the
-   VAE's iso-level, :func:`~lvs6d.model.infer.mesh.extract_meshes`);
+   VAE's iso-level, :func:`~lvs6d.model.infer.mesh.extract_meshes`), its largest connected part
+   kept (strays mesh as islands);
 3. the object's new centre and radius are the mesh's (the centre of its bounding box, the
    farthest vertex from it: the dataset's sphere convention); ``passes`` > 1 repeats 1-2 in the
    frame of the previous pass's sphere.
@@ -29,6 +30,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from lvs6d.model.infer.boxfit import BoxFitParams, fit_support_plane, plane_points, plane_supports, points_near
 from lvs6d.model.infer.mesh import extract_meshes
@@ -101,6 +104,25 @@ def object_points(depth_m: np.ndarray, K: np.ndarray, centres_m: np.ndarray, rad
     return out
 
 
+def largest_part(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The connected part of a mesh with the most faces (vertices (V, 3), faces (F, 3) -> the same,
+    reindexed): a completion's strays (a neighbour's or the table's points) mesh as islands."""
+    n = len(vertices)
+    if len(faces) == 0:
+        return vertices, faces
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
+    n_parts, label = connected_components(coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)),
+                                          directed=False)
+    if n_parts == 1:
+        return vertices, faces
+    part = label[faces[:, 0]]
+    keep = faces[part == np.bincount(part).argmax()]
+    used = np.unique(keep)
+    remap = np.full(n, -1, np.int64)
+    remap[used] = np.arange(len(used))
+    return vertices[used], remap[keep]
+
+
 def _sphere(vertices: np.ndarray) -> tuple[np.ndarray, float]:
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     c = 0.5 * (lo + hi)
@@ -139,13 +161,13 @@ def complete_objects(objects: list, depth_m: np.ndarray, K: np.ndarray, complete
         for i, m in zip(todo, completer.meshes(frames)):
             if m.empty:
                 continue
-            verts = centres[i] + completer.margin * radii[i] * m.vertices
+            verts, faces = largest_part(centres[i] + completer.margin * radii[i] * m.vertices, m.faces)
             c, r = _sphere(verts)
             if not (1.0 / params.max_radius_change <= r / det_r[i] <= params.max_radius_change
                     and np.linalg.norm(c - det_c[i]) <= params.max_shift_radii * det_r[i]):
                 continue
-            out[i] = replace(out[i], center_m=c, scale_m=r, vertices_m=verts, faces=m.faces,
-                             R_cam_from_box=None, size_m=None)
+            out[i] = replace(out[i], center_m=c, scale_m=r, vertices_m=verts, faces=faces,
+                             R_cam_from_box=None, size_m=None, completed=True)
             centres[i], radii[i] = c, r
     return out
 

@@ -45,7 +45,9 @@ class PredictedObject:
     radius); R_cam_from_obj (3, 3) float64 or None; latent (C,) float32; vertices_m (V, 3)
     float64 and faces (F, 3) int64: the mesh, empty when the occupancy has no surface (or before
     the mesh stage); R_cam_from_box (3, 3) float64 and size_m (3,) float64 metres: the object's
-    box when fitted (:mod:`lvs6d.model.infer.boxfit`; None: the box is the mesh's smallest box).
+    box when fitted (:mod:`lvs6d.model.infer.boxfit`; None: the box is the mesh's smallest box);
+    completed: the mesh, centre and radius come from the pair's own points
+    (:mod:`lvs6d.model.infer.complete`), not from the detector's latent.
     """
 
     score: float
@@ -58,6 +60,7 @@ class PredictedObject:
     faces: np.ndarray
     R_cam_from_box: np.ndarray | None = None
     size_m: np.ndarray | None = None
+    completed: bool = False
 
     def moved_to(self, center_m: np.ndarray, scale_m: float) -> PredictedObject:
         """This object with its centre at ``center_m`` (3,) m and its radius ``scale_m`` m, its mesh

@@ -107,6 +107,8 @@ class PostprocessConfig:
                                                        "with the measured extents", 0.0, 1.0)
     box_fit_max_lift_radii: float = _f(_BF.max_lift_radii, "largest move onto the plane, in radii", 0.0, 100.0)
     box_fit_seed: int = _f(_BF.seed, "seed of the RANSAC draws (per pair)", 0, SEED_MAX)
+    box_fit_completed: bool = _f(_BF.fit_completed, "fit the completed objects too (default: they keep the meshes "
+                                                    "the completion made from the pair's points, and those meshes' boxes)")
     stereo_max_width_px: int = _f(_RP.max_width_px, "block-match a pair wider than this at an integer fraction of its "
                                                     "size no wider than it (0: at its own size)", 0, 100000)
     stereo_z_min_m: float = _f(_RP.z_min_m, "nearest depth block matching searches, metres", 0.001, 1000.0)
@@ -146,7 +148,8 @@ class PostprocessConfig:
                             plane_samples=self.box_fit_plane_samples, min_height_m=self.box_fit_min_height_m,
                             min_points=self.box_fit_min_points, prior_weight=self.box_fit_prior_weight,
                             max_lift_radii=self.box_fit_max_lift_radii, seed=self.box_fit_seed,
-                            max_normal_down=self.box_fit_max_normal_down, plane_attempts=self.box_fit_plane_attempts)
+                            max_normal_down=self.box_fit_max_normal_down, plane_attempts=self.box_fit_plane_attempts,
+                            fit_completed=self.box_fit_completed)
 
 
 def _check_cross_fields(cfg: PostprocessConfig) -> None:

@@ -127,7 +127,8 @@ def evaluate_vae(vae, cfg_vae, dataset_dir: str | Path, *, seed: int = 123, leve
     seen ones only."""
     from lvs6d.loaders.shape_dataset import shape_sample_paths
 
-    objects = load_objects(dataset_dir)
+    # each split's categories from its own folder: the obj_ids of another dataset folder are its own
+    objects = {"seen": load_objects(dataset_dir), "unseen": load_objects(unseen_dir or dataset_dir)}
     items = {}
     for which, split in (("seen", "train"), ("unseen", "test")):
         try:
@@ -142,7 +143,7 @@ def evaluate_vae(vae, cfg_vae, dataset_dir: str | Path, *, seed: int = 123, leve
     per_cat: dict[str, dict] = {}
     for which, rows in items.items():
         for lg, lb, obj_id in rows:
-            info = objects.get(obj_id)
+            info = objects[which].get(obj_id)
             cat = per_cat.setdefault(info.category if info else "?", {"seen": [], "unseen": [], "occ": []})
             cat[which].append(_iou(lg, lb, iso))
             cat["occ"].append(float(lb.mean()))
