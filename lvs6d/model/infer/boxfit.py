@@ -251,6 +251,18 @@ def points_near(depth_m: np.ndarray, K: np.ndarray, center_m: np.ndarray, radius
     return pts[np.abs(pts[:, 2] - z) < radius_m]
 
 
+def frame_support_plane(depth_m: np.ndarray, K: np.ndarray, centres_m: np.ndarray, radii_m: np.ndarray,
+                        params: BoxFitParams = BoxFitParams()) -> SupportPlane | None:
+    """The support plane of a frame's block-matched depth (H, W) metres, its RANSAC drawn from
+    ``params.seed`` (so every caller gets the same plane), provided the objects (centres (N, 3),
+    radii (N,) m) stand on it (:func:`plane_supports`); None otherwise."""
+    rng = np.random.default_rng(params.seed)
+    plane = fit_support_plane(plane_points(depth_m, K, rng, params), rng, params)
+    if plane is None or not plane_supports(plane, np.asarray(centres_m, float), np.asarray(radii_m, float)):
+        return None
+    return plane
+
+
 def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[str, np.ndarray],
               params: BoxFitParams = BoxFitParams()) -> list:
     """``objects`` (:class:`~lvs6d.model.infer.detections.PredictedObject`, named, left camera frame) with
@@ -263,10 +275,9 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
         return []
     depth = np.asarray(measured_m, np.float64)
     K = np.asarray(K, float)
-    rng = np.random.default_rng(params.seed)
-    plane = fit_support_plane(plane_points(depth, K, rng, params), rng, params)
-    if plane is None or not plane_supports(plane, np.stack([o.center_m for o in objects]),
-                                           np.array([o.scale_m for o in objects])):
+    plane = frame_support_plane(depth, K, np.stack([o.center_m for o in objects]),
+                                np.array([o.scale_m for o in objects]), params)
+    if plane is None:
         return list(objects)
     out = []
     for o in objects:

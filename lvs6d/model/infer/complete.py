@@ -20,8 +20,8 @@ VAE whose encoder was trained on simulated single views (``vae.partial_fraction`
 An object with fewer than ``min_points`` points, whose completed mesh is empty, or whose
 completion disagrees with its detection beyond ``max_radius_change`` / ``max_shift_radii``
 (points of something else: a neighbour, the table), keeps what it had. The support plane is the
-box fit's (:func:`~lvs6d.model.infer.boxfit.fit_support_plane`, same parameters and seed, so the
-same plane).
+box fit's (:func:`~lvs6d.model.infer.boxfit.frame_support_plane`, same parameters and seed, so
+the same plane).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ import torch
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from lvs6d.model.infer.boxfit import BoxFitParams, fit_support_plane, plane_points, plane_supports, points_near
+from lvs6d.model.infer.boxfit import BoxFitParams, frame_support_plane, points_near
 from lvs6d.model.infer.mesh import extract_meshes
 from lvs6d.model.io.checkpoint import load_vae
 
@@ -138,12 +138,9 @@ def complete_objects(objects: list, depth_m: np.ndarray, K: np.ndarray, complete
         return []
     depth = np.asarray(depth_m, np.float64)
     K = np.asarray(K, float)
-    rng = np.random.default_rng(plane_params.seed)
-    plane = fit_support_plane(plane_points(depth, K, rng, plane_params), rng, plane_params)
     centres = np.stack([np.asarray(o.center_m, float) for o in objects])
     radii = np.array([float(o.scale_m) for o in objects])
-    if plane is not None and not plane_supports(plane, centres, radii):
-        plane = None
+    plane = frame_support_plane(depth, K, centres, radii, plane_params)
     out = list(objects)
     det_c, det_r = centres.copy(), radii.copy()
     sub = np.random.default_rng(params.seed)
