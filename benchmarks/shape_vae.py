@@ -26,10 +26,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-N_UNIFORM = 4096
-THIN_FRACTION = 0.10
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("dataset", type=Path)
@@ -45,6 +41,7 @@ def main() -> None:
     from lvs6d.loaders.shape_dataset import ShapeSampleDataset, shape_sample_paths
     from lvs6d.model.io.bundled import build_bundled
     from lvs6d.model.io.checkpoint import load_vae
+    from lvs6d.model.report.vae_report import N_UNIFORM, THIN_FRACTION
     from lvs6d.shapes.partial import PartialViews
 
     torch.set_num_threads(a.threads)

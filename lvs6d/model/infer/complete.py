@@ -36,6 +36,7 @@ from scipy.sparse.csgraph import connected_components
 from lvs6d.model.infer.boxfit import BoxFitParams, frame_support_plane, points_near
 from lvs6d.model.infer.mesh import extract_meshes
 from lvs6d.model.io.checkpoint import load_vae
+from lvs6d.shapes.normalise import sphere_frame
 
 
 @dataclass(frozen=True)
@@ -123,12 +124,6 @@ def largest_part(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, n
     return vertices[used], remap[keep]
 
 
-def _sphere(vertices: np.ndarray) -> tuple[np.ndarray, float]:
-    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-    c = 0.5 * (lo + hi)
-    return c, float(np.linalg.norm(vertices - c, axis=1).max())
-
-
 def complete_objects(objects: list, depth_m: np.ndarray, K: np.ndarray, completer: ShapeCompleter,
                      params: CompletionParams = CompletionParams(),
                      plane_params: BoxFitParams = BoxFitParams()) -> list:
@@ -159,7 +154,8 @@ def complete_objects(objects: list, depth_m: np.ndarray, K: np.ndarray, complete
             if m.empty:
                 continue
             verts, faces = largest_part(centres[i] + completer.margin * radii[i] * m.vertices, m.faces)
-            c, r = _sphere(verts)
+            frame = sphere_frame(verts, faces)          # the dataset's convention
+            c, r = np.array(frame.centre_m), frame.radius_m
             if not (1.0 / params.max_radius_change <= r / det_r[i] <= params.max_radius_change
                     and np.linalg.norm(c - det_c[i]) <= params.max_shift_radii * det_r[i]):
                 continue

@@ -21,8 +21,9 @@ not seen (local features carry over between instances; docs/model.md, "The shape
 
 The three planes share their convolutions; a one-hot plane id is appended to the input of the
 encoder's and the decoder's first convolution so that each can tell them apart. The interface
-is :class:`ShapeVAE`'s (``encode``, ``sample``, ``decode_tokens``, ``query_tokens``, ``decode``,
-``forward``, ``loss``): the mesh extraction, the detector's targets and the reports take either.
+is :class:`~lvs6d.model.nets.vae_base.OccupancyVAE`'s, as the vecset VAE's (``encode``, ``sample``,
+``decode_tokens``, ``query_tokens``, ``decode``, ``forward``, ``loss``): the mesh extraction, the
+detector's targets and the reports take either.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from torch import nn
 
 from lvs6d.model.config import latent_size
 from lvs6d.model.nets.embedding import PointEmbedding
-from lvs6d.model.nets.vae_loss import VAELosses, gaussian_kl
+from lvs6d.model.nets.vae_base import OccupancyVAE
 
 # (first, second) coordinate of each plane; grid_sample reads (x = width, y = height).
 PLANE_AXES = ((0, 1), (0, 2), (1, 2))
@@ -73,7 +74,7 @@ def _conv_block(c_in: int, c_out: int) -> nn.Sequential:
                          nn.Conv2d(c_out, c_out, 3, padding=1), nn.GELU())
 
 
-class TriplaneShapeVAE(nn.Module):
+class TriplaneShapeVAE(OccupancyVAE):
     """Triplane-latent shape VAE; see the module docstring."""
 
     def __init__(self, cfg) -> None:
@@ -131,12 +132,6 @@ class TriplaneShapeVAE(nn.Module):
         mean, logvar = z[:, :self.zc], z[:, self.zc:].clamp(-12.0, 6.0)
         return mean.reshape(B, -1), logvar.reshape(B, -1)
 
-    @staticmethod
-    def sample(mean: torch.Tensor, logvar: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Reparameterised draw from N(mean, e^logvar), same shape."""
-        eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device="cpu").to(mean.device)
-        return mean + (0.5 * logvar).exp() * eps
-
     def decode_tokens(self, latent: torch.Tensor) -> torch.Tensor:
         """latent (B, 3 x C x r^2) -> decoded planes (B, 3 x C', 2 plane_res, 2 plane_res), to reuse
         over many query chunks."""
@@ -149,23 +144,3 @@ class TriplaneShapeVAE(nn.Module):
         """tokens from :meth:`decode_tokens` (B, ...), points (B, Q, 3) -> logits (B, Q)."""
         f = self.query_feature(sample_planes(tokens, points)) + self.query_embed(points)
         return self.to_logit(f)[..., 0]
-
-    def decode(self, latent: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-        """latent (B, 3 x C x r^2), points (B, Q, 3) -> occupancy logits (B, Q)."""
-        return self.query_tokens(self.decode_tokens(latent), points)
-
-    def forward(self, surface_points: torch.Tensor, query_points: torch.Tensor,
-                generator: torch.Generator | None = None) -> dict:
-        """surface (B, N, 3), queries (B, Q, 3) -> dict of ``mean``, ``logvar``, ``logits`` (B, Q)."""
-        mean, logvar = self.encode(surface_points)
-        z = self.sample(mean, logvar, generator) if self.training else mean
-        return {"mean": mean, "logvar": logvar, "logits": self.decode(z, query_points)}
-
-    def loss(self, out: dict, occupancy: torch.Tensor, n_uniform: int) -> VAELosses:
-        """As :meth:`lvs6d.model.nets.vae.ShapeVAE.loss`."""
-        bce = F.binary_cross_entropy_with_logits(out["logits"], occupancy.float(), reduction="none")  # (B, Q)
-        bce_u = bce[:, :n_uniform].mean()
-        bce_n = bce[:, n_uniform:].mean() if bce.shape[1] > n_uniform else bce.new_zeros(())
-        kl = gaussian_kl(out["mean"], out["logvar"], reduce="mean").mean()
-        return VAELosses(total=bce_u + self.near_weight * bce_n + self.kl_weight * kl,
-                         bce_uniform=bce_u, bce_near=bce_n, kl=kl)

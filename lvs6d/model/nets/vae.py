@@ -16,15 +16,15 @@ carries the encoder's signal from the first step instead of unit noise.
 from __future__ import annotations
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from lvs6d.model.nets.attention import CrossAttentionBlock, SelfAttentionBlock
 from lvs6d.model.nets.embedding import PointEmbedding
 from lvs6d.model.nets.plane_vae import TriplaneShapeVAE
-from lvs6d.model.nets.vae_loss import VAELosses, gaussian_kl
+from lvs6d.model.nets.vae_base import OccupancyVAE, VAELosses, gaussian_kl
 
-__all__ = ["ShapeVAE", "TriplaneShapeVAE", "VAELosses", "build_shape_vae", "farthest_point_indices", "gaussian_kl"]
+__all__ = ["OccupancyVAE", "ShapeVAE", "TriplaneShapeVAE", "VAELosses", "build_shape_vae", "farthest_point_indices",
+           "gaussian_kl"]
 
 
 def farthest_point_indices(points: torch.Tensor, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -47,7 +47,7 @@ def farthest_point_indices(points: torch.Tensor, n: int, generator: torch.Genera
     return idx
 
 
-class ShapeVAE(nn.Module):
+class ShapeVAE(OccupancyVAE):
     """Shape VAE with one latent per object; see the module docstring."""
 
     def __init__(self, cfg) -> None:
@@ -99,12 +99,6 @@ class ShapeVAE(nn.Module):
         h = self.norm_latent(obj[:, 0])                                               # (B, W)
         return self.to_mean(h), self.to_logvar(h).clamp(-12.0, 6.0)
 
-    @staticmethod
-    def sample(mean: torch.Tensor, logvar: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Reparameterised draw (B, C) from N(mean, e^logvar)."""
-        eps = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device="cpu").to(mean.device)
-        return mean + (0.5 * logvar).exp() * eps
-
     # -- decoder -----------------------------------------------------------------------------
 
     def decode_tokens(self, latent: torch.Tensor) -> torch.Tensor:
@@ -119,28 +113,6 @@ class ShapeVAE(nn.Module):
         q = self.decode_queries(self.embed(points), tokens)                          # (B, Q, W)
         return self.to_logit(q)[..., 0]
 
-    def decode(self, latent: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-        """latent (B, C), query points (B, Q, 3) in the unit-ball frame -> occupancy logits (B, Q)."""
-        return self.query_tokens(self.decode_tokens(latent), points)
-
-    # -- training ----------------------------------------------------------------------------
-
-    def forward(self, surface_points: torch.Tensor, query_points: torch.Tensor,
-                generator: torch.Generator | None = None) -> dict:
-        """surface (B, N, 3), queries (B, Q, 3) -> dict of ``mean``, ``logvar`` (B, C), ``logits`` (B, Q)."""
-        mean, logvar = self.encode(surface_points, generator)
-        z = self.sample(mean, logvar, generator) if self.training else mean
-        return {"mean": mean, "logvar": logvar, "logits": self.decode(z, query_points)}
-
-    def loss(self, out: dict, occupancy: torch.Tensor, n_uniform: int) -> VAELosses:
-        """Losses of :meth:`forward`'s output; occupancy (B, Q) in {0, 1}, the first ``n_uniform``
-        queries of each row uniform in the ball, the rest near the surface."""
-        bce = F.binary_cross_entropy_with_logits(out["logits"], occupancy.float(), reduction="none")  # (B, Q)
-        bce_u = bce[:, :n_uniform].mean()
-        bce_n = bce[:, n_uniform:].mean() if bce.shape[1] > n_uniform else bce.new_zeros(())
-        kl = gaussian_kl(out["mean"], out["logvar"], reduce="mean").mean()
-        total = bce_u + self.near_weight * bce_n + self.kl_weight * kl
-        return VAELosses(total=total, bce_uniform=bce_u, bce_near=bce_n, kl=kl)
 
 
 def build_shape_vae(cfg) -> nn.Module:
