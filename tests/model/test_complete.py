@@ -120,15 +120,33 @@ def test_the_stage_sits_between_free_space_and_naming():
                               "complete_passes": 1, "complete_max_radius_change": 2.0, "complete_max_shift_radii": 1.0}
 
 
-def test_the_box_fit_leaves_completed_objects_alone_unless_told():
+def test_the_box_fit_boxes_completed_objects_by_their_points_and_keeps_their_meshes():
     from dataclasses import replace
 
+    from lvs6d.boxes3d import box_from_points
     from lvs6d.model.infer.boxfit import fit_boxes
 
     depth = _scene()
     prior = {"ball": np.array([1.0, 1.0, 1.0])}
-    o = _obj(*SPHERES[0])
+    c, r = SPHERES[0]
+    o = _obj(c, r)
     assert fit_boxes([o], depth, K, prior)[0].size_m is not None          # a detector's object is fitted
-    done = replace(o, completed=True)
-    assert fit_boxes([done], depth, K, prior)[0] is done                   # a completed one keeps its own
-    assert fit_boxes([done], depth, K, prior, BoxFitParams(fit_completed=True))[0].size_m is not None
+    # a completed object whose mesh is a sphere a little too big and 1 cm off where the points are
+    u = np.random.default_rng(3).normal(size=(400, 3))
+    sphere = u / np.linalg.norm(u, axis=1, keepdims=True)
+    verts = c + np.array([0.01, 0.0, 0.0]) + 1.2 * r * sphere
+    done = replace(o, completed=True, vertices_m=verts, faces=np.array([[0, 1, 2]]), center_m=c + [0.01, 0, 0],
+                   scale_m=1.2 * r)
+    got = fit_boxes([done], depth, K, prior)[0]
+    np.testing.assert_array_equal(got.vertices_m, verts)                  # the completion's mesh is kept
+    # the box is the points': its height from the table up to the sphere's top, about its diameter
+    up = -TABLE_N / np.linalg.norm(TABLE_N)
+    assert abs(float(np.asarray(got.R_cam_from_box)[:, 2] @ up)) > 0.99  # third axis along the table normal
+    assert got.size_m[2] == pytest.approx(2 * r, rel=0.1)
+    assert np.linalg.norm(got.center_m - c) < 0.3 * r                     # the box's centre, where the points are
+    # the radius: the farthest mesh vertex from that centre
+    assert got.scale_m == pytest.approx(float(np.linalg.norm(verts - got.center_m, axis=1).max()))
+    assert fit_boxes([done], depth, K, prior, BoxFitParams(completed="mesh"))[0] is done   # left as it is
+    mapped = fit_boxes([done], depth, K, prior, BoxFitParams(completed="fit"))[0]          # mapped onto its box
+    own = box_from_points(mapped.vertices_m, np.asarray(mapped.R_cam_from_box))
+    np.testing.assert_allclose(np.sort(own.size_m), np.sort(mapped.size_m), rtol=1e-6)

@@ -54,9 +54,12 @@ class BoxFitParams:
     geometric blend (1: the category's proportions alone, 0: the measurement alone);
     ``max_lift_radii``: the largest move onto the plane, in radii; ``seed``: of the RANSAC draws;
     ``max_normal_down``, ``plane_attempts``: :func:`fit_support_plane`'s test of a plane and the
-    planes it tries; ``fit_completed``: fit the objects whose meshes the completion made from the
-    pair's points too (by default they keep their meshes and their meshes' boxes: the fit's
-    proportions and mapping were made for the detector's blobs)."""
+    planes it tries; ``completed``: what becomes of the objects whose meshes the completion made
+    from the pair's points (:data:`COMPLETED`): ``points`` (the default) gives them the box of
+    their points above the plane (:func:`fit_box` with ``completed_prior_weight`` as the prior's
+    share) and keeps their meshes (:func:`box_completed`), ``mesh`` leaves them as they are
+    (their boxes the meshes' smallest), ``fit`` fits them as the detector's objects (the mesh
+    mapped onto the box)."""
 
     plane_inlier_m: float = 0.01
     plane_iterations: int = 300
@@ -68,7 +71,8 @@ class BoxFitParams:
     seed: int = 0
     max_normal_down: float = 0.2
     plane_attempts: int = 3
-    fit_completed: bool = False
+    completed: str = "points"
+    completed_prior_weight: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -263,12 +267,24 @@ def frame_support_plane(depth_m: np.ndarray, K: np.ndarray, centres_m: np.ndarra
     return plane
 
 
+def box_completed(obj, box: Box3D):
+    """A completed object (:class:`~lvs6d.model.infer.detections.PredictedObject`) given ``box``
+    and its mesh kept: its centre becomes the box's (the dataset's centre is its model's box
+    centre, and the lvs6d protocol scores the box about ``center_m``), its radius the farthest
+    mesh vertex from that centre (the dataset's sphere convention; the unipr grid then holds the
+    whole mesh)."""
+    v = np.asarray(obj.vertices_m, float).reshape(-1, 3)
+    c = np.asarray(box.center_m, float)
+    r = float(np.linalg.norm(v - c, axis=1).max()) if len(v) else float(obj.scale_m)
+    return replace(obj, center_m=c, scale_m=r, R_cam_from_box=box.R_cam_from_box, size_m=box.size_m)
+
+
 def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[str, np.ndarray],
               params: BoxFitParams = BoxFitParams()) -> list:
     """``objects`` (:class:`~lvs6d.model.infer.detections.PredictedObject`, named, left camera frame) with
     the boxes fitted on ``measured_m`` (H, W) depth of the left view (metres, NaN unknown; images
     of ``K``): ``R_cam_from_box``, ``size_m``, the centre on the plane and the mesh mapped onto
-    the box. Objects without a category prior or enough points, and every object of a frame
+    the box (a completed object: ``params.completed``). Objects without a category prior or enough points, and every object of a frame
     without a supporting plane, are returned unchanged."""
 
     if not objects:
@@ -280,16 +296,21 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
     if plane is None:
         return list(objects)
     out = []
+    completed_params = replace(params, prior_weight=params.completed_prior_weight)
     for o in objects:
-        if getattr(o, "completed", False) and not params.fit_completed:
+        completed = bool(getattr(o, "completed", False)) and params.completed != "fit"
+        if completed and params.completed == "mesh":
             out.append(o)
             continue
         p = prior.get(o.category)
         c = np.asarray(o.center_m, float)
         box = None if p is None else fit_box(points_near(depth, K, c, float(o.scale_m)), plane, c,
-                                             float(o.scale_m), p, params)
+                                             float(o.scale_m), p, completed_params if completed else params)
         if box is None:
             out.append(o)
+            continue
+        if completed:
+            out.append(box_completed(o, box))
             continue
         verts = mesh_onto_box(o.vertices_m, box) if len(o.faces) else o.vertices_m
         out.append(replace(o, center_m=box.center_m, vertices_m=verts, R_cam_from_box=box.R_cam_from_box,
@@ -298,6 +319,8 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
 
 
 FITS = ("plane", "none")
+# What the box fit does with the completed objects (BoxFitParams.completed).
+COMPLETED = ("points", "mesh", "fit")
 
 
 def build_box_fitter(kind: str, params: BoxFitParams = BoxFitParams()):

@@ -27,7 +27,7 @@ from typing import Any
 from lvs6d.config.fields import SEED_MAX, ConfigError, build, merge, parse_overrides, to_dict
 from lvs6d.config.fields import option as _f
 from lvs6d.model.config import MAX_MESH_RESOLUTION
-from lvs6d.model.infer.boxfit import BoxFitParams
+from lvs6d.model.infer.boxfit import COMPLETED, BoxFitParams
 from lvs6d.model.infer.complete import CompletionParams
 from lvs6d.model.infer.detections import DUPLICATE_CENTRE_FRACTION
 from lvs6d.model.infer.free_space import FreeSpaceParams
@@ -107,8 +107,13 @@ class PostprocessConfig:
                                                        "with the measured extents", 0.0, 1.0)
     box_fit_max_lift_radii: float = _f(_BF.max_lift_radii, "largest move onto the plane, in radii", 0.0, 100.0)
     box_fit_seed: int = _f(_BF.seed, "seed of the RANSAC draws (per pair)", 0, SEED_MAX)
-    box_fit_completed: bool = _f(_BF.fit_completed, "fit the completed objects too (default: they keep the meshes "
-                                                    "the completion made from the pair's points, and those meshes' boxes)")
+    box_fit_completed: str = _f(_BF.completed, "what the box fit does with the completed objects: points (the box of "
+                                               "their points above the plane, their meshes kept), mesh (leave them, "
+                                               "boxed by their meshes' smallest boxes), fit (fit them as the "
+                                               "detector's objects, meshes mapped onto the boxes)", choices=COMPLETED)
+    box_fit_completed_prior_weight: float = _f(_BF.completed_prior_weight, "share of the category's proportions in "
+                                                                           "the completed objects' boxes (points)",
+                                               0.0, 1.0)
     stereo_max_width_px: int = _f(_RP.max_width_px, "block-match a pair wider than this at an integer fraction of its "
                                                     "size no wider than it (0: at its own size)", 0, 100000)
     stereo_z_min_m: float = _f(_RP.z_min_m, "nearest depth block matching searches, metres", 0.001, 1000.0)
@@ -149,7 +154,8 @@ class PostprocessConfig:
                             min_points=self.box_fit_min_points, prior_weight=self.box_fit_prior_weight,
                             max_lift_radii=self.box_fit_max_lift_radii, seed=self.box_fit_seed,
                             max_normal_down=self.box_fit_max_normal_down, plane_attempts=self.box_fit_plane_attempts,
-                            fit_completed=self.box_fit_completed)
+                            completed=self.box_fit_completed,
+                            completed_prior_weight=self.box_fit_completed_prior_weight)
 
 
 def _check_cross_fields(cfg: PostprocessConfig) -> None:
