@@ -284,8 +284,9 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
     """``objects`` (:class:`~lvs6d.model.infer.detections.PredictedObject`, named, left camera frame) with
     the boxes fitted on ``measured_m`` (H, W) depth of the left view (metres, NaN unknown; images
     of ``K``): ``R_cam_from_box``, ``size_m``, the centre on the plane and the mesh mapped onto
-    the box (a completed object: ``params.completed``). Objects without a category prior or enough points, and every object of a frame
-    without a supporting plane, are returned unchanged."""
+    the box (a completed object: ``params.completed``). Objects without a category prior or
+    enough points, and every object of a frame without a supporting plane, are returned
+    unchanged."""
 
     if not objects:
         return []
