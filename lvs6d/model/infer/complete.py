@@ -97,8 +97,11 @@ def object_points(depth_m: np.ndarray, K: np.ndarray, centres_m: np.ndarray, rad
         d = np.linalg.norm(pts - c, axis=1) / r
         pts = pts[d < params.window_radii]
         if len(pts) and len(c_all) > 1:
-            others = np.linalg.norm(pts[:, None] - c_all[None], axis=2) / r_all[None]     # (N, M)
-            pts = pts[np.argmin(others, axis=1) == i]
+            # squared distances to every centre in squared radii, (N, M), by one product: an
+            # (N, M, 3) difference array is the stage's largest cost on a 1920 x 1200 pair
+            sq = (np.einsum("ij,ij->i", pts, pts)[:, None] - 2.0 * pts @ c_all.T
+                  + np.einsum("ij,ij->i", c_all, c_all)[None]) / (r_all * r_all)[None]
+            pts = pts[np.argmin(sq, axis=1) == i]
         if plane is not None and len(pts):
             pts = pts[plane.height_m(pts) > min_height_m]
         out.append(pts)
