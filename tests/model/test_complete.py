@@ -114,10 +114,10 @@ def test_the_stage_sits_between_free_space_and_naming():
     from lvs6d.model.infer.postprocess_config import STAGES, build_postprocess_config
 
     assert STAGES.index("free_space") < STAGES.index("complete") < STAGES.index("naming")
-    cfg = build_postprocess_config(["postprocess.complete_passes=1", "postprocess.complete_min_points=10"])
+    cfg = build_postprocess_config(["postprocess.complete_passes=2", "postprocess.complete_min_points=10"])
     stage = {s.name: s for s in build_postprocess(cfg).stages}["complete"]
     assert stage.params() == {"complete_min_points": 10, "complete_window_radii": 1.1, "complete_max_points": 4096,
-                              "complete_passes": 1, "complete_max_radius_change": 2.0, "complete_max_shift_radii": 1.0}
+                              "complete_passes": 2, "complete_max_radius_change": 1.25, "complete_max_shift_radii": 1.0}
 
 
 def test_the_box_fit_boxes_completed_objects_by_their_points_and_keeps_their_meshes():

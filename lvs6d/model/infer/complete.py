@@ -49,9 +49,10 @@ class CompletionParams:
     """Points within this many radii of the detected centre are the object's candidates."""
     max_points: int = 4096
     """At most this many points are encoded per object (a seeded subsample)."""
-    passes: int = 2
-    """Completions per object, each in the frame of the previous one's sphere."""
-    max_radius_change: float = 2.0
+    passes: int = 1
+    """Completions per object, each in the frame of the previous one's sphere (2 measured the same
+    on 120 development pairs, at twice the time: docs/model.md)."""
+    max_radius_change: float = 1.25
     """A completion whose radius is more than this factor off the detection's (either way) is
     not taken."""
     max_shift_radii: float = 1.0
