@@ -150,3 +150,5 @@ def test_the_box_fit_boxes_completed_objects_by_their_points_and_keeps_their_mes
     mapped = fit_boxes([done], depth, K, prior, BoxFitParams(completed="fit"))[0]          # mapped onto its box
     own = box_from_points(mapped.vertices_m, np.asarray(mapped.R_cam_from_box))
     np.testing.assert_allclose(np.sort(own.size_m), np.sort(mapped.size_m), rtol=1e-6)
+    with pytest.raises(ValueError, match="points"):
+        BoxFitParams(completed="blob")

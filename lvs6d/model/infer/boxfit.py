@@ -43,6 +43,9 @@ from lvs6d.boxes3d import Box3D, box_from_points, min_volume_box_axes
 from lvs6d.dataset.files import load_objects
 from lvs6d.stereo_depth import backproject, pixel_points
 
+# What the box fit does with the completed objects (BoxFitParams.completed).
+COMPLETED = ("points", "mesh", "fit")
+
 
 @dataclass(frozen=True)
 class BoxFitParams:
@@ -57,7 +60,8 @@ class BoxFitParams:
     planes it tries; ``completed``: what becomes of the objects whose meshes the completion made
     from the pair's points (:data:`COMPLETED`): ``points`` (the default) gives them the box of
     their points above the plane (:func:`fit_box` with ``completed_prior_weight`` as the prior's
-    share) and keeps their meshes (:func:`box_completed`), ``mesh`` leaves them as they are
+    share; the category still assigns the measured spans to its axes and floors each at 0.3 of
+    its expected extent) and keeps their meshes (:func:`box_completed`), ``mesh`` leaves them as they are
     (their boxes the meshes' smallest), ``fit`` fits them as the detector's objects (the mesh
     mapped onto the box)."""
 
@@ -73,6 +77,10 @@ class BoxFitParams:
     plane_attempts: int = 3
     completed: str = "points"
     completed_prior_weight: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.completed not in COMPLETED:
+            raise ValueError(f"BoxFitParams.completed must be one of {list(COMPLETED)}, got {self.completed!r}")
 
 
 @dataclass(frozen=True)
@@ -320,8 +328,6 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
 
 
 FITS = ("plane", "none")
-# What the box fit does with the completed objects (BoxFitParams.completed).
-COMPLETED = ("points", "mesh", "fit")
 
 
 def build_box_fitter(kind: str, params: BoxFitParams = BoxFitParams()):
