@@ -61,9 +61,9 @@ class BoxFitParams:
     from the pair's points (:data:`COMPLETED`): ``points`` (the default) gives them the box of
     their points above the plane (:func:`fit_box` with ``completed_prior_weight`` as the prior's
     share; the category still assigns the measured spans to its axes and floors each at 0.3 of
-    its expected extent) and keeps their meshes (:func:`box_completed`), ``mesh`` leaves them as they are
-    (their boxes the meshes' smallest), ``fit`` fits them as the detector's objects (the mesh
-    mapped onto the box)."""
+    its expected extent) and keeps their meshes (:func:`box_completed`), ``mesh`` leaves them as
+    they are (their boxes the meshes' smallest), ``fit`` fits them as the detector's objects (the
+    mesh mapped onto the box)."""
 
     plane_inlier_m: float = 0.01
     plane_iterations: int = 300
@@ -307,7 +307,7 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
     out = []
     completed_params = replace(params, prior_weight=params.completed_prior_weight)
     for o in objects:
-        completed = bool(getattr(o, "completed", False)) and params.completed != "fit"
+        completed = o.completed and params.completed != "fit"
         if completed and params.completed == "mesh":
             out.append(o)
             continue
