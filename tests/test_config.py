@@ -101,3 +101,12 @@ def test_a_bool_field_takes_only_a_boolean(value):
 @pytest.mark.parametrize("value, stored", [(True, True), (False, False), ("true", True), ("no", False)])
 def test_a_bool_field_takes_a_boolean_or_its_spelling(value, stored):
     assert build_config(None, {"output": {"stereo_gt": value}}).output.stereo_gt is stored
+
+
+def test_a_choice_keeps_the_spelling_typed_when_yaml_reads_it_as_a_bool():
+    # `--set postprocess.box_fit_completed=true` was refused as 'True' (YAML's bool, printed by Python)
+    from lvs6d.model.infer.postprocess_config import build_postprocess_config
+
+    with pytest.raises(ConfigError, match=r"box_fit_completed: 'true' is not one of points, mesh, fit"):
+        build_postprocess_config(["postprocess.box_fit_completed=true"])
+    assert build_postprocess_config(["postprocess.box_fit_completed=mesh"]).box_fit_completed == "mesh"

@@ -178,6 +178,8 @@ def _scalar(key: str, t: Any, value: Any) -> Any:
                 raise ValueError
             return float(value)
         if t is str:
+            if isinstance(value, bool):   # YAML read `true` as a bool: keep the spelling typed
+                return "true" if value else "false"
             if not isinstance(value, (str, int, float)):
                 raise ValueError
             return str(value)
