@@ -100,14 +100,30 @@ def _save_cache_entry(path: Path, poses: StablePoses) -> None:
             pass
 
 
+def com_strictly_inside(mesh: trimesh.Trimesh, com_m: np.ndarray) -> bool:
+    """Whether ``com_m`` (3,) lies strictly behind every face of ``mesh.convex_hull``: the test
+    :func:`trimesh.poses.compute_stable_poses` draws its centre of mass until it passes. With
+    ``sigma = 0`` it draws the same point every time, so a point that fails it loops forever."""
+    cvh = mesh.convex_hull
+    dots = np.einsum("ij,ij->i", np.asarray(com_m, np.float64) - cvh.triangles_center, cvh.face_normals)
+    return bool(len(dots)) and bool(np.all(dots < 0.0))
+
+
 def _compute_stable_poses(mesh: trimesh.Trimesh) -> StablePoses:
     hull = mesh.convex_hull
     com = mesh.center_mass if mesh.is_volume else hull.center_mass
+    # trimesh analyses the hull of what it is given. The hull's own hull can come back from qhull
+    # with a sliver face facing inward (a procedural cheese wedge of catalogue seed 1 did): the
+    # centre of mass then fails trimesh's inside test for ever. Such a hull is analysed through the
+    # mesh (whose hull is `hull` itself); one that fails both ways falls back to the upright pose.
+    source = hull if com_strictly_inside(hull, com) else mesh if com_strictly_inside(mesh, com) else None
     try:
+        if source is None:
+            raise ValueError("centre of mass not strictly inside the hull")
         # trimesh's spherical-area formula takes the sqrt of a round-off negative on sliver hull
         # faces (a RuntimeWarning in every run); such a pose's probability is dropped below.
         with np.errstate(invalid="ignore"):
-            transforms, probs = trimesh.poses.compute_stable_poses(hull, center_mass=com, n_samples=1)
+            transforms, probs = trimesh.poses.compute_stable_poses(source, center_mass=com, n_samples=1)
         finite = np.isfinite(np.asarray(probs, dtype=np.float64))
         transforms, probs = np.asarray(transforms)[finite], np.asarray(probs, dtype=np.float64)[finite]
     except Exception:  # degenerate hulls: fall back to the upright pose
