@@ -132,6 +132,28 @@ def _evaluate(model: BoxClassifier, f: ObjectFeatures) -> dict:
     return out
 
 
+@torch.no_grad()
+def split_accuracy(model: BoxClassifier, dataset_dir, split: str, input_hw: tuple[int, int], *,
+                   copies: int = 2, seed: int = 1) -> dict:
+    """How ``model`` names the objects (>= 200 visible left pixels) of ``dataset_dir/split``, the
+    images resized to ``input_hw`` (H, W) pixels as in training: ``accuracy`` on their true sphere
+    boxes, ``accuracy_jittered`` on ``copies - 1`` jittered boxes each (drawn from ``seed``),
+    ``majority`` (the most frequent category's share), ``n`` objects, and for a head with box
+    deltas ``centre_error_before`` / ``_after`` (projected radii). ``confusions``: (true, named)
+    category ids -> count on the true boxes. The dataset's category ids must be the model's."""
+    ds = StereoSceneDataset(dataset_dir, split=split, resize=(int(input_hw[0]), int(input_hw[1])), min_visible_px=0,
+                            contents=ItemContents(with_shape_points=False))
+    f = object_features(model, ds, np.random.default_rng(seed), max(int(copies), 1))
+    out = _evaluate(model, f)
+    logits, _ = model.split(model.head(f.x[f.exact].float()))
+    named, y = logits.argmax(-1).tolist(), f.y[f.exact].tolist()
+    confusions: dict[tuple[int, int], int] = {}
+    for a, b in zip(y, named):
+        if a != b:
+            confusions[(a, b)] = confusions.get((a, b), 0) + 1
+    return dict(out, n=int(f.exact.sum()), confusions=confusions)
+
+
 @dataclass(frozen=True)
 class ClassifierTraining:
     """How :func:`train_box_classifier` fits the head: ``epochs`` over the cached features, the
@@ -170,10 +192,6 @@ def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split:
         raise ValueError(f"{dataset_dir}: the dataset names no categories")
     model = BoxClassifier(n_classes=max(names) + 1, arch=DEFAULT_ARCH if arch is None else arch)
     tr = object_features(model, train, rng, copies, progress=progress)
-    te = None
-    if evaluate:
-        test = StereoSceneDataset(dataset_dir, split=test_split, resize=hw, min_visible_px=0, contents=no_points)
-        te = object_features(model, test, np.random.default_rng(seed + 1), max(copies, 2))
     opt = torch.optim.AdamW(model.head.parameters(), lr=lr, weight_decay=5e-2)
     n_batches = max(1, len(tr.y) // BATCH)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, lr, total_steps=epochs * n_batches)
@@ -189,9 +207,9 @@ def train_box_classifier(dataset_dir, *, train_split: str = "train", test_split:
         if progress is not None and (epoch + 1) % max(1, epochs // 10) == 0:
             progress(f"epoch {epoch + 1}/{epochs} loss {loss.item():.4f}")
     model.eval()
-    m = _evaluate(model, te) if te is not None else {}
+    m = split_accuracy(model, dataset_dir, str(test_split), hw, copies=max(copies, 2), seed=seed + 1) if evaluate else {}
     return ClassifierResult(model=model, accuracy=m.get("accuracy"), majority=m.get("majority"),
-                            n_train=int(tr.exact.sum()), n_test=0 if te is None else int(te.exact.sum()),
+                            n_train=int(tr.exact.sum()), n_test=int(m.get("n", 0)),
                             category_names=names, input_hw=hw, epochs=epochs,
                             accuracy_jittered=m.get("accuracy_jittered"),
                             centre_error_before=m.get("centre_error_before"),
