@@ -221,6 +221,26 @@ def test_namer_chooses_only_named_categories(trained_classifier):
     assert full(rgb, K, c[:0], s[:0]) == []
 
 
+def test_names_over_box_scales_average_the_probabilities_of_each_scale(trained_classifier):
+    from lvs6d.model.infer.naming import ClassifierNamer
+
+    root, res, _ = trained_classifier
+    rgb, K, c, s, _ = _first_frame(root)
+    namer = ClassifierNamer(res.model, res.category_names, res.input_hw)
+    assert namer.named(rgb, K, c, s, (1.0,)) == namer.named(rgb, K, c, s)
+    scales = (0.8, 1.0, 1.25)
+    # the average of the three readings, each the softmax of the scaled boxes' logits over the named categories
+    mean = sum(torch.softmax(namer.logits(rgb, K, c, k * s) + namer.allowed, dim=-1) for k in scales) / 3
+    p, ids = mean.max(-1)
+    got = namer.named(rgb, K, c, s, scales)
+    assert [n for n, _ in got] == [res.category_names[int(i)] for i in ids]
+    np.testing.assert_allclose([q for _, q in got], p.numpy(), rtol=1e-6)
+    # the scales change the reading: some object's probabilities differ from the plain box's
+    assert not np.allclose([q for _, q in got], [q for _, q in namer.named(rgb, K, c, s)])
+    with pytest.raises(ValueError, match="box_scales must be positive"):
+        namer.named(rgb, K, c, s, (0.0, 1.0))
+
+
 def test_refined_spheres_move_misplaced_objects_back(trained_classifier):
     """On its training frames, spheres misplaced the way a detector misplaces them (a fresh
     jitter) come back closer to the objects' true ones, at their own depth."""

@@ -155,6 +155,30 @@ def test_naming_switch_and_class_scores():
     assert [(o.category, o.score) for o in off] == [(UNNAMED, 0.9), (UNNAMED, 0.6)]
 
 
+class ScaleNamer(BoxNamer):
+    """Records the box scales the naming stage reads with; "cup" when it got more than one."""
+
+    seen: list = []
+
+    def name_over_scales(self, objects, rgb, K, box_scales=(1.0,)):
+        self.seen.append(tuple(box_scales))
+        return [("cup" if len(box_scales) > 1 else "mug", 0.5) for _ in objects]
+
+
+def test_naming_reads_each_box_at_the_configured_scales():
+    objs = [_object([0.0, 0.0, 1.0], score=0.9)]
+    namer = ScaleNamer()
+    cfg = replace(build_postprocess_config(["postprocess.naming_box_scales=[0.9, 1.1]"]),
+                  **{s: "off" for s in STAGES if s != "naming"})
+    assert [o.category for o in _run(cfg, objs, _context(namer))] == ["cup"]
+    assert namer.seen == [(0.9, 1.1)]
+    assert PostprocessConfig().naming_box_scales == (0.8, 1.0, 1.25)       # the default: three readings
+    # a namer that reads no boxes of its own keeps its one reading (BoxNamer defines only name())
+    assert [o.category for o in _run(cfg, objs, _context(BoxNamer()))] == ["mug"]
+    with pytest.raises(ConfigError, match="naming_box_scales: give at least one factor"):
+        build_postprocess_config(["postprocess.naming_box_scales=[]"])
+
+
 def _table_scene():
     """(depth (120, 160) m, an object standing on a table 1 m ahead): the camera looks down 40
     degrees at the table; a 16 x 12 x 8 cm box on it, z-buffered from dense surface points."""

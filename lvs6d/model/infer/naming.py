@@ -50,6 +50,14 @@ class Namer(ABC):
         """(category, probability or None) of each of ``objects`` (left camera frame, metres),
         seen in ``rgb`` (H, W, 3) uint8 with intrinsics ``K`` (3, 3) pixels."""
 
+    def name_over_scales(self, objects: Sequence[PredictedObject], rgb: np.ndarray, K: np.ndarray,
+                         box_scales: Sequence[float] = (1.0,)) -> list[tuple[str, float | None]]:
+        """:meth:`name`, each object read in its box scaled about its centre by each of ``box_scales``
+        and the readings averaged (a test-time average over a detector's misjudged sizes). A namer
+        that reads no box of its own (the latent bank) or gives no probabilities ignores the
+        scales: this is :meth:`name`."""
+        return self.name(objects, rgb, K)
+
     def refined_spheres(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray,
                         scale_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The spheres (centres (N, 3) m, radii (N,) m) moved by box corrections; unchanged here."""
@@ -179,16 +187,28 @@ class ClassifierNamer(Namer):
 
     def name(self, objects: Sequence[PredictedObject], rgb: np.ndarray, K: np.ndarray) -> list[tuple[str, float | None]]:
         """All objects of the image in one pass, from their spheres (:meth:`named`)."""
+        return self.name_over_scales(objects, rgb, K)
+
+    def name_over_scales(self, objects: Sequence[PredictedObject], rgb: np.ndarray, K: np.ndarray,
+                         box_scales: Sequence[float] = (1.0,)) -> list[tuple[str, float | None]]:
+        """All objects of the image in one pass per scale, from their spheres (:meth:`named`)."""
         if not objects:
             return []
-        return self.named(rgb, K, np.stack([o.center_m for o in objects]), np.array([o.scale_m for o in objects]))
+        return list(self.named(rgb, K, np.stack([o.center_m for o in objects]), np.array([o.scale_m for o in objects]),
+                               box_scales))
 
     def named(self, rgb: np.ndarray, K: np.ndarray, center_m: np.ndarray,
-              scale_m: np.ndarray) -> list[tuple[str, float]]:
-        """(category, its probability) per object: the most likely named category."""
-        if len(np.asarray(scale_m).reshape(-1)) == 0:
+              scale_m: np.ndarray, box_scales: Sequence[float] = (1.0,)) -> list[tuple[str, float]]:
+        """(category, its probability) per object: the most likely named category of the mean of
+        the probabilities read in the sphere boxes with their radii scaled by each of ``box_scales``
+        (positive factors; ``(1.0,)``: the boxes as they are)."""
+        s = np.asarray(scale_m, np.float64).reshape(-1)
+        if len(s) == 0:
             return []
-        prob = torch.softmax(self.logits(rgb, K, center_m, scale_m) + self.allowed, dim=-1)
+        if not box_scales or min(box_scales) <= 0:
+            raise ValueError(f"box_scales must be positive factors, got {tuple(box_scales)}")
+        prob = sum(torch.softmax(self.logits(rgb, K, center_m, float(k) * s) + self.allowed, dim=-1)
+                   for k in box_scales) / len(box_scales)
         p, ids = prob.max(-1)
         return [(self.names[int(i)], float(q)) for i, q in zip(ids.cpu().tolist(), p.cpu().tolist())]
 

@@ -22,7 +22,9 @@ centres, radii, latents, no meshes yet, unnamed), go through these stages in thi
    block-matched points, completed by a shape VAE trained on single views
    (:mod:`lvs6d.model.infer.complete`);
 7. ``naming`` (:class:`Naming`): each object's category from the namer
-   (:mod:`lvs6d.model.infer.naming`); a namer's probability multiplies the score
+   (:mod:`lvs6d.model.infer.naming`; a namer that reads the object's box, the classifier, reads it
+   at each of ``naming_box_scales`` x its radius and averages the probabilities); a namer's
+   probability multiplies the score
    (``class_scores``), the threshold then applies to the new score and the objects are sorted again;
 8. ``box_fit`` (:class:`SupportPlaneBoxFit`): each named object's box on the pair's support plane
    (:mod:`lvs6d.model.infer.boxfit`), its mesh mapped onto it.
@@ -294,17 +296,19 @@ class Naming(Stage):
     name = "naming"
     doc = "each object's category from the namer; a namer's probability multiplies the score, sorted again"
 
-    def __init__(self, mode: str = "auto", class_scores: bool = True) -> None:
+    def __init__(self, mode: str = "auto", class_scores: bool = True, box_scales: Sequence[float] = (1.0,)) -> None:
         super().__init__(mode)
         self.class_scores = bool(class_scores)
+        self.box_scales = tuple(float(k) for k in box_scales)
 
     def params(self) -> dict[str, Any]:
-        return {"class_scores": self.class_scores}
+        return {"class_scores": self.class_scores, "naming_box_scales": list(self.box_scales)}
 
     def __call__(self, detections: Detections, context: PostprocessContext) -> Detections:
         if not len(detections):
             return detections
-        named = context.namer.name(detections.objects, context.pair.left_rgb, context.pair.K)
+        named = context.namer.name_over_scales(detections.objects, context.pair.left_rgb, context.pair.K,
+                                               self.box_scales)
         # The score of an object with a category probability: objectness x that probability
         # (DETR's class score), so that within a category the likelier ones rank first.
         out = [replace(o, category=n, score=o.score if p is None else o.score * (p if self.class_scores else 1.0))
@@ -406,6 +410,6 @@ def build_postprocess(cfg: PostprocessConfig = PostprocessConfig(),
         StereoRefinement(cfg.refine, depth),
         FreeSpaceCheck(cfg.free_space, cfg.free_space_params()),
         ShapeCompletion(cfg.complete, cfg.completion_params(), completer, cfg.box_fit_params()),
-        Naming(cfg.naming, cfg.class_scores),
+        Naming(cfg.naming, cfg.class_scores, cfg.naming_box_scales),
         SupportPlaneBoxFit(cfg.box_fit, cfg.box_fit_params(), depth),
     ], depth)

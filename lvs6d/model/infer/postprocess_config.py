@@ -40,6 +40,10 @@ MODES = ("auto", "on", "off")
 STAGES = ("duplicates", "meshes", "box_refine", "refine", "free_space", "complete", "naming", "box_fit")
 
 _BF, _RP, _FS, _CP = BoxFitParams(), RefineParams(), FreeSpaceParams(), CompletionParams()
+NAMING_BOX_SCALES = (0.8, 1.0, 1.25)
+"""The naming's box scales: three readings of each object's box, at 0.8, 1 and 1.25 x its radius
+(chosen on the 100-pair development split, docs/model.md: the names of the predictions near an
+object 0.731 -> 0.761 right, lvs6d AP50 0.201 -> 0.212)."""
 
 
 @dataclass(frozen=True)
@@ -90,6 +94,9 @@ class PostprocessConfig:
                              "off: 'object')", choices=MODES)
     class_scores: bool = _f(True, "with a namer that gives probabilities (the classifier): the score is objectness x "
                                   "the category's probability (false: objectness alone)")
+    naming_box_scales: tuple[float, ...] = _f(NAMING_BOX_SCALES, "a namer that reads each object's box (the "
+                                              "classifier) averages its probabilities over the box's radius scaled "
+                                              "by each of these factors ([1.0]: the box as it is)", 0.1, 10.0)
     box_fit: str = _f("auto", "support-plane box fit: each named object's box from the support plane, its "
                               "block-matched points and its category's proportions, the mesh mapped onto it (needs a "
                               "classifier with an extent prior)", choices=MODES)
@@ -162,6 +169,8 @@ def _check_cross_fields(cfg: PostprocessConfig) -> None:
     if cfg.mesh_resolution == 1:
         raise ConfigError(f"{SECTION}.mesh_resolution: 1 cell per axis holds no surface; give 2 to "
                           f"{MAX_MESH_RESOLUTION}, or 0 for the checkpoint's")
+    if not cfg.naming_box_scales:
+        raise ConfigError(f"{SECTION}.naming_box_scales: give at least one factor ([1.0]: the box as it is)")
     if not cfg.stereo_z_min_m < cfg.stereo_z_max_m:
         raise ConfigError(f"{SECTION}.stereo_z_min_m: {cfg.stereo_z_min_m} must be below "
                           f"{SECTION}.stereo_z_max_m {cfg.stereo_z_max_m}")
