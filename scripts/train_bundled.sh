@@ -2,11 +2,14 @@
 # Reproduces lvs6d/model/weights/ (the trained `tiny` model `lvs6d predict` uses by default) from
 # scratch, in two parts that each resume when rerun (the renders, the pool and the training runs
 # pick up where they stopped):
-#   1. the detector: the data, its shape VAE, the detector, the box classifier (about 2 hours on
-#      2 CPU cores);
-#   2. the shape completion (PART=shape runs it alone): a pool of new procedural instances (their
-#      own catalogue seed) and the triplane VAE trained on them, half of its items single simulated
-#      views, whose encoder completes each detection's block-matched points (about 50 minutes).
+#   1. the detector (PART=detector): the data, its shape VAE, the detector (about 2 hours on 2 CPU
+#      cores);
+#   2. the box classifier (PART=classifier): its own renders of new procedural instances (catalogue
+#      seed 1, 32 seen instances per category instead of the detector data's 6, so that it names
+#      unseen instances better), then train-classifier (about 45 minutes);
+#   3. the shape completion (PART=shape): a pool of new procedural instances (the same catalogue
+#      seed) and the triplane VAE trained on them, half of its items single simulated views, whose
+#      encoder completes each detection's block-matched points (about 50 minutes).
 # Then it packs them (scripts/pack_bundled.py) and measures them on a fresh test split
 # (benchmarks/train_tiny.py). The times are lvs6d/model/weights/MODEL_CARD.md's. The
 # prediction threshold 0.05 (on objectness x category probability) was chosen on the development
@@ -24,7 +27,8 @@ DET_STEPS=${DET_STEPS:-3200}
 DEV_SEED=${DEV_SEED:-1}               # the development test split (model choices were made on it)
 SHAPE_POOL=${SHAPE_POOL:-40}          # new instances per category for the shape-completion VAE
 SHAPE_STEPS=${SHAPE_STEPS:-2800}
-PART=${PART:-all}                     # all | detector | shape
+CLS_SCENES=${CLS_SCENES:-500}         # x 4 pairs at 480 x 300 of catalogue seed 1 for the classifier
+PART=${PART:-all}                     # all | detector | classifier | shape
 lv() { "$PY" -m lvs6d "$@"; }
 resume() { [ -f "$1/checkpoint.pt" ] && echo --resume || true; }
 
@@ -32,7 +36,7 @@ lv render --scenes 10 --split test --resolution 960x600 --frames-per-scene 4 --r
    --shapes --out "$WORK/dev" --seed "$DEV_SEED" --quiet
 lv split "$WORK/dev" --quiet   # Easy / Medium / Hard subsets for the report (instance splits unchanged)
 
-if [ "$PART" != shape ]; then
+if [ "$PART" = all ] || [ "$PART" = detector ]; then
 lv render --scenes "$TRAIN_SCENES" --split train --resolution 480x300 --frames-per-scene 4 --renderer pyrender \
    --shapes --out "$WORK/data" --workers 2 --seed 0 --quiet
 [ -f "$WORK/vae/vae_report.json" ] || \
@@ -40,13 +44,23 @@ lv render --scenes "$TRAIN_SCENES" --split train --resolution 480x300 --frames-p
      --unseen-shapes "$WORK/dev" --quiet $(resume "$WORK/vae")
 lv train "$WORK/data" --vae "$WORK/vae/checkpoint.pt" --out "$WORK/det" --preset tiny --steps "$DET_STEPS" \
    --threads 1 --quiet $(resume "$WORK/det")
-[ -f "$WORK/cls/checkpoint.pt" ] || lv train-classifier "$WORK/data" --out "$WORK/cls" --threads 1 --quiet
-
-"$PY" scripts/pack_bundled.py --detector "$WORK/det/checkpoint.pt" --classifier "$WORK/cls/checkpoint.pt" \
+"$PY" scripts/pack_bundled.py --detector "$WORK/det/checkpoint.pt" \
    --info "data=$TRAIN_SCENES scenes x 4 pairs, 480 x 300, seed 0" --info "vae_steps=$VAE_STEPS" \
-   --info "detector_steps=$DET_STEPS" --info "classifier_epochs=30" --set score_threshold=0.05
+   --info "detector_steps=$DET_STEPS" --set score_threshold=0.05
 fi
-if [ "$PART" != detector ]; then
+if [ "$PART" = all ] || [ "$PART" = classifier ]; then
+# new instances (catalogue seed 1, 40 per category, 32 of them seen) in scenes of the default
+# config; the test split (the 8 unseen ones) is only for the accuracy train-classifier prints
+cls=(--resolution 480x300 --frames-per-scene 4 --renderer pyrender --workers 2 --quiet
+     --set objects.catalogue_seed=1 --set objects.instances_per_category=40)
+lv render --scenes "$CLS_SCENES" --split train --out "$WORK/cls_data" --seed 7 "${cls[@]}"
+lv render --scenes 25 --split test --out "$WORK/cls_data" --seed 7 "${cls[@]}"
+[ -f "$WORK/cls/checkpoint.pt" ] || lv train-classifier "$WORK/cls_data" --out "$WORK/cls" --copies 5 --threads 2 --quiet
+"$PY" scripts/pack_bundled.py --classifier "$WORK/cls/checkpoint.pt" \
+   --info "classifier_data=$CLS_SCENES scenes x 4 pairs, 480 x 300, seed 7, catalogue seed 1 (40 per category)" \
+   --info "classifier_epochs=30" --info "classifier=crop, block 10, 5 boxes per object, box corrections"
+fi
+if [ "$PART" = all ] || [ "$PART" = shape ]; then
 lv shape-pool "$WORK/pool" --instances-per-category "$SHAPE_POOL" --workers 2 --quiet
 [ -f "$WORK/shape/vae_report.json" ] || \
   lv train-vae "$WORK/pool" --out "$WORK/shape" --preset tiny --steps "$SHAPE_STEPS" --threads 2 \
