@@ -207,8 +207,11 @@ class ClassifierNamer(Namer):
             return []
         if not box_scales or min(box_scales) <= 0:
             raise ValueError(f"box_scales must be positive factors, got {tuple(box_scales)}")
-        prob = sum(torch.softmax(self.logits(rgb, K, center_m, float(k) * s) + self.allowed, dim=-1)
-                   for k in box_scales) / len(box_scales)
+        # every scale's boxes in one pass: (S * N) crops, then the mean over the S readings
+        k = np.asarray([float(x) for x in box_scales])
+        c = np.tile(np.asarray(center_m, np.float64).reshape(-1, 3), (len(k), 1))
+        logits = self.logits(rgb, K, c, (k[:, None] * s[None, :]).reshape(-1))
+        prob = torch.softmax(logits + self.allowed, dim=-1).view(len(k), len(s), -1).mean(0)
         p, ids = prob.max(-1)
         return [(self.names[int(i)], float(q)) for i, q in zip(ids.cpu().tolist(), p.cpu().tolist())]
 
