@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Reproduces lvs6d/model/weights/ (the trained `tiny` model `lvs6d predict` uses by default) from
-# scratch, in two parts that each resume when rerun (the renders, the pool and the training runs
+# scratch, in three parts that each resume when rerun (the renders, the pool and the training runs
 # pick up where they stopped):
 #   1. the detector (PART=detector): the data, its shape VAE, the detector (about 2 hours on 2 CPU
 #      cores);

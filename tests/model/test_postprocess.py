@@ -158,7 +158,8 @@ def test_naming_switch_and_class_scores():
 class ScaleNamer(BoxNamer):
     """Records the box scales the naming stage reads with; "cup" when it got more than one."""
 
-    seen: list = []
+    def __init__(self) -> None:
+        self.seen: list[tuple[float, ...]] = []
 
     def name_over_scales(self, objects, rgb, K, box_scales=(1.0,)):
         self.seen.append(tuple(box_scales))
@@ -168,8 +169,8 @@ class ScaleNamer(BoxNamer):
 def test_naming_reads_each_box_at_the_configured_scales():
     objs = [_object([0.0, 0.0, 1.0], score=0.9)]
     namer = ScaleNamer()
-    cfg = replace(build_postprocess_config(["postprocess.naming_box_scales=[0.9, 1.1]"]),
-                  **{s: "off" for s in STAGES if s != "naming"})
+    assert build_postprocess_config(["postprocess.naming_box_scales=[0.9, 1.1]"]).naming_box_scales == (0.9, 1.1)
+    cfg = _only("naming", naming_box_scales=(0.9, 1.1))
     assert [o.category for o in _run(cfg, objs, _context(namer))] == ["cup"]
     assert namer.seen == [(0.9, 1.1)]
     assert PostprocessConfig().naming_box_scales == (0.8, 1.0, 1.25)       # the default: three readings

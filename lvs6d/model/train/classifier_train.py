@@ -17,6 +17,7 @@ projection off by 0.27 / 0.30 radii (std, u / v), the radius's log by 0.33); dra
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -121,10 +122,14 @@ def _loss(model: BoxClassifier, out: torch.Tensor, y: torch.Tensor, deltas: torc
 @torch.no_grad()
 def _evaluate(model: BoxClassifier, f: ObjectFeatures) -> dict:
     logits, pred = model.split(model.head(f.x.float()))
-    right = logits.argmax(-1) == f.y
+    named = logits.argmax(-1)
+    right = named == f.y
+    # (true, named) category ids of the true boxes' mistakes -> count
+    confusions = Counter((int(a), int(b)) for a, b in zip(f.y[f.exact & ~right], named[f.exact & ~right]))
     out = {"accuracy": float(right[f.exact].float().mean()),
            "accuracy_jittered": float(right[~f.exact].float().mean()) if bool((~f.exact).any()) else None,
-           "majority": float(torch.bincount(f.y[f.exact]).max()) / int(f.exact.sum())}
+           "majority": float(torch.bincount(f.y[f.exact]).max()) / int(f.exact.sum()),
+           "n": int(f.exact.sum()), "confusions": dict(confusions)}
     if pred is not None and bool((~f.exact).any()):
         d = f.deltas[~f.exact]
         out["centre_error_before"] = float(d[:, :2].norm(dim=1).mean())
@@ -144,14 +149,7 @@ def split_accuracy(model: BoxClassifier, dataset_dir, split: str, input_hw: tupl
     ds = StereoSceneDataset(dataset_dir, split=split, resize=(int(input_hw[0]), int(input_hw[1])), min_visible_px=0,
                             contents=ItemContents(with_shape_points=False))
     f = object_features(model, ds, np.random.default_rng(seed), max(int(copies), 1))
-    out = _evaluate(model, f)
-    logits, _ = model.split(model.head(f.x[f.exact].float()))
-    named, y = logits.argmax(-1).tolist(), f.y[f.exact].tolist()
-    confusions: dict[tuple[int, int], int] = {}
-    for a, b in zip(y, named):
-        if a != b:
-            confusions[(a, b)] = confusions.get((a, b), 0) + 1
-    return dict(out, n=int(f.exact.sum()), confusions=confusions)
+    return _evaluate(model, f)
 
 
 @dataclass(frozen=True)
