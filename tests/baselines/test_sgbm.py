@@ -10,7 +10,7 @@ import pytest
 import trimesh
 
 from lvs6d.baselines.frames import iter_frames
-from lvs6d.baselines.sgbm import build_sgbm, upright_box, voxel_clusters
+from lvs6d.baselines.sgbm import build_sgbm
 from lvs6d.stereo_depth import SgbmParams, disparity_range
 
 REPO = Path(__file__).resolve().parents[2]
@@ -36,33 +36,6 @@ def test_disparity_range_covers_depths():
     d0, n = disparity_range(1437.195, 0.13, p)
     assert n % 16 == 0
     assert d0 <= 1437.195 * 0.13 / 3.0 and d0 + n >= 1437.195 * 0.13 / 0.4
-
-
-def test_upright_box_recovers_a_rotated_box():
-    rng = np.random.default_rng(0)
-    a = np.deg2rad(30.0)
-    R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
-    local = rng.uniform([-0.05, -0.02, 0.0], [0.05, 0.02, 0.1], (5000, 3))
-    local[:4, :2] = [[-0.05, -0.02], [0.05, 0.02], [-0.05, 0.02], [0.05, -0.02]]  # the corners
-    pts = local @ R.T + [0.1, -0.2, 0.0]
-    box = upright_box(pts)
-    assert sorted(box.size_m[:2]) == pytest.approx([0.04, 0.1], abs=1e-3)  # metres (mm-rounded rect)
-    assert box.size_m[2] == pytest.approx(local[:, 2].max(), abs=1e-9)
-    np.testing.assert_allclose(box.center_world_m[:2], [0.1, -0.2], atol=1e-3)  # metres
-    np.testing.assert_allclose(box.R_world_from_box.T @ box.R_world_from_box, np.eye(3), atol=1e-9)
-    assert np.linalg.det(box.R_world_from_box) == pytest.approx(1.0)
-
-
-def test_voxel_clusters_separate_blobs():
-    rng = np.random.default_rng(1)
-    a = rng.normal([0, 0, 0.05], 0.01, (500, 3))
-    b = rng.normal([0.2, 0, 0.05], 0.01, (300, 3))
-    stray = np.array([[0.1, 0.1, 0.2]])
-    pts = np.concatenate([a, b, stray])
-    cl = voxel_clusters(pts, np.zeros((len(pts), 2), np.int64), voxel_m=0.01, min_points=50, min_voxel_points=1)
-    assert len(cl) == 2
-    assert len(cl[0].points_world_m) > len(cl[1].points_world_m)
-    np.testing.assert_allclose(cl[0].points_world_m.mean(axis=0), [0, 0, 0.05], atol=3e-3)
 
 
 def test_sgbm_depth_agrees_with_rendered_depth(stereo_640):

@@ -77,7 +77,7 @@ def _only(stage: str, mode: str = "on", **params) -> PostprocessConfig:
 def test_the_stages_run_in_order_and_every_default_is_auto():
     pipeline = build_postprocess()
     assert [s.name for s in pipeline.stages] == list(STAGES) == \
-        ["duplicates", "meshes", "box_refine", "refine", "free_space", "complete", "naming", "box_fit"]
+        ["duplicates", "meshes", "box_refine", "refine", "free_space", "segments", "complete", "naming", "box_fit"]
     assert {s.mode for s in pipeline.stages} == {"auto"}
     # auto with the latent-bank namer and no completion model: the two stages that need a
     # classifier and the completion are skipped, and say why
@@ -285,8 +285,8 @@ def test_predict_cli_switches_stages_by_set(checkpoint, pair_files, tmp_path, ca
     assert main(args + ["--out", str(tmp_path / "default")]) == 0
     out = capsys.readouterr().out
     assert ("post-processing: duplicates (auto), meshes (auto), box_refine skipped (auto: the namer regresses no "
-            "box deltas), refine (auto), free_space (auto), complete skipped (auto: no shape-completion model was "
-            "given), naming (auto), box_fit skipped (auto: the namer carries "
+            "box deltas), refine (auto), free_space (auto), segments (auto), complete skipped (auto: no "
+            "shape-completion model was given), naming (auto), box_fit skipped (auto: the namer carries "
             "no extent prior)") in out
     assert main(args + ["--out", str(tmp_path / "off"), "--set", "postprocess.meshes=off", "--set",
                         "postprocess.naming=off", "--refine", "none"]) == 0
@@ -309,6 +309,9 @@ def test_predict_cli_switches_stages_by_set(checkpoint, pair_files, tmp_path, ca
     ("postprocess.box_fit_prior_weight=2", "postprocess.box_fit_prior_weight: 2.0 is above the maximum 1.0"),
     ("postprocess.nope=1", "postprocess.nope: unknown key"),
     ("postprocess.stereo_z_min_m=5", "postprocess.stereo_z_min_m: 5.0 must be below postprocess.stereo_z_max_m"),
+    ("postprocess.segments_min_height_m=0.6",
+     "postprocess.segments_min_height_m: 0.6 must be below postprocess.segments_max_height_m 0.5"),
+    ("postprocess.segments_dominant_share=1.5", "postprocess.segments_dominant_share: 1.5 is above the maximum 1.0"),
     ("refine=off", "--set 'refine=off': expected postprocess.KEY=VALUE"),
 ])
 def test_a_bad_postprocess_value_exits_2_naming_the_key(item, message, tmp_path, capsys):

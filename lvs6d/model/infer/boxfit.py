@@ -27,7 +27,8 @@ is missing:
 
 A frame whose plane cannot be found, or whose objects' centres do not lie above it
 (:func:`plane_supports`), and an object with fewer than ``min_points`` points or without a
-prior for its category, keep the network's boxes. The RANSAC draws come from a generator seeded
+prior for its category, keep the network's boxes; a segmented object keeps the box of its own
+component of points (:mod:`lvs6d.model.infer.segments`). The RANSAC draws come from a generator seeded
 per pair (``seed``): the same pair gives the same boxes in any process.
 """
 
@@ -307,6 +308,9 @@ def fit_boxes(objects: list, measured_m: np.ndarray, K: np.ndarray, prior: dict[
     out = []
     completed_params = replace(params, prior_weight=params.completed_prior_weight)
     for o in objects:
+        if o.segmented:      # boxed by its own component of points (lvs6d.model.infer.segments)
+            out.append(o)
+            continue
         completed = o.completed and params.completed != "fit"
         if completed and params.completed == "mesh":
             out.append(o)

@@ -17,7 +17,8 @@ VAE whose encoder was trained on simulated single views (``vae.partial_fraction`
    farthest vertex from it: the dataset's sphere convention); ``passes`` > 1 repeats 1-2 in the
    frame of the previous pass's sphere.
 
-An object with fewer than ``min_points`` points, whose completed mesh is empty, or whose
+A segmented object (:mod:`lvs6d.model.infer.segments`: its mesh is already its own points'),
+an object with fewer than ``min_points`` points, one whose completed mesh is empty, or whose
 completion disagrees with its detection beyond ``max_radius_change`` / ``max_shift_radii``
 (points of something else: a neighbour, the table), keeps what it had. The support plane is the
 box fit's (:func:`~lvs6d.model.infer.boxfit.frame_support_plane`, same parameters and seed, so
@@ -145,7 +146,7 @@ def complete_objects(objects: list, depth_m: np.ndarray, K: np.ndarray, complete
     sub = np.random.default_rng(params.seed)
     for _ in range(max(1, params.passes)):
         pts = object_points(depth, K, centres, radii, params, plane, plane_params.min_height_m)
-        todo = [i for i, p in enumerate(pts) if len(p) >= params.min_points]
+        todo = [i for i, p in enumerate(pts) if len(p) >= params.min_points and not out[i].segmented]
         if not todo:
             break
         frames = []

@@ -47,7 +47,9 @@ class PredictedObject:
     the mesh stage); R_cam_from_box (3, 3) float64 and size_m (3,) float64 metres: the object's
     box when fitted (:mod:`lvs6d.model.infer.boxfit`; None: the box is the mesh's smallest box);
     completed: the mesh, centre and radius come from the pair's own points
-    (:mod:`lvs6d.model.infer.complete`), not from the detector's latent.
+    (:mod:`lvs6d.model.infer.complete`), not from the detector's latent; segmented: the box,
+    centre, radius and mesh (a hull) are the pair's own component of points above the table
+    (:mod:`lvs6d.model.infer.segments`), which the completion and the box fit then leave alone.
     """
 
     score: float
@@ -61,6 +63,7 @@ class PredictedObject:
     R_cam_from_box: np.ndarray | None = None
     size_m: np.ndarray | None = None
     completed: bool = False
+    segmented: bool = False
 
     def moved_to(self, center_m: np.ndarray, scale_m: float) -> PredictedObject:
         """This object with its centre at ``center_m`` (3,) m and its radius ``scale_m`` m, its mesh

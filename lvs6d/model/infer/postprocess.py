@@ -18,15 +18,18 @@ centres, radii, latents, no meshes yet, unnamed), go through these stages in thi
    block-matched depth (:mod:`lvs6d.model.infer.refine`);
 5. ``free_space`` (:class:`FreeSpaceCheck`): a detection is dropped where the pair's depth sees
    through its place (:mod:`lvs6d.model.infer.free_space`);
-6. ``complete`` (:class:`ShapeCompletion`): each object's mesh, centre and radius from its own
+6. ``segments`` (:class:`StereoSegments`): each detection matched one to one to the pair's own
+   connected component of points above the support plane takes that component's upright box and
+   hull (:mod:`lvs6d.model.infer.segments`); the completion and the box fit leave it so;
+7. ``complete`` (:class:`ShapeCompletion`): each object's mesh, centre and radius from its own
    block-matched points, completed by a shape VAE trained on single views
    (:mod:`lvs6d.model.infer.complete`);
-7. ``naming`` (:class:`Naming`): each object's category from the namer
+8. ``naming`` (:class:`Naming`): each object's category from the namer
    (:mod:`lvs6d.model.infer.naming`; a namer that reads the object's box, the classifier, reads it
    at each of ``naming_box_scales`` x its radius and averages the probabilities); a namer's
    probability multiplies the score
    (``class_scores``), the threshold then applies to the new score and the objects are sorted again;
-8. ``box_fit`` (:class:`SupportPlaneBoxFit`): each named object's box on the pair's support plane
+9. ``box_fit`` (:class:`SupportPlaneBoxFit`): each named object's box on the pair's support plane
    (:mod:`lvs6d.model.infer.boxfit`), its mesh mapped onto it.
 
 Which stages run is the config's (:class:`~lvs6d.model.infer.postprocess_config.PostprocessConfig`,
@@ -63,6 +66,7 @@ from lvs6d.model.infer.mesh import extract_meshes
 from lvs6d.model.infer.naming import Namer
 from lvs6d.model.infer.postprocess_config import SECTION, PostprocessConfig
 from lvs6d.model.infer.refine import RefineParams, focus_range_m, measured_depth_m, refine_objects
+from lvs6d.model.infer.segments import SegmentParams, segment_objects
 
 
 @contextlib.contextmanager
@@ -268,6 +272,26 @@ class FreeSpaceCheck(Stage):
                                                         self.free_space))
 
 
+class StereoSegments(Stage):
+    name = "segments"
+    doc = "each detection matched one to one to the pair's own component of points above the table takes its box and hull"
+    needs_depth = True
+
+    def __init__(self, mode: str = "auto", params: SegmentParams = SegmentParams(),
+                 plane: BoxFitParams = BoxFitParams()) -> None:
+        super().__init__(mode)
+        self.segment, self.plane = params, plane
+
+    def params(self) -> dict[str, Any]:
+        return {f"segments_{k}": v for k, v in dataclasses.asdict(self.segment).items()}
+
+    def __call__(self, detections: Detections, context: PostprocessContext) -> Detections:
+        if not len(detections):
+            return detections
+        return detections.with_objects(segment_objects(list(detections), context.depth_m, context.K, self.segment,
+                                                       self.plane))
+
+
 class ShapeCompletion(Stage):
     name = "complete"
     doc = "each object's mesh, centre and radius from its own block-matched points, completed by a single-view shape VAE"
@@ -409,6 +433,7 @@ def build_postprocess(cfg: PostprocessConfig = PostprocessConfig(),
         BoxCorrection(cfg.box_refine, None if cfg.duplicates == "off" else cfg.duplicate_fraction),
         StereoRefinement(cfg.refine, depth),
         FreeSpaceCheck(cfg.free_space, cfg.free_space_params()),
+        StereoSegments(cfg.segments, cfg.segment_params(), cfg.box_fit_params()),
         ShapeCompletion(cfg.complete, cfg.completion_params(), completer, cfg.box_fit_params()),
         Naming(cfg.naming, cfg.class_scores, cfg.naming_box_scales),
         SupportPlaneBoxFit(cfg.box_fit, cfg.box_fit_params(), depth),

@@ -32,14 +32,16 @@ from lvs6d.model.infer.complete import CompletionParams
 from lvs6d.model.infer.detections import DUPLICATE_CENTRE_FRACTION
 from lvs6d.model.infer.free_space import FreeSpaceParams
 from lvs6d.model.infer.refine import RefineParams
+from lvs6d.model.infer.segments import SegmentParams
 
 # Prefix of every key: ``--set postprocess.KEY=VALUE``, and the errors name ``postprocess.KEY``.
 SECTION = "postprocess"
 MODES = ("auto", "on", "off")
 # The stages in the order they run; each is also the name of its mode field.
-STAGES = ("duplicates", "meshes", "box_refine", "refine", "free_space", "complete", "naming", "box_fit")
+STAGES = ("duplicates", "meshes", "box_refine", "refine", "free_space", "segments", "complete", "naming",
+          "box_fit")
 
-_BF, _RP, _FS, _CP = BoxFitParams(), RefineParams(), FreeSpaceParams(), CompletionParams()
+_BF, _RP, _FS, _CP, _SP = BoxFitParams(), RefineParams(), FreeSpaceParams(), CompletionParams(), SegmentParams()
 NAMING_BOX_SCALES = (0.8, 1.0, 1.25)
 """The naming's box scales: three readings of each object's box, at 0.8, 1 and 1.25 x its radius
 (chosen on the 100-pair development split, docs/model.md: the names of the predictions near an
@@ -78,6 +80,31 @@ class PostprocessConfig:
                                                             "radii", 0.01, 1.0)
     free_space_min_pixels: int = _f(_FS.min_pixels, "matched pixels a disk needs for a decision (fewer: kept)",
                                     1, 10**8)
+    segments: str = _f("auto", "stereo segments: each detection matched one to one to the pair's own connected "
+                               "component of points above the support plane takes its upright box and its hull",
+                       choices=MODES)
+    segments_min_height_m: float = _f(_SP.min_height_m, "points nearer the support plane are the table's, metres",
+                                      0.0, 1.0)
+    segments_max_height_m: float = _f(_SP.max_height_m, "points higher above it are no tabletop object's, metres",
+                                      0.001, 100.0)
+    segments_voxel_m: float = _f(_SP.voxel_m, "voxel side of the connected components, metres", 1e-4, 1.0)
+    segments_min_voxel_points: int = _f(_SP.min_voxel_points, "voxels with fewer points count as empty", 1, 10**6)
+    segments_min_cluster_points: int = _f(_SP.min_cluster_points, "smallest component kept, points", 1, 10**8)
+    segments_window_radii: float = _f(_SP.window_radii, "a detection's candidate points lie within this many radii "
+                                                        "of its centre", 0.1, 10.0)
+    segments_min_object_share: float = _f(_SP.min_object_share, "its component holds at least this share of its "
+                                                                "candidate points", 0.0, 1.0)
+    segments_min_cluster_share: float = _f(_SP.min_cluster_share, "and lies at least this share within its window",
+                                           0.0, 1.0)
+    segments_max_radius_change: float = _f(_SP.max_radius_change, "the component's radius is within this factor of "
+                                                                  "the detection's", 1.0, 100.0)
+    segments_dominant_share: float = _f(_SP.dominant_share, "a component claimed by several detections goes to the "
+                                                            "best-scoring one whose window holds this share of it",
+                                        0.0, 1.0)
+    segments_new_score: float = _f(_SP.new_score, "score factor of the components no detection covers, added as new "
+                                                  "detections (0: none added)", 0.0, 1.0)
+    segments_new_max_share: float = _f(_SP.new_max_share, "a component is covered when a detection's window holds "
+                                                          "this share of it", 0.0, 1.0)
     complete: str = _f("auto", "shape completion: each object's mesh, centre and radius from its own block-matched "
                                "points, completed by a shape VAE trained on single views (needs a shape-completion "
                                "model: the bundled tiny_shape.pt or --shape-checkpoint)", choices=MODES)
@@ -147,6 +174,17 @@ class PostprocessConfig:
         return FreeSpaceParams(disk_fraction=self.free_space_disk_fraction, margin_radii=self.free_space_margin_radii,
                                max_fraction=self.free_space_max_fraction, min_pixels=self.free_space_min_pixels)
 
+    def segment_params(self) -> SegmentParams:
+        """The stereo segments' parameters."""
+        return SegmentParams(min_height_m=self.segments_min_height_m, max_height_m=self.segments_max_height_m,
+                             voxel_m=self.segments_voxel_m, min_voxel_points=self.segments_min_voxel_points,
+                             min_cluster_points=self.segments_min_cluster_points,
+                             window_radii=self.segments_window_radii, min_object_share=self.segments_min_object_share,
+                             min_cluster_share=self.segments_min_cluster_share,
+                             max_radius_change=self.segments_max_radius_change,
+                             dominant_share=self.segments_dominant_share, new_score=self.segments_new_score,
+                             new_max_share=self.segments_new_max_share)
+
     def completion_params(self) -> CompletionParams:
         """The shape completion's parameters."""
         return CompletionParams(min_points=self.complete_min_points, window_radii=self.complete_window_radii,
@@ -171,6 +209,9 @@ def _check_cross_fields(cfg: PostprocessConfig) -> None:
                           f"{MAX_MESH_RESOLUTION}, or 0 for the checkpoint's")
     if not cfg.naming_box_scales:
         raise ConfigError(f"{SECTION}.naming_box_scales: give at least one factor ([1.0]: the box as it is)")
+    if not cfg.segments_min_height_m < cfg.segments_max_height_m:
+        raise ConfigError(f"{SECTION}.segments_min_height_m: {cfg.segments_min_height_m} must be below "
+                          f"{SECTION}.segments_max_height_m {cfg.segments_max_height_m}")
     if not cfg.stereo_z_min_m < cfg.stereo_z_max_m:
         raise ConfigError(f"{SECTION}.stereo_z_min_m: {cfg.stereo_z_min_m} must be below "
                           f"{SECTION}.stereo_z_max_m {cfg.stereo_z_max_m}")
