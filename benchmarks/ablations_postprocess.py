@@ -19,7 +19,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-STAGES = ("duplicates", "box_refine", "refine", "free_space", "complete", "naming", "box_fit")
+STAGES = ("duplicates", "box_refine", "refine", "free_space", "segments", "complete", "naming", "box_fit")
 SUBSETS = ("easy", "medium", "hard")
 OVERALL = ("AP25", "AP50", "APE_cm", "CD_m", "F@1cm")
 

@@ -7,7 +7,7 @@ Per size, a fresh process renders (or takes from ``--dataset``, resized) one pai
 scene (pyrender, seed 20261224), loads the bundled detector and box classifier as ``lvs6d
 predict`` does, predicts once to warm up and then ``--repeat`` times, and reports the median
 wall seconds of each stage of :func:`lvs6d.model.infer.predict.predict_pair` (network, then the
-post-processing stages duplicates, meshes, box_refine, depth, refine, free_space, naming,
+post-processing stages duplicates, meshes, box_refine, depth, refine, free_space, segments, complete, naming,
 box_fit), the whole call, the start-up (imports and loading), the objects found and the
 process's peak resident memory. ``--device cuda`` runs it
 on a GPU where there is one.
@@ -29,7 +29,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-STAGES = ("network", "duplicates", "meshes", "box_refine", "depth", "refine", "free_space", "complete", "naming", "box_fit")
+STAGES = ("network", "duplicates", "meshes", "box_refine", "depth", "refine", "free_space", "segments", "complete", "naming",
+          "box_fit")
 
 
 def _pair(size: str, dataset: str | None, tmp: Path):

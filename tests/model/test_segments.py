@@ -1,6 +1,6 @@
 """Stereo segments (lvs6d.model.infer.segments) on ray-cast depth maps of boxes on a table: a
 detection off its object takes the object's own box, a duplicate does not, touching objects are
-left to the detector, an uncovered object becomes a new detection, and the later stages leave a
+shared by the detectors' centres, an uncovered object becomes a new detection, and the later stages leave a
 segmented object alone."""
 
 from __future__ import annotations
@@ -109,14 +109,22 @@ def test_a_duplicate_keeps_its_own_box(one_box_depth):
     np.testing.assert_array_equal(b.center_m, dup.center_m)
 
 
-def test_touching_objects_are_left_to_the_detector():
+def test_touching_objects_share_their_component_by_the_detectors_centres():
     size = np.array([0.08, 0.08, 0.10])
     depth = _depth([_box_on_table((-0.04, 0.0), size), _box_on_table((0.04, 0.0), size)])   # faces touching
     r = 0.5 * float(np.linalg.norm(size))
-    objs = [_object(_true_centre(size, (-0.04, 0.0)), r), _object(_true_centre(size, (0.04, 0.0)), r, 0.8)]
+    # the detector's centres a centimetre off each object's, both the same way across the gap
+    off = np.array([0.0, 0.01, 0.01])
+    objs = [_object(_true_centre(size, (-0.04, 0.0)) + off, r), _object(_true_centre(size, (0.04, 0.0)) + off, r, 0.8)]
     out = segment_objects(objs, depth, K)
-    assert not any(o.segmented for o in out)
-    for o, before in zip(out, objs):
+    assert all(o.segmented for o in out)
+    for o, xy in zip(out, [(-0.04, 0.0), (0.04, 0.0)]):
+        assert np.linalg.norm(o.center_m - _true_centre(size, xy)) < 0.008
+        assert o.scale_m < 0.8 * np.sqrt(2) * 0.08 * 2        # one box's hull, not both
+    # not split: the one component is two objects' and neither detection's, so both are left alone
+    kept = segment_objects(objs, depth, K, SegmentParams(split_shared=False))
+    assert not any(o.segmented for o in kept)
+    for o, before in zip(kept, objs):
         np.testing.assert_array_equal(o.center_m, before.center_m)
 
 

@@ -101,6 +101,8 @@ class PostprocessConfig:
     segments_dominant_share: float = _f(_SP.dominant_share, "a component claimed by several detections goes to the "
                                                             "best-scoring one whose window holds this share of it",
                                         0.0, 1.0)
+    segments_split_shared: bool = _f(_SP.split_shared, "a component several detections claim, none dominantly, is "
+                                                       "split among them by nearest centre (in radii)")
     segments_new_score: float = _f(_SP.new_score, "score factor of the components no detection covers, added as new "
                                                   "detections (0: none added)", 0.0, 1.0)
     segments_new_max_share: float = _f(_SP.new_max_share, "a component is covered when a detection's window holds "
@@ -182,7 +184,8 @@ class PostprocessConfig:
                              window_radii=self.segments_window_radii, min_object_share=self.segments_min_object_share,
                              min_cluster_share=self.segments_min_cluster_share,
                              max_radius_change=self.segments_max_radius_change,
-                             dominant_share=self.segments_dominant_share, new_score=self.segments_new_score,
+                             dominant_share=self.segments_dominant_share, split_shared=self.segments_split_shared,
+                             new_score=self.segments_new_score,
                              new_max_share=self.segments_new_max_share)
 
     def completion_params(self) -> CompletionParams:

@@ -16,7 +16,10 @@ connected components, one per free-standing object (the SGBM baseline's whole me
 2. each detection's component: the one holding most of the component points within
    ``window_radii`` x its radius of its centre;
 3. a component claimed by several detections goes to the best-scoring one whose window holds
-   ``dominant_share`` of it (the others are its duplicates or its parts), else to none;
+   ``dominant_share`` of it (the others are its duplicates or its parts); where none does, it is
+   two or more touching objects the detector tells apart, and with ``split_shared`` its points are
+   shared among the claimants, each to the nearest centre in radii; each part of
+   ``min_cluster_points`` becomes its claimant's component below (only the radius check applies to it);
    a detection is *segmented* when it owns its component, the component holds at
    least ``min_object_share`` of those points, lies at least ``min_cluster_share`` within the
    window (a component that is mostly outside is two objects touching, or an object and the
@@ -70,6 +73,9 @@ class SegmentParams:
     dominant_share: float = 0.8
     """A component claimed by several detections goes to the best-scoring one whose window holds
     this share of it (none: to no one)."""
+    split_shared: bool = True
+    """A component several detections claim, none dominantly, is split among them: each point goes
+    to the claimant whose centre is nearest in radii (touching objects the detector tells apart)."""
     new_score: float = 0.0
     """Score factor of the components no detection covers, added as new detections (0: none)."""
     new_max_share: float = 0.2
@@ -122,6 +128,19 @@ def _segmented(obj: PredictedObject, cluster: Cluster, frame: TableFrame) -> Pre
                    completed=False, segmented=True)
 
 
+def _split(comp: Cluster, claim: np.ndarray, centres_table_m: np.ndarray, radii_m: np.ndarray,
+           min_points: int) -> dict[int, Cluster]:
+    """``comp`` shared among the detections ``claim``: each point to the claimant nearest in units of
+    its radius; the parts of at least ``min_points`` points, by detection index. (Moving the centres
+    to their parts' means and sharing again, k-means fashion, did worse on the 100-pair development
+    split: unipr AP 0.54 / 0.56 / 0.28 -> 0.49 / 0.53 / 0.25.)"""
+    pts = comp.points_world_m
+    d = np.linalg.norm(pts[:, None, :] - centres_table_m[claim][None], axis=2) / radii_m[claim][None]
+    nearest = d.argmin(axis=1)
+    return {int(i): Cluster(pts[nearest == j], comp.pixels[nearest == j]) for j, i in enumerate(claim)
+            if np.count_nonzero(nearest == j) >= min_points}
+
+
 def segment_objects(objects: list[PredictedObject], depth_m: np.ndarray, K: np.ndarray,
                     params: SegmentParams = SegmentParams(),
                     plane_params: BoxFitParams = BoxFitParams()) -> list[PredictedObject]:
@@ -154,6 +173,7 @@ def segment_objects(objects: list[PredictedObject], depth_m: np.ndarray, K: np.n
     # a component claimed by several detections goes to the best-scoring one whose window holds
     # ``dominant_share`` of it (the others are its duplicates or parts), else to none
     owner = np.full(len(comps), -1)
+    parts: dict[int, Cluster] = {}          # detection -> its part of a split component
     for k in range(len(comps)):
         claim = np.flatnonzero(own == k)
         if len(claim) == 1:
@@ -161,7 +181,13 @@ def segment_objects(objects: list[PredictedObject], depth_m: np.ndarray, K: np.n
         elif len(claim) > 1:
             big = claim[counts[claim, k] >= params.dominant_share * size[k]]
             owner[k] = big.min() if len(big) else -1      # objects come by descending score
+            if owner[k] < 0 and params.split_shared:
+                parts.update(_split(comps[k], claim, c_table, radii, params.min_cluster_points))
     out = list(objects)
+    for i, part in parts.items():
+        seg = _segmented(objects[i], part, frame)
+        if 1.0 / params.max_radius_change <= seg.scale_m / radii[i] <= params.max_radius_change:
+            out[i] = seg
     for i, k in enumerate(own):
         n_i = counts[i].sum()
         if n_i == 0 or owner[k] != i:
