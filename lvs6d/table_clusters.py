@@ -74,8 +74,14 @@ def voxel_clusters(points_world_m: np.ndarray, pixels: np.ndarray, voxel_m: floa
     return out
 
 
+MIN_EXTENT_M = 1e-3
+"""Floor of a box's extents: points on one line (a streak of mismatches down one image column)
+give a flat rectangle, and a box of zero extent is no box (the predictions file refuses it)."""
+
+
 def upright_box(points_world_m: np.ndarray) -> UprightBox:
-    """Minimal-area world-up-aligned box over (N, 3) world points, from the table (z = 0) up."""
+    """Minimal-area world-up-aligned box over (N, 3) world points, from the table (z = 0) up; no
+    extent below :data:`MIN_EXTENT_M`."""
     import cv2
     xy_mm = (points_world_m[:, :2] * 1000.0).astype(np.float32)  # cv2 wants float32; mm keeps precision
     (cx, cy), (w, h), ang_deg = cv2.minAreaRect(xy_mm)
@@ -85,7 +91,7 @@ def upright_box(points_world_m: np.ndarray) -> UprightBox:
     z_top = float(points_world_m[:, 2].max())
     return UprightBox(center_world_m=np.array([cx / 1000.0, cy / 1000.0, z_top / 2.0]),
                       R_world_from_box=np.stack([e1, e2, [0.0, 0.0, 1.0]], axis=1),
-                      size_m=np.array([w / 1000.0, h / 1000.0, z_top]))
+                      size_m=np.maximum(np.array([w / 1000.0, h / 1000.0, z_top]), MIN_EXTENT_M))
 
 
 def hull_mesh_world(points_world_m: np.ndarray, max_points: int = 20000):

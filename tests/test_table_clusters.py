@@ -43,3 +43,12 @@ def test_hull_reaches_the_table():
     lo, hi = hull.bounds
     assert lo[2] == pytest.approx(0.0) and hi[2] == pytest.approx(pts[:, 2].max())
     np.testing.assert_allclose(lo[:2], pts[:, :2].min(axis=0))
+
+
+def test_points_on_one_line_give_a_box_of_positive_extents():
+    # a streak of matches down one image column: every point on one vertical plane through a line
+    t = np.linspace(0.0, 1.0, 200)
+    pts = np.stack([0.1 + 0.3 * t, 0.2 + 0.1 * t, 0.01 + 0.05 * t[::-1]], axis=1)
+    box = upright_box(pts)
+    assert np.all(box.size_m >= 1e-3)
+    assert box.size_m.max() == pytest.approx(np.hypot(0.3, 0.1), rel=1e-3)

@@ -195,3 +195,12 @@ def test_the_stage_is_switched_by_its_mode(one_box_depth):
         runs[mode] = list(build_postprocess(cfg)(Detections((obj,)), ctx))
     assert runs["auto"][0].segmented and np.linalg.norm(runs["auto"][0].center_m - _true_centre(SIZE)) < 0.006
     assert runs["off"][0] is obj
+
+
+def test_a_component_far_off_the_detection_is_not_taken(one_box_depth):
+    off = np.array([0.3 * RADIUS, 0.0, 0.0])
+    obj = _object(_true_centre(SIZE) + off, RADIUS)
+    (near,) = segment_objects([obj], one_box_depth, K)
+    assert near.segmented and np.linalg.norm(near.center_m - obj.center_m) > 0.2 * RADIUS
+    (kept,) = segment_objects([obj], one_box_depth, K, SegmentParams(max_shift_radii=0.2))
+    assert not kept.segmented

@@ -98,6 +98,8 @@ class PostprocessConfig:
                                            0.0, 1.0)
     segments_max_radius_change: float = _f(_SP.max_radius_change, "the component's radius is within this factor of "
                                                                   "the detection's", 1.0, 100.0)
+    segments_max_shift_radii: float = _f(_SP.max_shift_radii, "the component's box centre lies within this many of "
+                                                              "the detection's radii of its centre", 0.0, 100.0)
     segments_dominant_share: float = _f(_SP.dominant_share, "a component claimed by several detections goes to the "
                                                             "best-scoring one whose window holds this share of it",
                                         0.0, 1.0)
@@ -184,6 +186,7 @@ class PostprocessConfig:
                              window_radii=self.segments_window_radii, min_object_share=self.segments_min_object_share,
                              min_cluster_share=self.segments_min_cluster_share,
                              max_radius_change=self.segments_max_radius_change,
+                             max_shift_radii=self.segments_max_shift_radii,
                              dominant_share=self.segments_dominant_share, split_shared=self.segments_split_shared,
                              new_score=self.segments_new_score,
                              new_max_share=self.segments_new_max_share)

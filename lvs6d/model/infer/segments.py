@@ -70,6 +70,9 @@ class SegmentParams:
     """And lies at least this share within its window."""
     max_radius_change: float = 1.5
     """The component's radius is within this factor of the detection's, either way."""
+    max_shift_radii: float = 10.0
+    """The component's box centre lies within this many of the detection's radii of its centre (the
+    detector is trusted to be near its object; a component far off it is a neighbour merged in)."""
     dominant_share: float = 0.8
     """A component claimed by several detections goes to the best-scoring one whose window holds
     this share of it (none: to no one)."""
@@ -126,6 +129,14 @@ def _segmented(obj: PredictedObject, cluster: Cluster, frame: TableFrame) -> Pre
     return replace(obj, center_m=centre, scale_m=radius, vertices_m=verts, faces=np.asarray(hull.faces, np.int64),
                    R_cam_from_box=frame.R_cam_from_table @ box.R_world_from_box, size_m=np.asarray(box.size_m, float),
                    completed=False, segmented=True)
+
+
+def _agrees(seg: PredictedObject, obj: PredictedObject, params: SegmentParams) -> bool:
+    """Whether the segmented ``seg`` is near enough the detection ``obj`` in size and place."""
+    r = float(obj.scale_m)
+    shift = float(np.linalg.norm(np.asarray(seg.center_m) - np.asarray(obj.center_m)))
+    return 1.0 / params.max_radius_change <= seg.scale_m / r <= params.max_radius_change and \
+        shift <= params.max_shift_radii * r
 
 
 def _split(comp: Cluster, claim: np.ndarray, centres_table_m: np.ndarray, radii_m: np.ndarray,
@@ -186,7 +197,7 @@ def segment_objects(objects: list[PredictedObject], depth_m: np.ndarray, K: np.n
     out = list(objects)
     for i, part in parts.items():
         seg = _segmented(objects[i], part, frame)
-        if 1.0 / params.max_radius_change <= seg.scale_m / radii[i] <= params.max_radius_change:
+        if _agrees(seg, objects[i], params):
             out[i] = seg
     for i, k in enumerate(own):
         n_i = counts[i].sum()
@@ -195,7 +206,7 @@ def segment_objects(objects: list[PredictedObject], depth_m: np.ndarray, K: np.n
         if counts[i, k] < params.min_object_share * n_i or counts[i, k] < params.min_cluster_share * size[k]:
             continue
         seg = _segmented(objects[i], comps[k], frame)
-        if 1.0 / params.max_radius_change <= seg.scale_m / radii[i] <= params.max_radius_change:
+        if _agrees(seg, objects[i], params):
             out[i] = seg
     if params.new_score > 0:
         n_ref = 0.002 * depth.size
