@@ -62,7 +62,8 @@ def test_bundled_boxes_are_fitted_on_the_table(unseen_pair, tmp_path):
     object's box on the support plane, and those boxes overlap the true ones better than the
     meshes' own boxes (`--box-fit none`) on this unseen pair (mean over the objects of the best
     3D IoU of any prediction). The detector's meshes, that is: the completed objects of the default
-    keep their own meshes and boxes (tests/model/test_complete.py), so the completion is off here."""
+    keep their own meshes and boxes (tests/model/test_complete.py), and so do the segmented ones
+    (tests/model/test_segments.py), so the completion and the segments are off here."""
     from lvs6d.boxes3d import build_box
     from lvs6d.cli import main
     from lvs6d.dataset.predictions import load_predictions
@@ -75,7 +76,8 @@ def test_bundled_boxes_are_fitted_on_the_table(unseen_pair, tmp_path):
     for fit in ("plane", "none"):
         out = tmp_path / fit
         assert main(["predict", "--dataset", str(unseen_pair), "--split", "test", "--out", str(out),
-                     "--threads", "1", "--box-fit", fit, "--set", "postprocess.complete=off"]) == 0
+                     "--threads", "1", "--box-fit", fit, "--set", "postprocess.complete=off",
+                     "--set", "postprocess.segments=off"]) == 0
         runs[fit] = load_predictions(out / "predictions.json")
         ious = []
         for f in runs[fit].frames:
