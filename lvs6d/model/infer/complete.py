@@ -35,6 +35,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from lvs6d.model.infer.boxfit import BoxFitParams, frame_support_plane, points_near
+from lvs6d.model.infer.detections import agrees_with_detection
 from lvs6d.model.infer.mesh import extract_meshes
 from lvs6d.model.io.checkpoint import load_vae
 from lvs6d.shapes.normalise import sphere_frame
@@ -161,8 +162,7 @@ def complete_objects(objects: list, depth_m: np.ndarray, K: np.ndarray, complete
             verts, faces = largest_part(centres[i] + completer.margin * radii[i] * m.vertices, m.faces)
             frame = sphere_frame(verts, faces)          # the dataset's convention
             c, r = np.array(frame.centre_m), frame.radius_m
-            if not (1.0 / params.max_radius_change <= r / det_r[i] <= params.max_radius_change
-                    and np.linalg.norm(c - det_c[i]) <= params.max_shift_radii * det_r[i]):
+            if not agrees_with_detection(c, r, det_c[i], det_r[i], params.max_radius_change, params.max_shift_radii):
                 continue
             out[i] = replace(out[i], center_m=c, scale_m=r, vertices_m=verts, faces=faces,
                              R_cam_from_box=None, size_m=None, completed=True)

@@ -127,6 +127,16 @@ def suppress_duplicates(centres_m: np.ndarray, scales_m: np.ndarray, order: list
     return kept
 
 
+def agrees_with_detection(center_m: np.ndarray, radius_m: float, det_center_m: np.ndarray, det_radius_m: float,
+                          max_radius_change: float, max_shift_radii: float) -> bool:
+    """Whether a sphere found for a detection from other evidence (the pair's points: the
+    completion, the stereo segments), centre (3,) m and radius m, is near enough the detection's
+    own: its radius within ``max_radius_change`` x the detection's either way, its centre within
+    ``max_shift_radii`` x the detection's radius of the detection's centre."""
+    return (1.0 / max_radius_change <= radius_m / det_radius_m <= max_radius_change
+            and float(np.linalg.norm(np.asarray(center_m) - np.asarray(det_center_m))) <= max_shift_radii * det_radius_m)
+
+
 def project(points_m: np.ndarray, K: np.ndarray) -> np.ndarray:
     """(N, 3) metres, camera frame -> (N, 2) pixels (OpenCV centres)."""
     z = np.clip(points_m[:, 2:3], 1e-6, None)

@@ -18,9 +18,10 @@ centres, radii, latents, no meshes yet, unnamed), go through these stages in thi
    block-matched depth (:mod:`lvs6d.model.infer.refine`);
 5. ``free_space`` (:class:`FreeSpaceCheck`): a detection is dropped where the pair's depth sees
    through its place (:mod:`lvs6d.model.infer.free_space`);
-6. ``segments`` (:class:`StereoSegments`): each detection matched one to one to the pair's own
-   connected component of points above the support plane takes that component's upright box and
-   hull (:mod:`lvs6d.model.infer.segments`); the completion and the box fit leave it so;
+6. ``segments`` (:class:`StereoSegments`): each detection that owns the pair's own connected
+   component of points above the support plane (or its share of one several detections claim)
+   takes that component's upright box and hull (:mod:`lvs6d.model.infer.segments`); the
+   completion and the box fit leave it so;
 7. ``complete`` (:class:`ShapeCompletion`): each object's mesh, centre and radius from its own
    block-matched points, completed by a shape VAE trained on single views
    (:mod:`lvs6d.model.infer.complete`);
@@ -274,7 +275,7 @@ class FreeSpaceCheck(Stage):
 
 class StereoSegments(Stage):
     name = "segments"
-    doc = "each detection matched one to one to the pair's own component of points above the table takes its box and hull"
+    doc = "each detection that owns the pair's own component of points above the table takes its box and hull"
     needs_depth = True
 
     def __init__(self, mode: str = "auto", params: SegmentParams = SegmentParams(),

@@ -80,8 +80,9 @@ class PostprocessConfig:
                                                             "radii", 0.01, 1.0)
     free_space_min_pixels: int = _f(_FS.min_pixels, "matched pixels a disk needs for a decision (fewer: kept)",
                                     1, 10**8)
-    segments: str = _f("auto", "stereo segments: each detection matched one to one to the pair's own connected "
-                               "component of points above the support plane takes its upright box and its hull",
+    segments: str = _f("auto", "stereo segments: each detection that owns the pair's own connected component of "
+                               "points above the support plane (or its share of one) takes its upright box and "
+                               "its hull",
                        choices=MODES)
     segments_min_height_m: float = _f(_SP.min_height_m, "points nearer the support plane are the table's, metres",
                                       0.0, 1.0)
@@ -179,17 +180,8 @@ class PostprocessConfig:
                                max_fraction=self.free_space_max_fraction, min_pixels=self.free_space_min_pixels)
 
     def segment_params(self) -> SegmentParams:
-        """The stereo segments' parameters."""
-        return SegmentParams(min_height_m=self.segments_min_height_m, max_height_m=self.segments_max_height_m,
-                             voxel_m=self.segments_voxel_m, min_voxel_points=self.segments_min_voxel_points,
-                             min_cluster_points=self.segments_min_cluster_points,
-                             window_radii=self.segments_window_radii, min_object_share=self.segments_min_object_share,
-                             min_cluster_share=self.segments_min_cluster_share,
-                             max_radius_change=self.segments_max_radius_change,
-                             max_shift_radii=self.segments_max_shift_radii,
-                             dominant_share=self.segments_dominant_share, split_shared=self.segments_split_shared,
-                             new_score=self.segments_new_score,
-                             new_max_share=self.segments_new_max_share)
+        """The stereo segments' parameters: each ``SegmentParams`` field ``X`` is option ``segments_X``."""
+        return SegmentParams(**{f.name: getattr(self, f"segments_{f.name}") for f in dataclasses.fields(SegmentParams)})
 
     def completion_params(self) -> CompletionParams:
         """The shape completion's parameters."""

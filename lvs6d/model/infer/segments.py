@@ -1,5 +1,5 @@
 """Stereo segments: each detection matched to the pair's own 3D component of points above the
-support plane, and boxed and meshed by it where the match is one to one.
+support plane, and boxed and meshed by it where the detection owns it.
 
 The detector and the completion see an object through a sphere: its points are those within
 ``window_radii`` of a centre that is off by a fraction of a radius, so a sphere too small cuts
@@ -43,7 +43,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from lvs6d.model.infer.boxfit import BoxFitParams, SupportPlane, frame_support_plane
-from lvs6d.model.infer.detections import UNNAMED, PredictedObject
+from lvs6d.model.infer.detections import UNNAMED, PredictedObject, agrees_with_detection
 from lvs6d.stereo_depth import backproject
 from lvs6d.table_clusters import Cluster, hull_mesh_world, upright_box, voxel_clusters
 
@@ -131,14 +131,6 @@ def _segmented(obj: PredictedObject, cluster: Cluster, frame: TableFrame) -> Pre
                    completed=False, segmented=True)
 
 
-def _agrees(seg: PredictedObject, obj: PredictedObject, params: SegmentParams) -> bool:
-    """Whether the segmented ``seg`` is near enough the detection ``obj`` in size and place."""
-    r = float(obj.scale_m)
-    shift = float(np.linalg.norm(np.asarray(seg.center_m) - np.asarray(obj.center_m)))
-    return 1.0 / params.max_radius_change <= seg.scale_m / r <= params.max_radius_change and \
-        shift <= params.max_shift_radii * r
-
-
 def _split(comp: Cluster, claim: np.ndarray, centres_table_m: np.ndarray, radii_m: np.ndarray,
            min_points: int) -> dict[int, Cluster]:
     """``comp`` shared among the detections ``claim``: each point to the claimant nearest in units of
@@ -197,7 +189,8 @@ def segment_objects(objects: list[PredictedObject], depth_m: np.ndarray, K: np.n
     out = list(objects)
     for i, part in parts.items():
         seg = _segmented(objects[i], part, frame)
-        if _agrees(seg, objects[i], params):
+        if agrees_with_detection(seg.center_m, seg.scale_m, objects[i].center_m, radii[i],
+                                 params.max_radius_change, params.max_shift_radii):
             out[i] = seg
     for i, k in enumerate(own):
         n_i = counts[i].sum()
@@ -206,7 +199,8 @@ def segment_objects(objects: list[PredictedObject], depth_m: np.ndarray, K: np.n
         if counts[i, k] < params.min_object_share * n_i or counts[i, k] < params.min_cluster_share * size[k]:
             continue
         seg = _segmented(objects[i], comps[k], frame)
-        if _agrees(seg, objects[i], params):
+        if agrees_with_detection(seg.center_m, seg.scale_m, objects[i].center_m, radii[i],
+                                 params.max_radius_change, params.max_shift_radii):
             out[i] = seg
     if params.new_score > 0:
         n_ref = 0.002 * depth.size
