@@ -10,6 +10,7 @@ from pathlib import Path
 from lvs6d.config.evaluators import EVALUATORS
 from lvs6d.config.fields import ConfigError, build, parse_overrides
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, load_ground_truth
+from lvs6d.eval.objects import outcome_rows, write_outcomes_csv
 from lvs6d.eval.summary import build_evaluator, evaluate_predictions
 from lvs6d.eval.tables import gt_rows, table_rows, to_markdown
 
@@ -39,6 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"left or the right view (default: {DEFAULT_MIN_VISIBLE_PX})")
     p.add_argument("--per-category", action="store_true",
                    help="also print one row per category, and the ground truth each group keeps")
+    p.add_argument("--objects", action="store_true",
+                   help="also write OUT_objects.csv: one row per ground-truth object and method (scored or "
+                        "why not, the prediction matched to it, that pair's errors; docs/evaluation.md)")
     p.add_argument("--n-points", type=int, default=DEFAULT_N_POINTS,
                    help=f"points sampled per mesh (default: {DEFAULT_N_POINTS})")
     p.set_defaults(func=run)
@@ -103,4 +107,9 @@ def run(args: argparse.Namespace) -> int:
     json_path.write_text(json.dumps(report, indent=1))
     md_path.write_text(to_markdown(summaries, per_category=True))
     print(f"wrote {json_path} and {md_path}")
+    if args.objects:
+        csv_path = stem.with_name(stem.name + "_objects.csv")
+        rows = [row for s in summaries for row in outcome_rows(s.protocol, s.method, s.objects, gt.categories)]
+        write_outcomes_csv(csv_path, rows)
+        print(f"wrote {csv_path} ({sum(len(s.objects) for s in summaries)} rows)")
     return 0

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -28,6 +28,7 @@ from lvs6d.dataset.predictions import Predictions
 from lvs6d.eval.detection import match_frame, voc_average_precision
 from lvs6d.eval.evaluator import Evaluator
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, ModelPoints
+from lvs6d.eval.objects import ObjectOutcome, unscored
 from lvs6d.eval.pose import POSE_THRESHOLDS, pose_hits
 from lvs6d.eval.reconstruction import prediction_axes, prediction_box, prediction_points_m
 from lvs6d.eval.shape import extents_m, shape_proportion_error, shape_scores
@@ -40,13 +41,16 @@ METRICS = ("AP25", "AP50", "AP75", "APE_cm", "CD_m", "F@1cm", "SPE") + tuple(f"a
 
 @dataclass(frozen=True)
 class CategoryResult:
-    """Metrics of one category: ``metrics`` name -> value (NaN: not measurable) and counts."""
+    """Metrics of one category: ``metrics`` name -> value (NaN: not measurable) and counts;
+    ``objects``: the :class:`~lvs6d.eval.objects.ObjectOutcome` of each of its ground truths
+    that counts (matched at IoU :data:`MATCH_IOU` or missed)."""
 
     category: str
     metrics: dict
     n_gt: int
     n_pred: int
     n_matched: int
+    objects: tuple = ()
 
 
 class LVS6DEvaluator(Evaluator):
@@ -91,6 +95,7 @@ class LVS6DEvaluator(Evaluator):
         acc: defaultdict[str, defaultdict[str, list]] = defaultdict(lambda: defaultdict(list))  # cat -> metric -> values
         n_gt: defaultdict[str, int] = defaultdict(int)
         n_pred: defaultdict[str, int] = defaultdict(int)
+        objects: defaultdict[str, list[ObjectOutcome]] = defaultdict(list)
         # Pose accuracy is measured when the method predicts rotations at all; then a category
         # without predictions scores 0, not NaN (a NaN would drop out of the means).
         has_R = any(o.R_cam_from_obj is not None for f in preds.frames for o in f.objects)
@@ -98,7 +103,8 @@ class LVS6DEvaluator(Evaluator):
             objs = by_frame.get(key, ())
             for cat in sorted({g.category for g in gts} | {o.category for o in objs}):
                 g_idx = [i for i, g in enumerate(gts) if g.category == cat]
-                p_list = [o for o in objs if o.category == cat]
+                p_idx = [j for j, o in enumerate(objs) if o.category == cat]   # file order
+                p_list = [objs[j] for j in p_idx]
                 cat_gts = [gts[i] for i in g_idx]
                 ignore = np.array([g.ignore for g in cat_gts], bool)
                 n_gt[cat] += int((~ignore).sum())
@@ -115,21 +121,36 @@ class LVS6DEvaluator(Evaluator):
                     det[cat][t][1].extend(m.gt_of_pred[keep] >= 0)
                     if t == MATCH_IOU:
                         n_pred[cat] += int(keep.sum())
-                        for p, g in enumerate(m.gt_of_pred):
-                            if g >= 0:
-                                self._score_pair(acc[cat], p_list[p], pts[p], cat_gts[g], models, kind)
-        return {cat: self._category_result(cat, det[cat], acc[cat], n_gt[cat], n_pred[cat], has_R)
+                        for p, gl in enumerate(m.gt_of_pred):      # prediction order: the means' order
+                            if gl < 0:
+                                continue
+                            g = cat_gts[gl]
+                            pair = self._score_pair(acc[cat], p_list[p], pts[p], g, models, kind)
+                            objects[cat].append(replace(
+                                unscored(g, key[0], key[1], None), matched=True, pred_index=p_idx[p],
+                                pred_score=float(p_list[p].score), pred_category=cat, iou=float(iou[p, gl]),
+                                position_error_cm=100.0 * pair["APE_m"], cd_mm=_mm(pair.get("CD_m")),
+                                fscore=pair.get("F@1cm")))
+                        matched = set(int(gl) for gl in m.gt_of_pred if gl >= 0)
+                        objects[cat].extend(unscored(g, key[0], key[1], None) for gl, g in enumerate(cat_gts)
+                                            if not g.ignore and gl not in matched)
+        return {cat: self._category_result(cat, det[cat], acc[cat], n_gt[cat], n_pred[cat], has_R,
+                                           tuple(objects[cat]))
                 for cat in sorted(n_gt) if n_gt[cat] > 0}
 
-    def _score_pair(self, acc: dict, obj, pts, g, models: ModelPoints, kind: str) -> None:
-        """Append one matched pair's errors to ``acc`` (metric -> list)."""
+    def _score_pair(self, acc: dict, obj, pts, g, models: ModelPoints, kind: str) -> dict:
+        """Append one matched pair's errors to ``acc`` (metric -> list); returns them (metric ->
+        value, the shape metrics only where the prediction has points)."""
+        out: dict[str, float] = {}
         err_m = float(np.linalg.norm(np.asarray(obj.center_m) - g.center_m))
         acc["APE_m"].append(err_m)
+        out["APE_m"] = err_m
         R = None if obj.R_cam_from_obj is None else np.asarray(obj.R_cam_from_obj, float).reshape(3, 3)
         if pts is not None:
             s = shape_scores(pts, models.posed_points_m(g), self.fscore_threshold_m)
             acc["CD_m"].append(s.chamfer_m)
             acc["F@1cm"].append(s.fscore)
+            out["CD_m"], out["F@1cm"] = float(s.chamfer_m), float(s.fscore)
         # SPE: the predicted size when given (a reconstruction's extents fall short of it),
         # along the prediction's box axes (prediction_axes: its object axes, else its
         # R_cam_from_box, else the camera axes; the axes prediction_box gives its size_m).
@@ -147,9 +168,10 @@ class LVS6DEvaluator(Evaluator):
             hits = pose_hits(rotation_error_deg(R, g.R_cam_from_obj, kind), err_m)
             for name, ok in hits.items():
                 acc[f"acc_{name}"].append(float(ok))
+        return out
 
     @staticmethod
-    def _category_result(cat, det, acc, n_gt, n_pred, has_R) -> CategoryResult:
+    def _category_result(cat, det, acc, n_gt, n_pred, has_R, objects: tuple = ()) -> CategoryResult:
         nan = float("nan")
         m = {f"AP{int(round(t * 100))}": voc_average_precision(np.array(det[t][0]), np.array(det[t][1], bool), n_gt)
              for t in AP_IOU_THRESHOLDS}
@@ -159,7 +181,7 @@ class LVS6DEvaluator(Evaluator):
             m[k] = float(np.mean(acc[k])) if acc[k] else nan
         for name, _, _ in POSE_THRESHOLDS:  # denominator: all non-ignored ground truth
             m[f"acc_{name}"] = float(np.sum(acc[f"acc_{name}"])) / n_gt if has_R else nan
-        return CategoryResult(cat, m, n_gt, n_pred, len(acc["APE_m"]))
+        return CategoryResult(cat, m, n_gt, n_pred, len(acc["APE_m"]), objects)
 
     @staticmethod
     def combine(results: list[CategoryResult]) -> dict:
@@ -169,6 +191,10 @@ class LVS6DEvaluator(Evaluator):
             vals = [r.metrics[k] for r in results if not math.isnan(r.metrics[k])]
             out[k] = float(np.mean(vals)) if vals else float("nan")
         return out
+
+
+def _mm(v: float | None) -> float | None:
+    return None if v is None else 1000.0 * v
 
 
 def build_lvs6d_evaluator(*, symmetry_overrides: dict | None = None, n_points: int = DEFAULT_N_POINTS,

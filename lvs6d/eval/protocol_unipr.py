@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from collections import defaultdict
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -33,6 +33,7 @@ import numpy as np
 from lvs6d.dataset.predictions import Predictions, PredObject
 from lvs6d.eval.evaluator import Evaluator
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, GTObject, ModelPoints
+from lvs6d.eval.objects import ObjectOutcome, unscored
 from lvs6d.eval.occupancy import (
     GRID_RESOLUTION,
     M_TO_CM,
@@ -70,6 +71,8 @@ class GTOutcome:
         Box IoU of the two grids (NaN when not scored or when both boxes are flat).
     chamfer_x100 : float
         Squared Chamfer distance, cm^2 x 100 (0 when not scored).
+    pred_rank : int
+        The scored prediction's position in the loop's order (-1 when not scored).
     """
 
     hits: int
@@ -77,6 +80,7 @@ class GTOutcome:
     position_error_cm: float = 0.0
     iou: float = float("nan")
     chamfer_x100: float = 0.0
+    pred_rank: int = -1
 
 
 @dataclass(frozen=True)
@@ -108,7 +112,8 @@ class Tally:
 @dataclass(frozen=True)
 class UniprCategoryResult:
     """One category: ``metrics`` (from ``tally``) and counts (``n_pred``: predictions named with
-    this category, for information only; ``n_matched``: ground truths scored)."""
+    this category, for information only; ``n_matched``: ground truths scored); ``objects``: the
+    :class:`~lvs6d.eval.objects.ObjectOutcome` of each of its scored ground truths."""
 
     category: str
     metrics: dict
@@ -116,6 +121,7 @@ class UniprCategoryResult:
     n_pred: int
     n_matched: int
     tally: Tally
+    objects: tuple = ()
 
 
 def score_frame(gt_center_cm: np.ndarray, gt_scale_cm: np.ndarray, gt_grid_cm: Callable[[int], np.ndarray],
@@ -153,7 +159,7 @@ def score_frame(gt_center_cm: np.ndarray, gt_scale_cm: np.ndarray, gt_grid_cm: C
                 continue  # unipr.py:251-252: the next prediction in limits may count again
             gt = gt_grid_cm(i)
             outcome_fields = {"scored": True, "position_error_cm": pos_err, "iou": aabb_iou(pred, gt),
-                              "chamfer_x100": squared_chamfer_x100(pred, gt)}
+                              "chamfer_x100": squared_chamfer_x100(pred, gt), "pred_rank": j}
             break
         out.append(GTOutcome(hits=hits, **(outcome_fields or {"scored": False})))
     return tuple(out)
@@ -231,6 +237,7 @@ class UniPREvaluator(Evaluator):
         tallies: defaultdict[str, Tally] = defaultdict(Tally)
         n_pred: defaultdict[str, int] = defaultdict(int)
         n_matched: defaultdict[str, int] = defaultdict(int)
+        objects: defaultdict[str, list[ObjectOutcome]] = defaultdict(list)
         for key, gts in gt.frames.items():
             kept = [g for g in gts if self.gt_exclusion(g) is None]
             objs = by_frame.get(key, ())
@@ -261,7 +268,8 @@ class UniPREvaluator(Evaluator):
             for g, r in zip(kept, outcomes):
                 tallies[g.category] = tallies[g.category].add_outcome(r)
                 n_matched[g.category] += int(r.scored)
-        return {c: UniprCategoryResult(c, t.metrics(), t.n_gt, n_pred[c], n_matched[c], t)
+                objects[g.category].append(_object_outcome(key, g, r, order, objs))
+        return {c: UniprCategoryResult(c, t.metrics(), t.n_gt, n_pred[c], n_matched[c], t, tuple(objects[c]))
                 for c, t in sorted(tallies.items())}
 
     @staticmethod
@@ -269,6 +277,17 @@ class UniPREvaluator(Evaluator):
         """A subset's metrics: the objects of its categories pooled (tools/test.py:265-287)."""
         total = sum((r.tally for r in results), Tally())
         return {**total.metrics(), "n_categories": len(results)}
+
+
+def _object_outcome(key: tuple[int, int], g: GTObject, r: GTOutcome, order: list[int], objs) -> ObjectOutcome:
+    """The per-object record of ground truth ``g`` of frame ``key`` (``order``: file index of each
+    prediction in the loop's order; ``objs``: the frame's predictions in file order)."""
+    base = unscored(g, *key, None)
+    if not r.scored:
+        return replace(base, hits=r.hits)
+    j = order[r.pred_rank]
+    return replace(base, matched=True, pred_index=j, pred_score=float(objs[j].score), pred_category=objs[j].category,
+                   hits=r.hits, iou=r.iou, position_error_cm=r.position_error_cm, chamfer_x100=r.chamfer_x100)
 
 
 def build_unipr_evaluator(*, n_points: int = DEFAULT_N_POINTS, seed: int = DEFAULT_SEED,

@@ -18,6 +18,7 @@ from lvs6d.config.evaluators import EVALUATORS
 from lvs6d.dataset.predictions import Predictions, load_predictions
 from lvs6d.eval.evaluator import CategoryScores, Evaluator
 from lvs6d.eval.ground_truth import DEFAULT_MIN_VISIBLE_PX, DEFAULT_N_POINTS, DEFAULT_SEED, GroundTruth, load_ground_truth
+from lvs6d.eval.objects import ObjectOutcome, unscored
 
 SUBSETS = ("easy", "medium", "hard")
 NO_SUBSET = "none"  # gt_counts key of the categories that are in no subset
@@ -42,6 +43,11 @@ class EvalSummary:
         Ground-truth bookkeeping: {"reasons": {key: words}, "per_category": {cat: COUNTS},
         "subsets": {"easy" | "medium" | "hard" | "none": COUNTS}, "overall": COUNTS} with
         COUNTS = {"objects": int, "kept": int, "left_out": {reason key: int}}.
+    objects : tuple of ObjectOutcome
+        One :class:`~lvs6d.eval.objects.ObjectOutcome` per ground-truth object of the split, by
+        (scene, image, gt_id): those the protocol scores with their matches, the others with the
+        reason they are left out (empty for a protocol that reports no per-object outcomes).
+        Not part of :meth:`to_json`.
     """
 
     method: str
@@ -52,6 +58,7 @@ class EvalSummary:
     subsets: dict
     overall: dict | None
     gt_counts: dict
+    objects: tuple = ()
 
     def to_json(self) -> dict:
         def clean(d):
@@ -104,7 +111,22 @@ def summarise(results: Mapping[str, CategoryScores], gt: GroundTruth, evaluator,
     overall = evaluator.combine(list(results.values())) if evaluator.has_overall else None
     return EvalSummary(method=method, protocol=protocol, split=gt.split, metrics=tuple(evaluator.metrics),
                        per_category=per_cat, subsets=subsets, overall=overall,
-                       gt_counts=count_ground_truth(gt, evaluator))
+                       gt_counts=count_ground_truth(gt, evaluator), objects=object_outcomes(results, gt, evaluator))
+
+
+def object_outcomes(results: Mapping[str, CategoryScores], gt: GroundTruth, evaluator) -> tuple[ObjectOutcome, ...]:
+    """Every ground-truth object's outcome, by (scene, image, gt_id): the results' own (a result's
+    ``objects``, where its protocol gives them) and, for the objects none of them lists, an
+    unmatched one with ``evaluator.gt_exclusion``'s reason. Empty when no result gives outcomes."""
+    listed = {o.key: o for r in results.values() for o in getattr(r, "objects", ())}
+    if not listed:
+        return ()
+    out = []
+    for (scene_id, im_id), objs in gt.frames.items():
+        for g in objs:
+            o = listed.get((scene_id, im_id, g.gt_id))
+            out.append(o if o is not None else unscored(g, scene_id, im_id, evaluator.gt_exclusion(g)))
+    return tuple(sorted(out, key=lambda o: o.key))
 
 
 def build_evaluator(protocol: str, *, min_visible_px: int = DEFAULT_MIN_VISIBLE_PX,
