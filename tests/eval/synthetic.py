@@ -70,3 +70,34 @@ def write_synthetic_dataset(root: Path, rng: np.random.Generator, n_frames: int 
     (scene / "scene_gt_info_right.json").write_text(json.dumps(info_right))
     (scene / "_DONE").write_text("ok\n")
     return root
+
+
+def hand_built_frame(root: Path, n_points: int = 800):
+    """One hand-built frame (0, 0) over the models of a synthetic dataset at ``root``: cup kept;
+    bread (dropped by unipr); can < 200 px right; box < 200 px left; spoon (no subset) kept;
+    centres 0.3 m apart at 1 m, upright. Returns (GroundTruth, pred) where ``pred(g, score,
+    category, d)`` is an exact prediction of ``g`` (its model's samples) moved by ``d`` metres."""
+    from dataclasses import replace
+
+    from lvs6d.dataset.bop_io import load_ply
+    from lvs6d.dataset.predictions import PredObject
+    from lvs6d.eval.ground_truth import GroundTruth, ModelPoints, load_ground_truth
+
+    base = load_ground_truth(root, SPLIT, 200)
+    tmpl = base.frames[min(base.frames)][0]
+    objs = []
+    for i, (cat, obj_id, px_l, px_r) in enumerate([("cup", 1, 500, 500), ("bread", 5, 500, 500), ("can", 3, 500, 150),
+                                                    ("box", 2, 150, 500), ("spoon", 7, 900, 900)]):
+        v_m = np.asarray(load_ply(root / f"models/obj_{obj_id:06d}.ply").vertices) * 1e-3
+        objs.append(replace(tmpl, gt_id=i, obj_id=obj_id, category=cat, center_m=np.array([0.3 * i, 0.0, 1.0]),
+                            scale_m=float(np.linalg.norm(v_m, axis=1).max()), size_m=np.ptp(v_m, axis=0),
+                            R_cam_from_obj=np.eye(3), px_count_visib=px_l, px_count_visib_right=px_r,
+                            ignore=px_l < 200))
+    gt = GroundTruth(root=base.root, split=SPLIT, frames={(0, 0): tuple(objs)}, categories=base.categories)
+    models = ModelPoints(root, n_points, 0)
+
+    def pred(g, score, category, d=np.zeros(3)):
+        return PredObject(score=score, category=category, center_m=tuple(g.center_m + d), scale_m=g.scale_m,
+                          points_m=tuple(map(tuple, models.posed_points_m(g) + d)))
+
+    return gt, pred

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject, save_predictions
-from lvs6d.eval.ground_truth import GroundTruth, ModelPoints, load_ground_truth
+from lvs6d.eval.ground_truth import ModelPoints, load_ground_truth
 from lvs6d.eval.objects import COLUMNS
 from lvs6d.eval.protocol_unipr import UniPREvaluator
 from lvs6d.eval.summary import SUBSETS, evaluate_predictions, summarise
 
-from .synthetic import SPLIT, write_synthetic_dataset
+from .synthetic import SPLIT, hand_built_frame, write_synthetic_dataset
 
 N_POINTS = 600
 
@@ -100,27 +100,10 @@ def test_the_lvs6d_outcomes_are_its_matches_at_iou_025(root):
 def test_a_hand_built_frame(root):
     """The cup is taken by a decoy 3 cm off that scores higher and comes last in the file; the
     spoon by its exact prediction; the others are left out, each with its reason."""
-    from lvs6d.dataset.bop_io import load_ply
-
-    base = load_ground_truth(root, SPLIT, 200)
-    tmpl = base.frames[min(base.frames)][0]
-    objs = []
-    for i, (cat, obj_id, px_l, px_r) in enumerate([("cup", 1, 500, 500), ("bread", 5, 500, 500), ("can", 3, 500, 150),
-                                                    ("box", 2, 150, 500), ("spoon", 7, 900, 900)]):
-        v_m = np.asarray(load_ply(root / f"models/obj_{obj_id:06d}.ply").vertices) * 1e-3
-        objs.append(replace(tmpl, gt_id=i, obj_id=obj_id, category=cat, center_m=np.array([0.3 * i, 0.0, 1.0]),
-                            scale_m=float(np.linalg.norm(v_m, axis=1).max()), size_m=np.ptp(v_m, axis=0),
-                            R_cam_from_obj=np.eye(3), px_count_visib=px_l, px_count_visib_right=px_r,
-                            ignore=px_l < 200))
-    gt = GroundTruth(root=base.root, split=SPLIT, frames={(0, 0): tuple(objs)}, categories=base.categories)
-    models = ModelPoints(root, 800, 0)
-
-    def pred(g, score, d=np.zeros(3)):
-        return PredObject(score=score, category="whatever", center_m=tuple(g.center_m + d), scale_m=g.scale_m,
-                          points_m=tuple(map(tuple, models.posed_points_m(g) + d)))
-
+    gt, pred = hand_built_frame(root)
+    objs = gt.frames[(0, 0)]
     p = Predictions("hand", "syn", SPLIT, (PredFrame(0, 0, tuple(
-        [pred(g, 0.5) for g in objs] + [pred(objs[0], 0.9, np.array([0.03, 0.0, 0.0]))])),))
+        [pred(g, 0.5, "whatever") for g in objs] + [pred(objs[0], 0.9, "cup", np.array([0.03, 0.0, 0.0]))])),))
     ev = UniPREvaluator(n_points=800, seed=0)
     out = {o.category: o for o in summarise(ev.evaluate(gt, p), gt, ev, "hand", "unipr").objects}
     assert out["cup"].matched and out["cup"].pred_index == 5 and out["cup"].pred_score == 0.9

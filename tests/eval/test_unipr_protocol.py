@@ -12,18 +12,16 @@ of a subset pooled (tools/test.py:259-290).
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
-from lvs6d.dataset.predictions import PredFrame, Predictions, PredObject
-from lvs6d.eval.ground_truth import GroundTruth, ModelPoints, load_ground_truth
+from lvs6d.dataset.predictions import PredFrame, Predictions
+from lvs6d.eval.ground_truth import load_ground_truth
 from lvs6d.eval.occupancy import GRID_RESOLUTION, aabb_iou, squared_chamfer_x100
 from lvs6d.eval.protocol_unipr import Tally, UniprCategoryResult, UniPREvaluator, build_unipr_evaluator, score_frame
 from lvs6d.eval.summary import evaluate_predictions, summarise
 
-from .synthetic import SPLIT, write_synthetic_dataset
+from .synthetic import SPLIT, hand_built_frame, write_synthetic_dataset
 from .unipr_cases import CASES, perturbed, reference_frames
 from .unipr_reference import reference_metrics
 
@@ -113,25 +111,8 @@ def test_ground_truth_rules_sorting_and_counts(synthetic_root):
     spoon (no subset) kept. Every object has an exact prediction (score 0.5, category
     "whatever"); the cup also has a decoy 3 cm off scored 0.9, later in the file, which the
     loop visits first and takes: cup APE 3 cm, spoon APE 0."""
-    from lvs6d.dataset.bop_io import load_ply
-
-    base = load_ground_truth(synthetic_root, SPLIT, 200)
-    tmpl = base.frames[min(base.frames)][0]
-    objs = []
-    for i, (cat, obj_id, px_l, px_r) in enumerate([("cup", 1, 500, 500), ("bread", 5, 500, 500), ("can", 3, 500, 150),
-                                                    ("box", 2, 150, 500), ("spoon", 7, 900, 900)]):
-        v_m = np.asarray(load_ply(synthetic_root / f"models/obj_{obj_id:06d}.ply").vertices) * 1e-3
-        objs.append(replace(tmpl, gt_id=i, obj_id=obj_id, category=cat, center_m=np.array([0.3 * i, 0.0, 1.0]),
-                            scale_m=float(np.linalg.norm(v_m, axis=1).max()), size_m=np.ptp(v_m, axis=0),
-                            R_cam_from_obj=np.eye(3), px_count_visib=px_l, px_count_visib_right=px_r,
-                            ignore=px_l < 200))
-    gt = GroundTruth(root=base.root, split=SPLIT, frames={(0, 0): tuple(objs)}, categories=base.categories)
-    models = ModelPoints(synthetic_root, 800, 0)
-
-    def pred(g, score, category, d=np.zeros(3)):
-        return PredObject(score=score, category=category, center_m=tuple(g.center_m + d), scale_m=g.scale_m,
-                          points_m=tuple(map(tuple, models.posed_points_m(g) + d)))
-
+    gt, pred = hand_built_frame(synthetic_root)
+    objs = gt.frames[(0, 0)]
     p = Predictions("hand", "syn", SPLIT, (PredFrame(0, 0, tuple(
         [pred(g, 0.5, "whatever") for g in objs] + [pred(objs[0], 0.9, "cup", np.array([0.03, 0.0, 0.0]))])),))
     ev = UniPREvaluator(n_points=800, seed=0)
