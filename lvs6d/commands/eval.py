@@ -111,5 +111,5 @@ def run(args: argparse.Namespace) -> int:
         csv_path = stem.with_name(stem.name + "_objects.csv")
         rows = [row for s in summaries for row in outcome_rows(s.protocol, s.method, s.objects, gt.categories)]
         write_outcomes_csv(csv_path, rows)
-        print(f"wrote {csv_path} ({sum(len(s.objects) for s in summaries)} rows)")
+        print(f"wrote {csv_path} ({len(rows)} rows)")
     return 0

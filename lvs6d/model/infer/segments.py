@@ -187,21 +187,23 @@ def segment_objects(objects: list[PredictedObject], depth_m: np.ndarray, K: np.n
             if owner[k] < 0 and params.split_shared:
                 parts.update(_split(comps[k], claim, c_table, radii, params.min_cluster_points))
     out = list(objects)
-    for i, part in parts.items():
-        seg = _segmented(objects[i], part, frame)
+
+    def take(i: int, cluster: Cluster) -> None:
+        """Detection ``i`` boxed and meshed by ``cluster``, where that agrees with its sphere."""
+        seg = _segmented(objects[i], cluster, frame)
         if agrees_with_detection(seg.center_m, seg.scale_m, objects[i].center_m, radii[i],
                                  params.max_radius_change, params.max_shift_radii):
             out[i] = seg
+
+    for i, part in parts.items():
+        take(i, part)
     for i, k in enumerate(own):
         n_i = counts[i].sum()
         if n_i == 0 or owner[k] != i:
             continue
         if counts[i, k] < params.min_object_share * n_i or counts[i, k] < params.min_cluster_share * size[k]:
             continue
-        seg = _segmented(objects[i], comps[k], frame)
-        if agrees_with_detection(seg.center_m, seg.scale_m, objects[i].center_m, radii[i],
-                                 params.max_radius_change, params.max_shift_radii):
-            out[i] = seg
+        take(i, comps[k])
     if params.new_score > 0:
         n_ref = 0.002 * depth.size
         latent = np.zeros_like(np.asarray(objects[0].latent, np.float32))
